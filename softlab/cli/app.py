@@ -1,0 +1,163 @@
+"""The `softlab` command: a lazy command group.
+
+Core commands live one module per command (group) under ``softlab.cli``;
+plugin command groups are declared in the entry-point group
+``softlab.commands``. Neither is imported until invoked, so ``softlab --help``
+starts fast and imports no plugin (their help line is read from the module's
+docstring with ``ast``, without executing it).
+
+Every SoftlabError becomes a message on stderr and its exit code (2 for bad
+input, 1 for a failed or stopped run); no traceback reaches a user for bad input.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from typer import _click as click  # typer vendors click; use the same classes
+from typer.core import TyperGroup
+
+# name -> (module, one-line help). The module exposes `app` (a typer.Typer).
+CORE_COMMANDS: dict[str, tuple[str, str]] = {
+    "validate": ("softlab.cli.validate", "Check protocol files; every problem with file, line and key."),
+    "plan": ("softlab.cli.plan", "Print the expanded trial schedule of a protocol, touching no device."),
+    "schema": ("softlab.cli.schema", "Print the protocol format as JSON Schema (for editors)."),
+    "plugins": ("softlab.cli.plugins", "List installed plugins, or scaffold a new plugin package."),
+    "run": ("softlab.cli.run", "Run a protocol on the simulated or real rig, recording every trial."),
+    "resume": ("softlab.cli.run", "Resume an interrupted run with the same order and seeds."),
+    "runs": ("softlab.cli.results", "List the runs in the store."),
+    "show": ("softlab.cli.results", "Summarise a run: status counts, success table, metrics."),
+    "export": ("softlab.cli.results", "Export a run's trials, events and streams as CSV or Parquet."),
+    "monitor": ("softlab.cli.monitor", "Watch a run live (or read a finished one) in the terminal UI."),
+    "compare": ("softlab.cli.compare", "Compare a metric between conditions with the right statistical test."),
+    "power": ("softlab.cli.power", "Estimate statistical power by simulating virtual participants."),
+}
+
+
+def _module_help(module: str) -> str:
+    """First docstring line of a module, read without importing it (only its parent package)."""
+    import ast
+    import importlib.util
+
+    try:
+        spec = importlib.util.find_spec(module)
+        if spec is None or not spec.origin:
+            return ""
+        with open(spec.origin, encoding="utf-8") as fh:
+            doc = ast.get_docstring(ast.parse(fh.read())) or ""
+        return doc.strip().split("\n")[0]
+    except Exception:
+        return ""
+
+
+class SoftlabGroup(TyperGroup):
+    """Resolves core and plugin commands lazily."""
+
+    def _plugin_groups(self) -> dict:
+        from softlab.plugins import command_groups
+
+        try:
+            return command_groups()
+        except Exception:
+            return {}
+
+    def list_commands(self, ctx):
+        names = set(super().list_commands(ctx)) | set(CORE_COMMANDS) | set(self._plugin_groups())
+        return sorted(names)
+
+    def get_command(self, ctx, name):
+        cmd = super().get_command(ctx, name)
+        if cmd is not None:
+            return cmd
+        import importlib
+
+        if name in CORE_COMMANDS:
+            module = importlib.import_module(CORE_COMMANDS[name][0])
+            sub = getattr(module, "app")
+            command = typer.main.get_command(sub)
+            if isinstance(command, click.Group) and name in command.commands and len(command.commands) > 1:
+                # modules that hold several top-level commands (results: runs/show/export)
+                return command.commands[name]
+            if isinstance(command, click.Group) and name in command.commands:
+                return command.commands[name]
+            command.name = name
+            return command
+        groups = self._plugin_groups()
+        if name in groups:
+            try:
+                sub = groups[name].load()
+            except Exception as exc:
+                raise click.ClickException(f"plugin command group '{name}' failed to load: {exc}")
+            command = typer.main.get_command(sub) if isinstance(sub, typer.Typer) else sub
+            command.name = name
+            return command
+        return None
+
+    def format_commands(self, ctx, formatter):
+        rows = []
+        for name, (_, help_text) in sorted(CORE_COMMANDS.items()):
+            rows.append((name, help_text))
+        core = formatter.section("Commands")
+        with core:
+            formatter.write_dl(rows)
+        groups = self._plugin_groups()
+        if groups:
+            prows = []
+            for name, ep in sorted(groups.items()):
+                module = ep.value.split(":")[0]
+                text = _module_help(module) or f"commands from {module}"
+                prows.append((name, text))
+            with formatter.section("Plugin commands"):
+                formatter.write_dl(prows)
+
+
+app = typer.Typer(
+    cls=SoftlabGroup,
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    pretty_exceptions_enable=False,
+    help="softlab: run soft-interaction experiments from the terminal.\n\n"
+    "Write a protocol in YAML, `softlab validate` it, `softlab plan` it, `softlab run` it "
+    "on the simulated or real rig, then `softlab show`, `export` or `compare` its results.",
+)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", help="Print the version and exit."),
+) -> None:
+    if version:
+        from softlab import __version__
+
+        typer.echo(f"softlab {__version__}")
+        raise typer.Exit(0)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry: run the CLI, mapping errors to messages and exit codes."""
+    from softlab.errors import SoftlabError
+
+    command = typer.main.get_command(app)
+    try:
+        command.main(args=argv, prog_name="softlab", standalone_mode=False)
+        code = 0
+    except click.exceptions.Exit as exc:
+        code = exc.exit_code
+    except click.ClickException as exc:
+        exc.show()
+        code = 2
+    except click.exceptions.Abort:
+        sys.stderr.write("aborted\n")
+        code = 130
+    except SoftlabError as exc:
+        for problem in exc.problems:
+            sys.stderr.write(f"error: {problem}\n")
+        code = exc.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        code = 130
+    except BrokenPipeError:
+        code = 0
+    sys.exit(code)

@@ -1,0 +1,1 @@
+"""Devices, rigs, limits and clocks: what stands between methods and hardware."""

@@ -1,0 +1,246 @@
+"""The protocol format (version 1) as pydantic models, ``extra="forbid"`` everywhere.
+
+This module is the single source of the format: ``softlab schema`` prints it
+as JSON Schema and ``docs/protocols.md`` is checked against it by a test.
+Plugin options stay plain mappings here; they are validated against each
+plugin's own ``Options`` model by the loader, which knows the plugins.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+FORMAT_VERSION = 1
+PSEUDONYM = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,15}$")
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=False, populate_by_name=True)
+
+
+class PluginRef(Strict):
+    """A plugin by name with its options (validated by the plugin's Options model)."""
+
+    plugin: str = Field(description="registered name of the plugin")
+    options: dict[str, Any] = Field(default_factory=dict, description="the plugin's options")
+
+
+class DeviceSpec(Strict):
+    """One device of a rig: the device plugin, its options, its backend and its limits."""
+
+    plugin: str = Field(description="registered name of the device plugin")
+    options: dict[str, Any] = Field(default_factory=dict)
+    backend: Literal["sim", "real"] | None = Field(
+        None, description="overrides the rig's backend for this device"
+    )
+    limits: "Limits | None" = Field(None, description="limits for this device (tighter than the protocol's)")
+
+
+class Limits(Strict):
+    """Safety limits enforced in the core between methods and devices (SI units)."""
+
+    max_linear_velocity: float | None = Field(None, gt=0, description="m/s, on the norm")
+    max_angular_velocity: float | None = Field(None, gt=0, description="rad/s, on the norm")
+    max_linear_acceleration: float | None = Field(None, gt=0, description="m/s^2, on the norm")
+    max_force: float | None = Field(None, gt=0, description="N; a reading beyond it is a fault")
+    max_torque: float | None = Field(None, gt=0, description="N·m; a reading beyond it is a fault")
+    max_current: float | None = Field(None, gt=0, description="A, magnitude of any coil/motor current command")
+    max_pressure: float | None = Field(None, gt=0, description="Pa, pneumatic command")
+    workspace_min: list[float] | None = Field(None, min_length=3, max_length=3, description="m, [x, y, z]")
+    workspace_max: list[float] | None = Field(None, min_length=3, max_length=3, description="m, [x, y, z]")
+
+    @model_validator(mode="after")
+    def _box(self) -> "Limits":
+        if (self.workspace_min is None) != (self.workspace_max is None):
+            raise ValueError("workspace_min and workspace_max go together")
+        if self.workspace_min is not None and any(
+            lo >= hi for lo, hi in zip(self.workspace_min, self.workspace_max or [])
+        ):
+            raise ValueError("workspace_min must be below workspace_max on every axis")
+        return self
+
+
+class Rig(Strict):
+    """A rig: named devices (role -> device) and the backend they use."""
+
+    format: Literal[1] = 1
+    name: str = "rig"
+    description: str = ""
+    backend: Literal["sim", "real"] = Field("sim", description="backend for every device")
+    devices: dict[str, DeviceSpec] = Field(description="role -> device, e.g. arm, ft, hand")
+
+
+class Variable(Strict):
+    """An independent variable and its levels. Levels of within-subject variables are crossed."""
+
+    levels: list[str | int | float] = Field(min_length=1)
+    between: bool = Field(False, description="between-subject: each participant gets one level")
+    description: str = ""
+
+    @field_validator("levels")
+    @classmethod
+    def _unique(cls, v: list) -> list:
+        if len({str(x) for x in v}) != len(v):
+            raise ValueError("levels must be unique")
+        return v
+
+
+class Participants(Strict):
+    """Who takes part: a count (ids P01, P02, ...) or explicit pseudonymous ids. No names."""
+
+    kind: Literal["virtual", "human"] = "virtual"
+    count: int | None = Field(None, ge=1, le=10000)
+    ids: list[str] | None = Field(None, min_length=1, description="pseudonymous ids, e.g. P07")
+    model: dict[str, Any] = Field(default_factory=dict, description="virtual participant model options")
+
+    @model_validator(mode="after")
+    def _count_or_ids(self) -> "Participants":
+        if self.count is None and self.ids is None:
+            raise ValueError("give either count or ids")
+        if self.count is not None and self.ids is not None and self.count != len(self.ids):
+            raise ValueError("count and ids disagree")
+        if self.ids is not None:
+            bad = [i for i in self.ids if not PSEUDONYM.match(i)]
+            if bad:
+                raise ValueError(
+                    f"ids must be pseudonyms (a letter, then up to 15 letters, digits, _ or -): {bad[:3]}"
+                )
+            if len(set(self.ids)) != len(self.ids):
+                raise ValueError("ids must be unique")
+        return self
+
+    def id_list(self) -> list[str]:
+        if self.ids is not None:
+            return list(self.ids)
+        n = self.count or 0
+        width = max(2, len(str(n)))
+        return [f"P{i + 1:0{width}d}" for i in range(n)]
+
+
+class Counterbalance(Strict):
+    """How the order of one variable's levels changes across participants."""
+
+    variable: str
+    scheme: Literal["none", "alternating", "latin_square"] = "alternating"
+
+
+class Blinding(Strict):
+    """Participant-facing codes instead of level names for the named variables."""
+
+    variables: list[str] = Field(min_length=1)
+    codes: dict[str, str] | Literal["auto"] = Field(
+        "auto", description="level -> code, or 'auto' for seeded letter codes"
+    )
+
+
+class Gate(Strict):
+    """When a phase may end before its cap: the operator says ready, or k successes in a row."""
+
+    until: Literal["operator_ready", "successes_in_row"]
+    k: int | None = Field(None, ge=1, description="successes in a row (for successes_in_row)")
+    max_trials: int = Field(ge=1, description="cap on the phase's trials per participant")
+    min_trials: int = Field(0, ge=0, description="trials before the gate is checked")
+
+    @model_validator(mode="after")
+    def _k(self) -> "Gate":
+        if self.until == "successes_in_row" and self.k is None:
+            raise ValueError("successes_in_row needs k")
+        if self.min_trials > self.max_trials:
+            raise ValueError("min_trials exceeds max_trials")
+        return self
+
+
+class Phase(Strict):
+    """A block of trials: which variables it crosses, repetitions per cell, order and gating."""
+
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]*$")
+    repetitions: int = Field(1, ge=1, le=100000, description="trials per cell")
+    order: Literal["sequential", "random", "alternating", "blocked"] = "sequential"
+    cross: list[str] | None = Field(None, description="variables crossed here (default: all within-subject)")
+    levels: dict[str, list[str | int | float]] = Field(
+        default_factory=dict, description="restrict variables to these levels in this phase"
+    )
+    gate: Gate | None = None
+    practice: bool = Field(False, description="a cut-off attempt still counts as practice")
+    instructions: str = ""
+
+
+class Criterion(Strict):
+    """A success criterion plugin, or the operator's verdict."""
+
+    plugin: str = Field(description="criterion plugin name, or 'operator'")
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class Stream(Strict):
+    """A recorded stream and its rate."""
+
+    rate_hz: float = Field(gt=0, le=100000)
+    description: str = ""
+
+
+class FaultPolicy(Strict):
+    """What a device fault does to the trial."""
+
+    policy: Literal["retry", "skip", "pause", "abort"] = "retry"
+    retries: int = Field(2, ge=0, le=100)
+
+
+class QuestionItem(Strict):
+    """One questionnaire item."""
+
+    id: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$")
+    text: str
+    type: Literal["categorical", "likert", "bipolar", "text"]
+    choices: list[str] | None = Field(None, description="categorical choices")
+    points: int | None = Field(None, ge=2, le=11, description="scale points (likert, bipolar)")
+    anchors: list[str] | None = Field(None, description="labels of the scale ends")
+
+    @model_validator(mode="after")
+    def _shape(self) -> "QuestionItem":
+        if self.type == "categorical" and not self.choices:
+            raise ValueError("categorical items need choices")
+        if self.type in ("likert", "bipolar") and self.points is None:
+            raise ValueError(f"{self.type} items need points")
+        if self.type == "bipolar" and (not self.anchors or len(self.anchors) != 2):
+            raise ValueError("bipolar items need two anchors")
+        return self
+
+
+class Questionnaire(Strict):
+    """Questions put to each participant at a point of the session."""
+
+    name: str
+    when: Literal["end_of_participant", "end_of_phase", "end_of_run"] = "end_of_participant"
+    phase: str | None = Field(None, description="for end_of_phase: which phase")
+    items: list[QuestionItem] = Field(min_length=1)
+
+
+class Protocol(Strict):
+    """An experimental protocol, format version 1."""
+
+    format: Literal[1] = Field(description="protocol format version")
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$")
+    description: str = ""
+    rig: str | Rig = Field(description="a rig file name under devices/rigs/, a path, or an inline rig")
+    backend: Literal["sim", "real"] | None = Field(None, description="overrides the rig's backend")
+    world: PluginRef | None = Field(None, description="the simulated world (sim backend)")
+    method: PluginRef
+    variables: dict[str, Variable] = Field(default_factory=dict)
+    participants: Participants = Field(default_factory=lambda: Participants(count=1))
+    counterbalance: Counterbalance | None = None
+    blinding: Blinding | None = None
+    phases: list[Phase] = Field(min_length=1)
+    success: Criterion | None = None
+    metrics: list[PluginRef] = Field(default_factory=list)
+    streams: dict[str, Stream] = Field(default_factory=dict)
+    safety: Limits = Field(default_factory=Limits)
+    faults: FaultPolicy = Field(default_factory=FaultPolicy)
+    questionnaires: list[Questionnaire] = Field(default_factory=list)
+    seed: int = Field(0, ge=0, lt=2**63)
+
+
+DeviceSpec.model_rebuild()
