@@ -10,6 +10,9 @@ Environment:
 - ``SOFTLAB_PLUGINS``: comma-separated allow-list of entry-point names; only
   these load (``SOFTLAB_PLUGINS=`` with nothing loads none).
 - ``SOFTLAB_DISABLE_PLUGINS``: comma-separated block-list of entry-point names.
+- ``SOFTLAB_EXTRA_PLUGINS``: comma-separated importable module names loaded as
+  plugins without an installed distribution (origin "env"): handy for a lab's
+  scripts and for tests that run ``softlab`` in a subprocess.
 """
 
 from __future__ import annotations
@@ -159,6 +162,18 @@ class PluginManager:
             version = dist.version if dist is not None else None
             self.pm.register(obj, name=ep.name)
             self._origins[ep.name] = (origin, version)
+        for module_name in _env_list("SOFTLAB_EXTRA_PLUGINS") or []:
+            if module_name in block or self.pm.has_plugin(module_name):
+                continue
+            try:
+                import importlib
+
+                obj = importlib.import_module(module_name)
+            except Exception as exc:
+                self.failed[module_name] = f"{type(exc).__name__}: {exc}"
+                continue
+            self.pm.register(obj, name=module_name)
+            self._origins[module_name] = ("env", None)
 
     def add(self, obj: Any, name: str | None = None, origin: str = "local") -> str:
         """Register a plugin object in-process (tests, notebooks). Returns its plugin name."""
