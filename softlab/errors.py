@@ -50,7 +50,9 @@ class Problem:
     hint: str | None = None
 
     def __str__(self) -> str:
-        text = f"{self.where}: {self.message}"
+        w = self.where
+        located = w.file is not None or w.line is not None or w.path
+        text = f"{w}: {self.message}" if located else self.message
         if self.hint:
             text += f" (hint: {self.hint})"
         return text

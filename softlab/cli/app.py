@@ -76,11 +76,10 @@ class SoftlabGroup(TyperGroup):
             module = importlib.import_module(CORE_COMMANDS[name][0])
             sub = getattr(module, "app")
             command = typer.main.get_command(sub)
-            if isinstance(command, click.Group) and name in command.commands and len(command.commands) > 1:
-                # modules that hold several top-level commands (results: runs/show/export)
-                return command.commands[name]
-            if isinstance(command, click.Group) and name in command.commands:
-                return command.commands[name]
+            subcommands = getattr(command, "commands", None) or {}
+            if isinstance(command, TyperGroup) and name in subcommands:
+                # a module holding several top-level commands (results: runs/show/export)
+                return subcommands[name]
             command.name = name
             return command
         groups = self._plugin_groups()
@@ -115,7 +114,6 @@ class SoftlabGroup(TyperGroup):
 app = typer.Typer(
     cls=SoftlabGroup,
     add_completion=False,
-    no_args_is_help=True,
     rich_markup_mode=None,
     pretty_exceptions_enable=False,
     help="softlab: run soft-interaction experiments from the terminal.\n\n"
@@ -124,14 +122,18 @@ app = typer.Typer(
 )
 
 
-@app.callback()
+@app.callback(invoke_without_command=True)
 def _root(
+    ctx: typer.Context,
     version: bool = typer.Option(False, "--version", help="Print the version and exit."),
 ) -> None:
     if version:
         from softlab import __version__
 
         typer.echo(f"softlab {__version__}")
+        raise typer.Exit(0)
+    if ctx.invoked_subcommand is None:
+        typer.echo(ctx.get_help())
         raise typer.Exit(0)
 
 
@@ -141,14 +143,13 @@ def main(argv: list[str] | None = None) -> None:
 
     command = typer.main.get_command(app)
     try:
-        command.main(args=argv, prog_name="softlab", standalone_mode=False)
-        code = 0
-    except click.exceptions.Exit as exc:
-        code = exc.exit_code
+        # non-standalone: typer returns the exit code of typer.Exit instead of raising it
+        rv = command.main(args=argv, prog_name="softlab", standalone_mode=False)
+        code = rv if isinstance(rv, int) else 0
     except click.ClickException as exc:
         exc.show()
         code = 2
-    except click.exceptions.Abort:
+    except typer.Abort:
         sys.stderr.write("aborted\n")
         code = 130
     except SoftlabError as exc:
