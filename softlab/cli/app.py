@@ -35,17 +35,35 @@ CORE_COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def _module_help(module: str) -> str:
-    """First docstring line of a module, read without importing it (only its parent package)."""
-    import ast
+def _module_source(module: str):
+    """Path of a module's source, found without importing it or its parent packages."""
     import importlib.util
+    from pathlib import Path
+
+    top, *rest = module.split(".")
+    spec = importlib.util.find_spec(top)  # a top-level lookup imports nothing
+    if spec is None:
+        return None
+    bases = [Path(p) for p in (spec.submodule_search_locations or [])]
+    if not rest:
+        return Path(spec.origin) if spec.origin else None
+    for base in bases:
+        candidate = base.joinpath(*rest)
+        for path in (candidate.with_suffix(".py"), candidate / "__init__.py"):
+            if path.is_file():
+                return path
+    return None
+
+
+def _module_help(module: str) -> str:
+    """First docstring line of a module, read with ast: no plugin code runs for `--help`."""
+    import ast
 
     try:
-        spec = importlib.util.find_spec(module)
-        if spec is None or not spec.origin:
+        path = _module_source(module)
+        if path is None:
             return ""
-        with open(spec.origin, encoding="utf-8") as fh:
-            doc = ast.get_docstring(ast.parse(fh.read())) or ""
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
         return doc.strip().split("\n")[0]
     except Exception:
         return ""
