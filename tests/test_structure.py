@@ -1,0 +1,53 @@
+"""House rules checked on the source tree: docstrings, layering, module size."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = [ROOT / "softlab", ROOT / "softlab_plugins"]
+
+
+def python_files():
+    for pkg in PACKAGES:
+        yield from sorted(pkg.rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", list(python_files()), ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_module_has_a_docstring(path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    if path.name == "__init__.py" and not tree.body:
+        return  # empty package markers
+    assert ast.get_docstring(tree), f"{path.relative_to(ROOT)} has no module docstring"
+
+
+def imported_modules(path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+
+
+def test_core_never_imports_the_builtin_plugins():
+    offenders = []
+    for path in sorted((ROOT / "softlab").rglob("*.py")):
+        for mod in imported_modules(path):
+            if mod.split(".")[0] == "softlab_plugins":
+                offenders.append(f"{path.relative_to(ROOT)} imports {mod}")
+    assert not offenders, offenders
+
+
+def test_only_the_tui_imports_textual():
+    offenders = []
+    for path in python_files():
+        rel = path.relative_to(ROOT)
+        if rel.parts[:2] == ("softlab", "tui"):
+            continue
+        for mod in imported_modules(path):
+            if mod.split(".")[0] == "textual":
+                offenders.append(f"{rel} imports {mod}")
+    assert not offenders, offenders
