@@ -1,0 +1,370 @@
+"""Loading a protocol file: YAML with locations, the schema, the rig, the plugins' options and hooks.
+
+:func:`load_protocol` collects every problem it can find before failing, in
+this order: the YAML itself; the schema (pydantic, errors mapped to the
+file's lines); the rig (inline, or a rig file whose problems point at the rig
+file's lines); the plugins named by the protocol (unknown names get the
+registry's nearest match, ``options`` are validated by each class's
+``Options`` model); the design's cross-references (:mod:`softlab.protocol.checks`);
+and last the plugins' ``validate_protocol`` hooks, which receive the
+validated :class:`~softlab.protocol.schema.Protocol`.
+
+Rig references resolve as: a path relative to the protocol file; else
+``devices/rigs/<name>.yaml`` searched from the protocol's directory upwards,
+then the current directory, then softlab's bundled ``devices/``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from softlab.errors import Location, PluginError, Problem, ProtocolError, did_you_mean
+from softlab.protocol import yamlsrc
+from softlab.protocol.problems import pydantic_problems
+from softlab.protocol.schema import Protocol, Rig
+from softlab.protocol.yamlsrc import Source
+
+
+@dataclass
+class LoadedProtocol:
+    """A protocol file validated against the schema, its rig and its plugins."""
+
+    path: Path | None
+    text: str
+    sha256: str
+    protocol: Protocol
+    rig: Rig
+    rig_path: Path | None
+    backend: str
+    method_options: BaseModel
+    world_options: BaseModel | None
+    device_options: dict[str, BaseModel]
+    criterion_options: BaseModel | None
+    metric_options: list[BaseModel]
+    participant_model: BaseModel | dict
+    rig_text: str | None = None
+    problems: list[Problem] = field(default_factory=list)  # always empty on success; kept for symmetry
+
+    @property
+    def name(self) -> str:
+        return self.protocol.name
+
+
+def _bundled_devices() -> Path:
+    import softlab
+
+    return Path(softlab.__file__).resolve().parents[1] / "devices"
+
+
+def rig_search_dirs(base: Path | None) -> list[Path]:
+    """Where rig names are looked up, in order (each a devices/rigs directory)."""
+    dirs: list[Path] = []
+    if base is not None:
+        b = base.resolve()
+        for d in [b, *b.parents]:
+            dirs.append(d / "devices" / "rigs")
+    dirs.append(Path.cwd() / "devices" / "rigs")
+    dirs.append(_bundled_devices() / "rigs")
+    seen: list[Path] = []
+    for d in dirs:
+        if d not in seen:
+            seen.append(d)
+    return seen
+
+
+def resolve_rig(ref: str, base: Path | None) -> Path | None:
+    """The rig file a reference names, or None."""
+    p = Path(ref)
+    if p.is_absolute():
+        return p if p.is_file() else None
+    if base is not None and (base / p).is_file():
+        return base / p
+    if p.suffix in (".yaml", ".yml") and len(p.parts) > 1 and Path(ref).is_file():
+        return Path(ref)
+    name = p.name if p.suffix in (".yaml", ".yml") else p.name + ".yaml"
+    if len(p.parts) == 1:
+        for d in rig_search_dirs(base):
+            if (d / name).is_file():
+                return d / name
+    return None
+
+
+def _known_rigs(base: Path | None) -> list[str]:
+    names: set[str] = set()
+    for d in rig_search_dirs(base):
+        if d.is_dir():
+            names.update(f.stem for f in d.glob("*.yaml"))
+    return sorted(names)
+
+
+def _get_pm(pm):
+    if pm is None:
+        from softlab.plugins import get_plugin_manager
+
+        pm = get_plugin_manager()
+    return pm
+
+
+def _failed_hint(pm, hint: str | None) -> str | None:
+    failed = getattr(pm, "failed", {}) or {}
+    if not failed:
+        return hint
+    extra = "; plugins that failed to load: " + ", ".join(f"{k} ({v[:60]})" for k, v in sorted(failed.items()))
+    return (hint or "") + extra
+
+
+class _Checker:
+    """Collects problems across the protocol's Source and the rig's Source."""
+
+    def __init__(self, pm):
+        self.pm = pm
+        self.problems: list[Problem] = []
+        self._registries_ok: bool | None = None
+
+    def registries_ok(self, src: Source) -> bool:
+        if self._registries_ok is None:
+            try:
+                self.pm.registries
+                self._registries_ok = True
+            except Exception as exc:  # a duplicate name, a broken register hook
+                msg = exc.message if isinstance(exc, PluginError) else f"{type(exc).__name__}: {exc}"
+                self.problems.append(Problem(f"the plugins could not be loaded: {msg}", Location(src.file),
+                                             getattr(exc, "hint", None)))
+                self._registries_ok = False
+        return self._registries_ok
+
+    def options(self, src: Source, cls: type, options: Any, path: tuple, attr: str = "Options") -> BaseModel | None:
+        model = getattr(cls, attr, None)
+        if model is None:
+            return None
+        if not isinstance(model, type) or not issubclass(model, BaseModel):
+            return None
+        try:
+            return model.model_validate(options if options is not None else {})
+        except ValidationError as exc:
+            self.problems.extend(pydantic_problems(exc, options, src, model, prefix=path))
+        except Exception as exc:  # a plugin's validator that raises something else
+            self.problems.append(src.problem(path, f"{cls.__name__}.{attr} rejected the options: {exc}"))
+        return None
+
+    def plugin(self, src: Source, kind: str, ref: Any, path: tuple) -> tuple[type | None, BaseModel | None]:
+        """Look up ref['plugin'] of `kind` and validate ref['options'] (path: where ref sits)."""
+        if not isinstance(ref, dict) or not isinstance(ref.get("plugin"), str):
+            return None, None  # the schema reports it
+        if not self.registries_ok(src):
+            return None, None
+        name = ref["plugin"]
+        try:
+            item = self.pm.find_device(name) if kind == "device" else self.pm.get(kind, name)
+        except PluginError as exc:
+            self.problems.append(src.problem(path + ("plugin",), exc.message, _failed_hint(self.pm, exc.hint)))
+            return None, None
+        options = ref.get("options", {})
+        if not isinstance(options, dict):
+            return item.cls, None
+        return item.cls, self.options(src, item.cls, options, path + ("options",))
+
+
+def _parse(text: str, file: str | None, checker_problems: list[Problem]) -> Source | None:
+    src, problems = yamlsrc.parse(text, file)
+    checker_problems.extend(problems)
+    if problems and src.data is None:
+        return None
+    if not isinstance(src.data, dict):
+        what = type(src.data).__name__ if src.data is not None else "nothing"
+        what = {"list": "a list", "str": "a single text value", "int": "a number", "float": "a number",
+                "bool": "true/false"}.get(what, what)
+        checker_problems.append(Problem(f"the document is {what}, not a mapping of keys",
+                                        Location(file, 1, 1), "a protocol starts with 'format: 1'"))
+        return None
+    return src
+
+
+def _rig_from_source(src: Source, data: Any, prefix: tuple, chk: _Checker, backend: str | None
+                     ) -> tuple[Rig | None, dict[str, BaseModel]]:
+    try:
+        rig = Rig.model_validate(data)
+    except ValidationError as exc:
+        chk.problems.extend(pydantic_problems(exc, data, src, Rig, prefix=prefix))
+        rig = None
+    device_options: dict[str, BaseModel] = {}
+    devices = data.get("devices") if isinstance(data, dict) else None
+    if isinstance(devices, dict):
+        eff = backend or (data.get("backend") if isinstance(data.get("backend"), str) else "sim")
+        for role, spec in devices.items():
+            cls, opts = chk.plugin(src, "device", spec, prefix + ("devices", role))
+            if opts is not None:
+                device_options[role] = opts
+            if cls is not None and isinstance(spec, dict):
+                b = spec.get("backend") or eff
+                offered = tuple(getattr(cls, "backends", ("sim",)) or ())
+                if isinstance(b, str) and offered and b not in offered:
+                    chk.problems.append(src.problem(
+                        prefix + ("devices", role), f"device '{spec.get('plugin')}' has no '{b}' backend",
+                        f"it offers: {', '.join(offered)}"))
+    return rig, device_options
+
+
+def load_rig(ref: str | Path | Rig, *, base: Path | None = None, pm=None,
+             backend: str | None = None) -> tuple[Rig, Path | None]:
+    """A rig from a file name, path or Rig; problems point at the rig file's lines. Raises ProtocolError."""
+    if isinstance(ref, Rig):
+        return ref, None
+    chk = _Checker(_get_pm(pm))
+    rig, path, _, _ = _load_rig_file(str(ref), base, chk, None, backend)
+    if chk.problems or rig is None:
+        raise ProtocolError(chk.problems or [Problem(f"cannot load rig '{ref}'")])
+    return rig, path
+
+
+def _load_rig_file(ref: str, base: Path | None, chk: _Checker, where: Location | None, backend: str | None):
+    path = resolve_rig(ref, base)
+    if path is None:
+        known = _known_rigs(base)
+        chk.problems.append(Problem(f"rig '{ref}' not found (as a path or as devices/rigs/{Path(ref).stem}.yaml)",
+                                    where or Location(), did_you_mean(Path(ref).stem, known)))
+        return None, None, {}, None
+    try:
+        text = yamlsrc.read_text(path)
+    except ProtocolError as exc:
+        chk.problems.extend(exc.problems)
+        return None, path, {}, None
+    src = _parse(text, str(path), chk.problems)
+    if src is None:
+        return None, path, {}, text
+    rig, device_options = _rig_from_source(src, src.data, (), chk, backend)
+    return rig, path, device_options, text
+
+
+def _hook_problems(pm, protocol: Protocol, src: Source) -> list[Problem]:
+    out: list[Problem] = []
+    try:
+        impls = pm.hook.validate_protocol.get_hookimpls()
+    except Exception:
+        return out
+    for impl in impls:
+        kwargs = {"protocol": protocol}
+        try:
+            result = impl.function(**{k: v for k, v in kwargs.items() if k in impl.argnames})
+        except Exception as exc:  # a plugin bug must not hide the user's own problems
+            out.append(Problem(f"plugin '{impl.plugin_name}' failed while validating: {type(exc).__name__}: {exc}",
+                               Location(src.file)))
+            continue
+        for p in result or []:
+            if isinstance(p, Problem):
+                path = tuple(p.where.path)
+                loc = src.locate(path, key=False)
+                out.append(Problem(p.message, loc, p.hint))
+            else:
+                out.append(Problem(str(p), Location(src.file)))
+    return out
+
+
+def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | None = None,
+               file: str | None = None) -> tuple[LoadedProtocol | None, list[Problem]]:
+    """Validate protocol text; returns (LoadedProtocol or None, every problem found)."""
+    file = file or (str(path) if path is not None else None)
+    pm = _get_pm(pm)
+    chk = _Checker(pm)
+    src = _parse(text, file, chk.problems)
+    if src is None:
+        return None, chk.problems
+    data: dict = src.data
+    base = path.parent if path is not None else Path.cwd()
+
+    # The rig is checked on its own (a union would report it twice).
+    rig_data = data.get("rig")
+    rig: Rig | None = None
+    rig_path: Path | None = None
+    rig_text: str | None = None
+    device_options: dict[str, BaseModel] = {}
+    eff_cli = backend if backend is not None else (data.get("backend") if isinstance(data.get("backend"), str)
+                                                   else None)
+    if isinstance(rig_data, dict):
+        rig, device_options = _rig_from_source(src, rig_data, ("rig",), chk, eff_cli)
+    elif isinstance(rig_data, str):
+        rig, rig_path, device_options, rig_text = _load_rig_file(rig_data, base, chk, src.locate(("rig",)), eff_cli)
+    elif "rig" in data:
+        chk.problems.append(src.problem(("rig",), "expected a rig name, a path or an inline rig mapping",
+                                        "e.g. rig: sim_ur5 (devices/rigs/sim_ur5.yaml)"))
+    schema_data = dict(data)
+    if "rig" in data:
+        schema_data["rig"] = rig if rig is not None else Rig(devices={})
+    protocol: Protocol | None = None
+    try:
+        protocol = Protocol.model_validate(schema_data)
+    except ValidationError as exc:
+        chk.problems.extend(pydantic_problems(exc, schema_data, src, Protocol))
+
+    method_cls, method_options = chk.plugin(src, "method", data.get("method"), ("method",))
+    world_options = None
+    if data.get("world") is not None:
+        _, world_options = chk.plugin(src, "world", data.get("world"), ("world",))
+    criterion_options = None
+    success = data.get("success")
+    if isinstance(success, dict) and success.get("plugin") != "operator":
+        _, criterion_options = chk.plugin(src, "criterion", success, ("success",))
+    metric_options: list[BaseModel] = []
+    if isinstance(data.get("metrics"), list):
+        for i, ref in enumerate(data["metrics"]):
+            _, opts = chk.plugin(src, "metric", ref, ("metrics", i))
+            if opts is not None:
+                metric_options.append(opts)
+    participants = data.get("participants")
+    raw_model = participants.get("model", {}) if isinstance(participants, dict) else {}
+    participant_model: BaseModel | dict = raw_model if isinstance(raw_model, dict) else {}
+    if method_cls is not None and getattr(method_cls, "ParticipantModel", None) is not None \
+            and isinstance(raw_model, dict):
+        pmodel = chk.options(src, method_cls, raw_model, ("participants", "model"), attr="ParticipantModel")
+        if pmodel is not None:
+            participant_model = pmodel
+    if method_cls is not None and rig is not None:
+        roles = getattr(method_cls, "roles", {}) or {}
+        missing = [r for r in roles if r not in rig.devices]
+        if missing:
+            where = ("rig",) if rig_path is None else ("rig",)
+            chk.problems.append(src.problem(
+                where, f"method '{data['method']['plugin']}' needs rig role(s) {missing}, which the rig lacks",
+                f"the rig has: {', '.join(rig.devices) or '(no devices)'}; needed: "
+                + ", ".join(f"{r} ({k})" for r, k in roles.items())))
+
+    if protocol is not None:
+        from softlab.protocol.checks import design_problems
+
+        for p in design_problems(protocol):
+            chk.problems.append(Problem(p.message, src.locate(p.where.path), p.hint))
+    if protocol is not None and not chk.problems:
+        chk.problems.extend(_hook_problems(pm, protocol, src))
+    if chk.problems or protocol is None or rig is None or method_options is None:
+        if not chk.problems:
+            chk.problems.append(Problem("the protocol could not be loaded", Location(file)))
+        return None, chk.problems
+    eff_backend = backend or protocol.backend or rig.backend
+    loaded = LoadedProtocol(
+        path=path, text=text, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(), protocol=protocol,
+        rig=rig, rig_path=rig_path, backend=eff_backend, method_options=method_options,
+        world_options=world_options, device_options=device_options, criterion_options=criterion_options,
+        metric_options=metric_options, participant_model=participant_model, rig_text=rig_text,
+    )
+    return loaded, []
+
+
+def load_protocol(path: str | Path, *, pm=None, backend: str | None = None, text: str | None = None
+                  ) -> LoadedProtocol:
+    """Load and fully validate a protocol file (or `text`, reported as `path`). Raises ProtocolError."""
+    p = Path(path) if path is not None else None
+    if backend is not None and backend not in ("sim", "real"):
+        raise ProtocolError([Problem(f"unknown backend '{backend}'", Location(), "use sim or real")])
+    if text is None:
+        if p is None:
+            raise ProtocolError([Problem("no protocol file given")])
+        text = yamlsrc.read_text(p)
+    loaded, problems = check_text(text, path=p, pm=pm, backend=backend)
+    if problems or loaded is None:
+        raise ProtocolError(problems)
+    return loaded

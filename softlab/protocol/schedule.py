@@ -1,0 +1,276 @@
+"""Schedule expansion: a validated Protocol becomes every trial of the run, ordered and seeded.
+
+:func:`expand` is pure and deterministic (same protocol and seed, same
+schedule) and touches no device; ``softlab plan`` prints it and the engine
+stores it before the first trial. The semantics are documented in
+docs/protocols.md; in short:
+
+- the participant loop is outermost (all of P01's trials, then P02's, ...),
+  phases in declared order inside it: a session is one participant's visit;
+- between-subject variables: participants are assigned to groups (the
+  cross of the between variables' levels) by seeded block randomisation, so
+  group sizes differ by at most one;
+- counterbalancing orders one within-subject variable's levels per
+  participant: ``alternating`` rotates (participant k starts with level
+  k mod L), ``latin_square`` uses the rows of a balanced Williams design
+  (the doubled square for odd L); k is the participant's rank within their
+  between-subject group, so every group is balanced on its own;
+- per-trial seeds come from ``numpy.random.SeedSequence((run seed,
+  participant index, trial index))``: they depend on nothing else.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+from softlab.engine.api import TrialSpec
+from softlab.errors import ProtocolError
+from softlab.protocol.checks import design_problems, phase_levels
+from softlab.protocol.schema import Gate, Protocol
+
+# Stream tags that keep the seeded draws of different purposes independent.
+_TAG_BETWEEN = 0x6265
+_TAG_CODES = 0x636F
+_TAG_ORDER = 0x6F72
+
+LETTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+
+
+def _rng(*words: int):
+    import numpy as np
+
+    return np.random.default_rng(np.random.SeedSequence([int(w) for w in words]))
+
+
+def trial_seed(run_seed: int, participant_index: int, trial_index: int) -> int:
+    """The seed of one trial: SeedSequence((run seed, participant index, trial index)), 63 bits."""
+    import numpy as np
+
+    hi, lo = np.random.SeedSequence([run_seed, participant_index, trial_index]).generate_state(2, np.uint32)
+    return ((int(hi) << 32) | int(lo)) & ((1 << 63) - 1)
+
+
+def williams_rows(n: int) -> list[list[int]]:
+    """Rows of a balanced Latin square (Williams design) of n levels, as level indices.
+
+    Even n: n rows; each level appears once in every position and each
+    ordered pair of adjacent levels once. Odd n: the square and its mirror
+    image (2n rows), which balances adjacent pairs (each appears twice).
+    """
+    if n <= 1:
+        return [[0] * n]
+    first = [0]
+    lo, hi = 1, n - 1
+    while len(first) < n:
+        first.append(lo)
+        lo += 1
+        if len(first) < n:
+            first.append(hi)
+            hi -= 1
+    rows = [[(x + r) % n for x in first] for r in range(n)]
+    if n % 2:
+        rows += [list(reversed(row)) for row in rows]
+    return rows
+
+
+def level_order(scheme: str, n_levels: int, k: int) -> list[int]:
+    """Level indices in the order participant rank `k` meets them under a counterbalancing scheme."""
+    if scheme == "none" or n_levels <= 1:
+        return list(range(n_levels))
+    if scheme == "alternating":
+        return [(k + i) % n_levels for i in range(n_levels)]
+    rows = williams_rows(n_levels)
+    return rows[k % len(rows)]
+
+
+def auto_codes(levels: list, seed: int, stream: int) -> dict[str, str]:
+    """Seeded distinct participant-facing letter codes for `levels`, never a level name or its initial."""
+    # a code must not be a level's name, nor its initial (E for EP would unblind it)
+    taken = {str(x).upper() for x in levels} | {str(x)[:1].upper() for x in levels}
+    pool = [c for c in LETTERS if c not in taken]
+    if len(pool) < len(levels):
+        pool = [a + b for a in LETTERS for b in LETTERS if a + b not in taken]
+    rng = _rng(seed, _TAG_CODES, stream)
+    picks = rng.choice(len(pool), size=len(levels), replace=False)
+    return {str(lv): pool[int(i)] for lv, i in zip(levels, picks)}
+
+
+def gate_satisfied(gate: Gate, outcomes: list[bool | None], operator_ready: bool) -> bool:
+    """Whether a gated phase may end for a participant.
+
+    ``outcomes`` are the successes of this participant's completed trials in
+    this phase, in order (None: not judged, which counts as not a success).
+    Nothing opens the gate before ``gate.min_trials`` trials are done. Then
+    ``operator_ready`` opens it when the operator said so; ``successes_in_row``
+    when the last ``k`` outcomes are all successes. The engine asks before
+    each optional trial of the phase, so the listed required trials always run.
+    """
+    if len(outcomes) < gate.min_trials:
+        return False
+    if gate.until == "operator_ready":
+        return bool(operator_ready)
+    k = gate.k or 1
+    if len(outcomes) < k:
+        return False
+    return all(o is True for o in outcomes[-k:])
+
+
+@dataclass
+class Assignment:
+    """What a participant was given: between-subject levels and the counterbalanced order."""
+
+    participant: str
+    index: int
+    between: dict[str, Any] = field(default_factory=dict)
+    order: list[Any] | None = None  # the counterbalanced variable's levels, in this participant's order
+    row: int = 0
+
+    def to_dict(self) -> dict:
+        return {"participant": self.participant, "index": self.index, "between": dict(self.between),
+                "order": self.order, "row": self.row}
+
+
+@dataclass
+class Schedule:
+    """Every trial of a run in run order (index 0..N-1), with participants and blinding codes."""
+
+    trials: list[TrialSpec]
+    participants: list[str]
+    codes: dict[str, dict[str, str]]  # blinded variable -> level (as text) -> code
+    seed: int = 0
+    assignments: list[Assignment] = field(default_factory=list)
+
+    def counts(self) -> dict:
+        """Trials per phase and per cell (optional trials of gated phases counted apart)."""
+        phases: dict[str, dict] = {}
+        for t in self.trials:
+            ph = phases.setdefault(t.phase, {"trials": 0, "optional": 0, "cells": {}})
+            ph["trials"] += 1
+            ph["optional"] += int(t.optional)
+            cell = ph["cells"].setdefault(t.cell, {"trials": 0, "optional": 0})
+            cell["trials"] += 1
+            cell["optional"] += int(t.optional)
+        optional = sum(1 for t in self.trials if t.optional)
+        return {
+            "trials": len(self.trials),
+            "required": len(self.trials) - optional,
+            "optional": optional,
+            "participants": len(self.participants),
+            "phases": phases,
+        }
+
+    def to_dict(self) -> dict:
+        return {
+            "seed": self.seed,
+            "participants": list(self.participants),
+            "assignments": [a.to_dict() for a in self.assignments],
+            "codes": {k: dict(v) for k, v in self.codes.items()},
+            "trials": [t.to_dict() for t in self.trials],
+            "counts": self.counts(),
+        }
+
+
+def assign(protocol: Protocol, seed: int) -> list[Assignment]:
+    """Between-subject groups (seeded block randomisation) and counterbalanced orders per participant."""
+    ids = protocol.participants.id_list()
+    between = [(n, v) for n, v in protocol.variables.items() if v.between]
+    cells = list(itertools.product(*[v.levels for _, v in between])) if between else [()]
+    out: list[Assignment] = []
+    rank: dict[tuple, int] = {}
+    perm = None
+    for k, pid in enumerate(ids):
+        c = len(cells)
+        if k % c == 0:
+            perm = _rng(seed, _TAG_BETWEEN, k // c).permutation(c) if c > 1 else [0]
+        cell = cells[int(perm[k % c])]
+        r = rank.get(cell, 0)
+        rank[cell] = r + 1
+        a = Assignment(pid, k, {n: lv for (n, _), lv in zip(between, cell)}, None, r)
+        cb = protocol.counterbalance
+        if cb is not None and cb.variable in protocol.variables:
+            levels = protocol.variables[cb.variable].levels
+            a.order = [levels[i] for i in level_order(cb.scheme, len(levels), r)]
+        out.append(a)
+    return out
+
+
+def _cells(protocol: Protocol, index: int, a: Assignment, follow_cb: bool) -> list[dict]:
+    crossed, used = phase_levels(protocol, index)
+    cb = protocol.counterbalance
+    axes: list[tuple[str, list]] = []
+    for v in crossed:
+        lv = used[v]
+        if follow_cb and cb is not None and v == cb.variable and a.order is not None:
+            lv = [x for x in a.order if str(x) in {str(y) for y in lv}]
+            axes.insert(0, (v, lv))  # the counterbalanced variable makes the blocks: outermost
+        else:
+            axes.append((v, lv))
+    names = [n for n, _ in axes]
+    return [dict(zip(names, combo)) for combo in itertools.product(*[lv for _, lv in axes])]
+
+
+def _phase_trials(protocol: Protocol, index: int, a: Assignment, seed: int) -> list[tuple[dict, int, bool]]:
+    """(cell, repetition, optional) of one participant's trials in phase `index`, in run order."""
+    phase = protocol.phases[index]
+    order = phase.order
+    cells = _cells(protocol, index, a, follow_cb=order in ("blocked", "alternating"))
+    reps = phase.repetitions
+    base = len(cells) * reps
+    gate = phase.gate
+    listed = gate.max_trials if gate is not None else base
+    required = max(gate.min_trials, base) if gate is not None else base
+    out: list[tuple[dict, int, bool]] = []
+    round_ = 0
+    while len(out) < listed:
+        r0 = round_ * reps
+        if order == "alternating":
+            block = [(c, r0 + r) for r in range(reps) for c in cells]
+        else:
+            block = [(c, r0 + r) for c in cells for r in range(reps)]
+        if order == "random":
+            rng = _rng(seed, _TAG_ORDER, a.index, index, round_)
+            block = [block[int(i)] for i in rng.permutation(len(block))]
+        for c, r in block:
+            if len(out) >= listed:
+                break
+            out.append((c, r, len(out) >= required))
+        round_ += 1
+        if not cells:
+            break
+    return out
+
+
+def expand(protocol: Protocol, seed: int | None = None) -> Schedule:
+    """Every trial of the run, in run order; pure and deterministic. Raises ProtocolError on a bad design."""
+    problems = design_problems(protocol)
+    if problems:
+        raise ProtocolError(problems)
+    seed = protocol.seed if seed is None else int(seed)
+    assignments = assign(protocol, seed)
+    codes: dict[str, dict[str, str]] = {}
+    if protocol.blinding is not None:
+        for j, v in enumerate(protocol.blinding.variables):
+            levels = protocol.variables[v].levels
+            if protocol.blinding.codes == "auto":
+                codes[v] = auto_codes(levels, seed, j)
+            else:
+                codes[v] = {str(lv): protocol.blinding.codes[str(lv)] for lv in levels}
+    var_order = list(protocol.variables)
+    trials: list[TrialSpec] = []
+    for a in assignments:
+        for i, phase in enumerate(protocol.phases):
+            crossed, used = phase_levels(protocol, i)
+            fixed = {v: used[v][0] for v in used if v not in crossed}
+            for cell, rep, optional in _phase_trials(protocol, i, a, seed):
+                merged = {**a.between, **fixed, **cell}
+                levels = {v: merged[v] for v in var_order if v in merged}
+                tcodes = {v: codes[v][str(levels[v])] for v in codes if v in levels}
+                idx = len(trials)
+                trials.append(TrialSpec(
+                    index=idx, phase=phase.name, participant=a.participant, levels=levels, codes=tcodes,
+                    seed=trial_seed(seed, a.index, idx), repetition=rep, optional=optional,
+                    participant_index=a.index,
+                ))
+    return Schedule(trials, [a.participant for a in assignments], codes, seed, assignments)
