@@ -1,0 +1,365 @@
+"""The cooperative-grasp force controller with inner velocity loop (thesis Fig. 4.3) as a synchronous step.
+
+One call of :meth:`ForceController.step` per control cycle (1 kHz in
+simulation): tare and filter the F/T reading, evaluate Alg. 1 (SP) or Alg. 2
+(EP) for e_c, form ξ_d = K_c e_c, bound the twist on its Cartesian norms and
+smooth it jerk-limited with ruckig's velocity interface. The step returns the
+commanded twist [vx, vy, vz, wx, wy, wz] (m/s, rad/s).
+
+Frames: the raw wrench, the normal and the returned twist are in the patch
+frame (origin at the patch centroid C, z along the plate's outward normal,
+x, y along its edges; for the flat plate ``normal = (0, 0, 1)``). A caller
+with base-frame devices rotates the wrench in and the twist out (both halves
+by the plate's orientation). The raw wrench is, by default, what an F/T
+sensor reports: the load the object applies to the plate (``wrench_convention
+= "load_on_plate"``); the algorithms use its opposite, the wrench the plate
+applies to the object (contact.py).
+
+:class:`ControllerOptions` is the pydantic model a method's Options embed, so
+``softlab validate`` refuses bad values with their location. Defaults are
+chosen for a 0.5 kg box pushed by a person at about 10-30 N with a 10 × 10 cm
+plate; docs/ch4_science.md gives the reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from softlab.errors import DeviceFault, SoftlabError
+from softlab_plugins.methods.cooperative_grasp.algorithms import _ep_kernel, patch_kernel_data
+from softlab_plugins.methods.cooperative_grasp.contact import (
+    polygon_patch,
+    rectangle_patch,
+    section_modulus,
+    torsional_friction_length,
+)
+
+Method = Literal["sp", "ep"]
+
+
+class ControllerOptions(BaseModel):
+    """Parameters of the cooperative-grasp force controller (SI units)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    rate_hz: float = Field(1000.0, gt=0, description="control rate (Hz)")
+    f_min: float = Field(5.0, gt=0, description="lower bound of the normal force f_n (N)")
+    f_max: float = Field(25.0, gt=0, description="upper bound of the normal force f_n (N)")
+    mu_s: float = Field(0.8, gt=0, description="estimated static friction coefficient mu'_s (plate rubber on the object)")
+    c_s: float = Field(0.7, gt=0, le=1, description="safety coefficient on mu_s, in (0, 1]: mu_s = c_s mu'_s")
+    mu_t: float | None = Field(
+        None, gt=0, description="estimated torsional friction coefficient mu'_t (m); default mu'_s times the patch's mean radius"
+    )
+    c_t: float = Field(0.7, gt=0, le=1, description="safety coefficient on mu_t, in (0, 1]")
+    patch: tuple[float, float] = Field((0.10, 0.10), description="plate sides l1 (along x), l2 (along y) (m)")
+    polygon: list[tuple[float, float]] | None = Field(
+        None, min_length=3, description="convex patch outline in the patch frame (m); replaces `patch` when given"
+    )
+    k_mb: float | None = Field(None, gt=0, description="pressure-to-moment gain of Alg. 2 (m^3); default the patch's section modulus")
+    k_f: float = Field(0.01, gt=0, description="K_f diagonal (m/s per N), same for SP and EP")
+    k_m_sp: float = Field(0.3, gt=0, description="K_m,SP diagonal (rad/s per N*m)")
+    k_m_ep: float = Field(1.0, gt=0, description="K_m,EP diagonal (rad/s per N*m)")
+    max_linear_velocity: float = Field(0.25, gt=0, description="bound on |v| (m/s)")
+    max_angular_velocity: float = Field(0.6, gt=0, description="bound on |omega| (rad/s)")
+    max_linear_acceleration: float = Field(1.0, gt=0, description="bound on |dv/dt| (m/s^2)")
+    max_angular_acceleration: float = Field(3.0, gt=0, description="bound on |domega/dt| (rad/s^2)")
+    max_linear_jerk: float = Field(20.0, gt=0, description="bound on the linear jerk (m/s^3)")
+    max_angular_jerk: float = Field(60.0, gt=0, description="bound on the angular jerk (rad/s^3)")
+    ft_noise_force: float = Field(0.05, gt=0, description="F/T force noise, rms (N): the filter's measurement noise")
+    ft_noise_torque: float = Field(0.0025, gt=0, description="F/T torque noise, rms (N*m)")
+    filter_accel_force: float = Field(3000.0, gt=0, description="filter process noise: rms rate of change of the force rate (N/s^2)")
+    filter_accel_torque: float = Field(150.0, gt=0, description="filter process noise for torques (N*m/s^2)")
+    stale_cycles: int = Field(20, ge=1, description="cycles without a new F/T timestamp before a stale-data fault")
+    wrench_convention: Literal["load_on_plate", "plate_on_object"] = Field(
+        "load_on_plate", description="what the raw wrench is: the sensor's load on the plate, or the plate's wrench on the object"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "ControllerOptions":
+        if self.f_min >= self.f_max:
+            raise ValueError(f"f_min ({self.f_min:g} N) must be below f_max ({self.f_max:g} N)")
+        if any(not (math.isfinite(s) and s > 0) for s in self.patch):
+            raise ValueError(f"patch sides must be positive lengths (m), got {list(self.patch)}")
+        if self.polygon is not None:
+            try:
+                polygon_patch(self.polygon)
+            except SoftlabError as exc:
+                raise ValueError(exc.message) from None
+        return self
+
+    def contact_patch(self):
+        """The contact.Patch these options describe."""
+        if self.polygon is not None:
+            return polygon_patch(self.polygon)
+        return rectangle_patch(*self.patch)
+
+    def effective(self) -> dict[str, float]:
+        """The values the algorithms use: mu_s = c_s mu'_s, mu_t = c_t mu'_t (m), k_mb (m^3)."""
+        patch = self.contact_patch()
+        mu_t_est = self.mu_t if self.mu_t is not None else torsional_friction_length(self.mu_s, patch)
+        return {
+            "mu_s": self.c_s * self.mu_s,
+            "mu_t": self.c_t * mu_t_est,
+            "k_mb": self.k_mb if self.k_mb is not None else section_modulus(patch),
+        }
+
+
+def options_from(**values) -> ControllerOptions:
+    """ControllerOptions from keyword values, turning pydantic's error into a SoftlabError (for CLIs)."""
+    from pydantic import ValidationError
+
+    try:
+        return ControllerOptions(**values)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err.get("loc", ()))
+        msg = err.get("msg", "invalid value").removeprefix("Value error, ")
+        raise SoftlabError(f"{where + ': ' if where else ''}{msg}") from None
+
+
+@lru_cache(maxsize=32)
+def steady_state_gain(dt: float, noise: float, accel: float) -> tuple[float, float]:
+    """Steady-state Kalman gain (K_pos, K_rate) of a constant-velocity model of one F/T channel.
+
+    Designed with filterpy: state [w, dw/dt], F = [[1, dt], [0, 1]], H = [1, 0],
+    R = noise², Q = filterpy's discrete white-noise model with variance
+    accel². The covariance recursion is run until the gain stops changing; the
+    controller then applies the gain as a fixed-gain (alpha-beta) filter.
+    """
+    from filterpy.common import Q_discrete_white_noise
+    from filterpy.kalman import KalmanFilter
+
+    kf = KalmanFilter(dim_x=2, dim_z=1)
+    kf.F = np.array([[1.0, dt], [0.0, 1.0]])
+    kf.H = np.array([[1.0, 0.0]])
+    kf.R = np.array([[noise * noise]])
+    kf.Q = Q_discrete_white_noise(dim=2, dt=dt, var=accel * accel)
+    kf.P = np.eye(2) * 1e3 * noise * noise
+    prev = np.zeros(2)
+    for _ in range(100000):
+        kf.predict()
+        kf.update(np.array([0.0]))
+        gain = kf.K[:, 0].copy()
+        if np.max(np.abs(gain - prev)) < 1e-13:
+            break
+        prev = gain
+    return float(gain[0]), float(gain[1])
+
+
+class Diagnostics:
+    """What the last step saw and decided (plain attributes, refreshed every step)."""
+
+    __slots__ = ("wrench", "e_c", "xi_d", "twist", "p_min", "f_n", "f_t", "m_n", "fault")
+
+    def __init__(self) -> None:
+        self.wrench = np.zeros(6)  # filtered contact wrench, plate on object (N, N·m)
+        self.e_c = np.zeros(6)  # correction [e_f, e_m]
+        self.xi_d = np.zeros(6)  # K_c e_c before limits
+        self.twist = np.zeros(6)  # commanded twist after limits and smoothing
+        self.p_min = math.nan  # smallest vertex pressure (Pa); also computed for SP
+        self.f_n = 0.0
+        self.f_t = 0.0
+        self.m_n = 0.0
+        self.fault = ""
+
+
+class ForceController:
+    """Force control with inner velocity loop for SP or EP cooperative grasping (thesis §4.3, Fig. 4.3).
+
+    ``ForceController(options, "ep", rate_hz=1000)``; per cycle
+    ``twist = ctrl.step(raw_wrench, normal, stamp)``. ``tare(wrench)`` takes a
+    reading as the zero; ``reset()`` clears the filter, the smoother and any
+    latched fault (the tare is kept). ``stamp`` is the F/T sample's timestamp
+    (s): when it has not advanced for ``options.stale_cycles`` consecutive
+    steps, ``step`` raises ``DeviceFault(kind="stale")`` and every later step
+    returns a zero twist until ``reset()``.
+    """
+
+    def __init__(self, options: ControllerOptions | None = None, method: Method = "ep", rate_hz: float | None = None):
+        from ruckig import ControlInterface, InputParameter, OutputParameter, Ruckig
+
+        opts = options or ControllerOptions()
+        if method not in ("sp", "ep"):
+            raise SoftlabError(f"unknown method '{method}'", hint="use 'sp' (Single Point) or 'ep' (Extended Patch)")
+        rate = float(rate_hz if rate_hz is not None else opts.rate_hz)
+        if not (math.isfinite(rate) and rate > 0):
+            raise SoftlabError(f"rate_hz must be positive, got {rate:g}")
+        self.options = opts
+        self.method = method
+        self.rate_hz = rate
+        self.dt = 1.0 / rate
+        eff = opts.effective()
+        # plain floats for the hot path: no pydantic attribute access per step
+        self._f_min, self._f_max = float(opts.f_min), float(opts.f_max)
+        self._mu_s, self._mu_t, self._k_mb = eff["mu_s"], eff["mu_t"], eff["k_mb"]
+        self._ginv, self._verts = patch_kernel_data(opts.contact_patch())
+        self._k_f = float(opts.k_f)
+        self._k_m = float(opts.k_m_ep if method == "ep" else opts.k_m_sp)
+        self._vmax, self._wmax = float(opts.max_linear_velocity), float(opts.max_angular_velocity)
+        self._amax, self._aamax = float(opts.max_linear_acceleration), float(opts.max_angular_acceleration)
+        self._jmax, self._jjmax = float(opts.max_linear_jerk), float(opts.max_angular_jerk)
+        self._sign = -1.0 if opts.wrench_convention == "load_on_plate" else 1.0
+        self._stale_cycles = int(opts.stale_cycles)
+        kf = steady_state_gain(self.dt, float(opts.ft_noise_force), float(opts.filter_accel_force))
+        km = steady_state_gain(self.dt, float(opts.ft_noise_torque), float(opts.filter_accel_torque))
+        self._gain_pos = (kf[0],) * 3 + (km[0],) * 3
+        self._gain_rate = (kf[1],) * 3 + (km[1],) * 3
+        self.filter_gains = {"force": kf, "torque": km}
+        self._bias = [0.0] * 6
+        # ruckig: 6 axes, velocity interface, one cycle per step
+        self._otg = Ruckig(6, self.dt)
+        self._inp = InputParameter(6)
+        self._out = OutputParameter(6)
+        self._inp.control_interface = ControlInterface.Velocity
+        self.last = Diagnostics()
+        self.reset()
+
+    # -- state ---------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the filter state, the smoother's velocity and any latched fault (the tare stays)."""
+        self._x = [0.0] * 6
+        self._xd = [0.0] * 6
+        self._started = False
+        self._v = [0.0] * 6
+        self._a = [0.0] * 6
+        self._faulted = False
+        self._last_stamp: float | None = None
+        self._same = 0
+        inp = self._inp
+        inp.current_position = [0.0] * 6
+        inp.current_velocity = [0.0] * 6
+        inp.current_acceleration = [0.0] * 6
+        inp.target_acceleration = [0.0] * 6
+        inp.max_velocity = [1e3] * 6  # the norm bound is applied to the target instead
+        self.last = Diagnostics()
+
+    def tare(self, wrench) -> None:
+        """Take ``wrench`` (a raw reading with no contact, N and N·m) as the zero of later readings."""
+        w = np.asarray(wrench, dtype=float).reshape(-1)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise SoftlabError("tare needs a finite 6-component wrench")
+        self._bias = [float(x) for x in w]
+        self._started = False
+
+    @property
+    def faulted(self) -> bool:
+        return self._faulted
+
+    # -- one cycle -----------------------------------------------------------
+    def step(self, raw_wrench, normal, stamp: float | None = None) -> np.ndarray:
+        """One control cycle: raw F/T wrench (6) and contact normal (3) in, commanded twist (6) out."""
+        if self._faulted:
+            return np.zeros(6)
+        if stamp is not None:
+            if self._last_stamp is not None and stamp <= self._last_stamp:
+                self._same += 1
+                if self._same >= self._stale_cycles:
+                    self._faulted = True
+                    self._halt()
+                    self.last.fault = "stale"
+                    raise DeviceFault(
+                        f"F/T data stale: timestamp {stamp!r} has not advanced for {self._same} cycles",
+                        device="ft",
+                        kind="stale",
+                    )
+            else:
+                self._same = 0
+                self._last_stamp = stamp
+        sign, bias = self._sign, self._bias
+        x, xd = self._x, self._xd
+        if not self._started:
+            for i in range(6):
+                x[i] = sign * (float(raw_wrench[i]) - bias[i])
+                xd[i] = 0.0
+            self._started = True
+        else:
+            dt, gp, gr = self.dt, self._gain_pos, self._gain_rate
+            for i in range(6):
+                pred = x[i] + dt * xd[i]
+                r = sign * (float(raw_wrench[i]) - bias[i]) - pred
+                x[i] = pred + gp[i] * r
+                xd[i] += gr[i] * r
+        nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if not nn > 1e-12:
+            self._faulted = True
+            self._halt()
+            self.last.fault = "normal"
+            raise DeviceFault("contact normal is zero or not finite", device="normal", kind="fault")
+        nx, ny, nz = nx / nn, ny / nn, nz / nn
+        out = _ep_kernel(
+            x[0], x[1], x[2], x[3], x[4], x[5], nx, ny, nz,
+            self._f_min, self._f_max, self._mu_s, self._mu_t, self._k_mb, self._ginv, self._verts,
+        )
+        # e_f is the same for both (Alg. 2 line 2); SP's e_m = -m_c (Alg. 1 line 18)
+        e = out if self.method == "ep" else (out[0], out[1], out[2], -x[3], -x[4], -x[5])
+        kf, km = self._k_f, self._k_m
+        xi = (kf * e[0], kf * e[1], kf * e[2], km * e[3], km * e[4], km * e[5])
+        twist = self._smooth(xi)
+        last = self.last
+        last.wrench = np.array(x)
+        last.e_c = np.array(e[:6])
+        last.xi_d = np.array(xi)
+        last.twist = twist
+        last.p_min, last.f_n, last.f_t, last.m_n = out[9], out[6], out[7], out[8]
+        return twist.copy()
+
+    # -- limits and smoothing ------------------------------------------------
+    def _halt(self) -> None:
+        self._v = [0.0] * 6
+        self._a = [0.0] * 6
+        self._inp.current_velocity = [0.0] * 6
+        self._inp.current_acceleration = [0.0] * 6
+
+    def _smooth(self, xi) -> np.ndarray:
+        """Bound |v|, |ω| on the target, then one jerk-limited ruckig step with direction-scaled axis limits.
+
+        ruckig's limits are per axis; scaling them by |Δv_i| / |Δv| (per
+        linear and angular group) makes the limits act on the norm of the
+        acceleration and jerk of a straight change in velocity.
+        """
+        vx, vy, vz, wx, wy, wz = xi
+        s = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if s > self._vmax:
+            k = self._vmax / s
+            vx, vy, vz = vx * k, vy * k, vz * k
+        s = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if s > self._wmax:
+            k = self._wmax / s
+            wx, wy, wz = wx * k, wy * k, wz * k
+        target = [vx, vy, vz, wx, wy, wz]
+        v = self._v
+        amax, jmax = [0.0] * 6, [0.0] * 6
+        for lo, a_lim, j_lim in ((0, self._amax, self._jmax), (3, self._aamax, self._jjmax)):
+            d0, d1, d2 = target[lo] - v[lo], target[lo + 1] - v[lo + 1], target[lo + 2] - v[lo + 2]
+            dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            for i, d in ((lo, d0), (lo + 1, d1), (lo + 2, d2)):
+                frac = abs(d) / dn if dn > 1e-12 else 0.0
+                frac = frac if frac > 1e-3 else 1e-3  # ruckig refuses zero limits
+                amax[i] = a_lim * frac
+                jmax[i] = j_lim * frac
+        inp, out = self._inp, self._out
+        inp.target_velocity = target
+        inp.max_acceleration = amax
+        inp.max_jerk = jmax
+        result = self._otg.update(inp, out)
+        if int(result) < 0:  # ruckig error: fall back to an acceleration-bounded step
+            new = []
+            for i in range(6):
+                lim = amax[i] * self.dt
+                d = target[i] - v[i]
+                new.append(v[i] + (lim if d > lim else -lim if d < -lim else d))
+            self._a = [(new[i] - v[i]) / self.dt for i in range(6)]
+            self._v = new
+            inp.current_velocity = new
+            inp.current_acceleration = self._a
+        else:
+            self._v = list(out.new_velocity)
+            self._a = list(out.new_acceleration)
+            out.pass_to_input(inp)
+        return np.array(self._v)
