@@ -1,0 +1,42 @@
+"""The live terminal UI, the only package that imports textual (lazily, inside these functions).
+
+- :func:`launch_live` watches and controls a run started with
+  ``softlab.engine.runner.start_run`` (the engine keeps its own thread).
+- :func:`launch_monitor` watches a run through the store only (``softlab monitor``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+def launch_live(handle: Any, participant_view: bool | None = None) -> None:
+    """Run the monitor in this thread for a running engine; return when the app exits.
+
+    Leaving while the run is still going asks first (stop the run, or stay);
+    should the app end any other way with the run still going, the run is
+    stopped cleanly here and waited for, so no recorded data is lost.
+    """
+    from softlab.tui.app import SoftlabApp
+    from softlab.tui.sources import LiveSource
+
+    source = LiveSource(handle)
+    app = SoftlabApp(source, participant_view=participant_view)
+    try:
+        app.run()
+    finally:
+        source.close()
+        if str(getattr(handle, "state", "")) not in ("done", "stopped", "aborted", "failed"):
+            handle.stop()
+        wait = getattr(handle, "wait", None)
+        if callable(wait):
+            wait(timeout=60)
+
+
+def launch_monitor(run_id: str, store_path: str | Path | None = None, participant_view: bool = False) -> None:
+    """Watch a run (running or finished) by reading the store; needs no engine connection. Read-only."""
+    from softlab.tui.app import SoftlabApp
+    from softlab.tui.sources import StoreSource
+
+    SoftlabApp(StoreSource(run_id, store_path), participant_view=participant_view).run()

@@ -1,0 +1,221 @@
+"""The monitor app: one RunScreen fed by a source (live bus or store), operator keys, modal prompts.
+
+Threading: the engine runs in its own thread; its documents reach this app
+only through the feed, which posts :class:`EngineActivity` (thread-safe in
+Textual) at most once per drain. Redraws are coalesced to at most
+``MAX_REDRAW_HZ``; a slow 2 Hz poll catches anything a wake-up missed and
+drives the store source in ``softlab monitor``.
+
+Keys: ``!``/F12 emergency stop (F12 is a priority binding, so it works even
+while typing in a text field, where ``!`` is just a character), p pause,
+r resume, a abort trial, s stop run (the app leaves once the run has
+stopped), n note, v verdict, g ready, b operator/participant view, q quit
+(asks to stop a run that is still going). In ``softlab monitor`` (no engine
+connection) the control keys are hidden and do nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from textual.app import App
+from textual.binding import Binding
+
+from softlab.tui.messages import EngineActivity
+from softlab.tui.model import RunModel
+from softlab.tui.screens import NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, VerdictScreen
+
+MAX_REDRAW_HZ = 15.0
+POLL_S = 0.5
+CONTROL_ACTIONS = {"pause", "resume", "abort_trial", "stop_run", "emergency_stop", "note", "verdict", "ready"}
+
+
+class SoftlabApp(App):
+    """Watches one run; controls it when the source is live."""
+
+    CSS_PATH = "softlab.tcss"
+    TITLE = "softlab"
+    ENABLE_COMMAND_PALETTE = False
+    BINDINGS = [
+        Binding("f12", "emergency_stop", "E-STOP", priority=True, show=False),
+        Binding("exclamation_mark", "emergency_stop", "E-STOP", key_display="!"),
+        Binding("p", "pause", "Pause"),
+        Binding("r", "resume", "Resume"),
+        Binding("a", "abort_trial", "Abort trial"),
+        Binding("s", "stop_run", "Stop run"),
+        Binding("n", "note", "Note"),
+        Binding("v", "verdict", "Verdict", show=False),
+        Binding("g", "ready", "Ready"),
+        Binding("b", "toggle_view", "View"),
+        Binding("q", "quit_app", "Quit"),
+    ]
+
+    def __init__(self, source: Any, participant_view: bool | None = None, poll_s: float = POLL_S):
+        super().__init__()
+        self.source = source
+        self.control = source.control
+        self.model = RunModel()
+        self.poll_s = poll_s
+        source.prime(self.model)
+        if participant_view is None:
+            # a blinded protocol starts in the participant's view: the screen may face them
+            participant_view = bool(self.model.blinded)
+        self.run_screen = RunScreen(participant_view=participant_view)
+        self._last_redraw = 0.0
+        self._timer = None
+        self._modal_request: str | None = None
+        self._stop_requested = False
+        self._deferred: set[str] = set()  # requests put off with esc, until `v` brings them back
+        self.sent: list[tuple] = []  # control calls made, for the record (and tests)
+
+    # -- life cycle -----------------------------------------------------------------
+    def on_mount(self) -> None:
+        self.push_screen(self.run_screen)
+        self.source.set_wake(lambda: self.post_message(EngineActivity()))
+        self.set_interval(self.poll_s, self.refresh_model)
+        self.refresh_model()
+
+    def on_unmount(self) -> None:
+        self.source.close()
+
+    def on_engine_activity(self, message: EngineActivity) -> None:
+        now = time.monotonic()  # wall time only paces redraws; nothing shown depends on it
+        wait = 1.0 / MAX_REDRAW_HZ - (now - self._last_redraw)
+        if wait <= 0:
+            self.refresh_model()
+        elif self._timer is None:
+            self._timer = self.set_timer(wait, self._timed_refresh)
+
+    def _timed_refresh(self) -> None:
+        self._timer = None
+        self.refresh_model()
+
+    def refresh_model(self) -> None:
+        """Apply new documents, redraw, and open the next modal request if any."""
+        self._last_redraw = time.monotonic()
+        docs = self.source.drain()
+        before = self.model.version
+        self.model.apply_all(docs)
+        windows = self.source.windows() if self.source.streams_changed else None
+        if self.model.version != before or windows is not None or not docs:
+            try:
+                self.run_screen.show(self.model, windows)
+            except Exception:  # the screen is not mounted yet (first poll) or is closing
+                pass
+        if any(d.get("type") == "event" and d.get("kind") == "estop" for d in docs):
+            self._estop_shown()
+        self._open_next_request()
+        if self._stop_requested and (self.model.run_over or self.source.run_over()):
+            self.exit()
+
+    # -- requests (prompts, questionnaires, verdicts) -----------------------------------
+    def _scrub(self):
+        return self.model.scrub if self.run_screen.participant_view else (lambda s: s)
+
+    def _open_next_request(self) -> None:
+        if self.control is None or self._modal_request is not None:
+            return
+        req = next((r for r in self.model.requests if r.id not in self._deferred), None)
+        if req is None:
+            return
+        self._modal_request = req.id
+        scrub = self._scrub()
+        if req.kind == "verdict-needed":
+            idx = int(req.data.get("index", -1))
+            rec = self.model.trials.get(idx)
+            what = ""
+            if rec is not None and not self.run_screen.participant_view:
+                what = ", ".join(f"{k}={v}" for k, v in rec.cell) + (f" — {rec.outcome}" if rec.outcome else "")
+            self.push_screen(VerdictScreen(idx, what, scrub), lambda v, r=req: self._answered(r, v))
+        elif req.kind == "prompt":
+            d = req.data
+            self.push_screen(PromptScreen(str(d.get("prompt", "")), d.get("choices"), d.get("default"), scrub),
+                             lambda v, r=req: self._answered(r, v))
+        elif req.kind == "questionnaire":
+            d = req.data
+            self.push_screen(
+                QuestionnaireScreen(str(d.get("questionnaire", "questionnaire")), list(d.get("items") or []),
+                                    str(d.get("participant", "")), scrub),
+                lambda v, r=req: self._answered(r, v),
+            )
+
+    def _answered(self, req, value) -> None:
+        self._modal_request = None
+        if value is None:  # put off: it stays pending; `v` (or the next redraw) brings it back
+            self._deferred.add(req.id)
+            return
+        if req.kind == "verdict-needed":
+            self._send("verdict", int(req.data.get("index", -1)), bool(value))
+        else:
+            self._send("answer", req.id, value)
+        self.model.mark_answered(req.id)
+        self.refresh_model()
+
+    # -- control --------------------------------------------------------------------------
+    def _send(self, name: str, *args) -> None:
+        self.sent.append((name, *args))
+        if self.control is not None:
+            getattr(self.control, name)(*args)
+
+    def check_action(self, action: str, parameters) -> bool | None:
+        if action in CONTROL_ACTIONS and self.control is None:
+            return False  # read-only monitor: hide the keys
+        return True
+
+    def action_emergency_stop(self) -> None:
+        if self.control is None:
+            return
+        self._send("emergency_stop")
+        self._estop_shown()
+
+    def _estop_shown(self) -> None:
+        try:
+            self.run_screen.query_one("#estop").fired()
+        except Exception:
+            pass
+
+    def action_pause(self) -> None:
+        self._send("pause")
+
+    def action_resume(self) -> None:
+        self._send("resume")
+
+    def action_abort_trial(self) -> None:
+        self._send("abort_trial")
+
+    def action_stop_run(self) -> None:
+        self._stop_requested = True
+        self._send("stop")
+        self.refresh_model()
+
+    def action_ready(self) -> None:
+        self._send("ready")
+        self.model.gate_waiting = False
+        self.refresh_model()
+
+    def action_note(self) -> None:
+        def done(text):
+            if text:
+                self._send("note", text)
+
+        self.push_screen(NoteScreen(), done)
+
+    def action_verdict(self) -> None:
+        self._deferred.clear()
+        self._open_next_request()
+
+    def action_toggle_view(self) -> None:
+        self.run_screen.set_view(not self.run_screen.participant_view)
+        self.run_screen.show(self.model, self.source.windows())
+
+    def action_quit_app(self) -> None:
+        if self.control is None or self.model.run_over or self.source.run_over():
+            self.exit()
+            return
+
+        def done(choice):
+            if choice == "stop":
+                self.action_stop_run()
+
+        self.push_screen(QuitScreen(), done)

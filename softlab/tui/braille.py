@@ -1,0 +1,86 @@
+"""Braille line plots for the terminal, as pure functions (no textual): arrays in, character grids out.
+
+A character cell holds a 2×4 grid of braille dots, so a plot of W×H cells
+resolves 2W×4H points. Each series is mapped onto that grid by its own
+x positions (time) and a shared y range; consecutive points are joined by a
+vertical run of dots so fast changes stay visible after decimation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+BRAILLE_BASE = 0x2800
+# dot bit for (column, row) within a cell; rows count from the top
+_DOTS = ((0x01, 0x02, 0x04, 0x40), (0x08, 0x10, 0x20, 0x80))
+
+
+def nice_range(lo: float, hi: float) -> tuple[float, float]:
+    """A y range that contains [lo, hi] and is never empty (flat signals get ±1 or ±10 %)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return -1.0, 1.0
+    if hi - lo < 1e-12:
+        pad = abs(hi) * 0.1 or 1.0
+        return lo - pad, hi + pad
+    pad = (hi - lo) * 0.05
+    return lo - pad, hi + pad
+
+
+def braille_grid(
+    t: np.ndarray,
+    series: Sequence[np.ndarray],
+    width: int,
+    height: int,
+    y_range: tuple[float, float] | None = None,
+    t_range: tuple[float, float] | None = None,
+) -> tuple[list[list[int]], list[list[int]], tuple[float, float]]:
+    """Rasterise series (all sampled at times ``t``) into ``height`` rows of ``width`` braille cells.
+
+    Returns (codes, owner, y_range): ``codes[r][c]`` is the braille bit mask of
+    a cell, ``owner[r][c]`` the index of the last series that drew in it
+    (-1: empty), so a widget can colour cells by series.
+    """
+    width = max(1, int(width))
+    height = max(1, int(height))
+    codes = [[0] * width for _ in range(height)]
+    owner = [[-1] * width for _ in range(height)]
+    t = np.asarray(t, dtype=float)
+    if t.size == 0 or not series:
+        return codes, owner, y_range or (-1.0, 1.0)
+    if y_range is None:
+        finite = [s[np.isfinite(s)] for s in series]
+        finite = [f for f in finite if f.size]
+        lo = min((float(f.min()) for f in finite), default=-1.0)
+        hi = max((float(f.max()) for f in finite), default=1.0)
+        y_range = nice_range(lo, hi)
+    y0, y1 = y_range
+    t0, t1 = t_range if t_range is not None else (float(t[0]), float(t[-1]))
+    span_t = (t1 - t0) or 1.0
+    nx, ny = 2 * width, 4 * height
+    xs = np.clip(((t - t0) / span_t * (nx - 1)).round().astype(int), 0, nx - 1)
+    for k, s in enumerate(series):
+        s = np.asarray(s, dtype=float)
+        ok = np.isfinite(s)
+        # dot row 0 is the top: high values map to small row numbers
+        ys = np.clip(((y1 - s) / (y1 - y0) * (ny - 1)).round(), 0, ny - 1)
+        prev = None
+        for x, y, good in zip(xs.tolist(), ys.tolist(), ok.tolist()):
+            if not good:
+                prev = None
+                continue
+            y = int(y)
+            lo, hi = (y, y) if prev is None or prev[0] != x - 1 and prev[0] != x else sorted((prev[1], y))
+            for yy in range(lo, hi + 1):
+                r, c = yy // 4, x // 2
+                codes[r][c] |= _DOTS[x % 2][yy % 4]
+                owner[r][c] = k
+            prev = (x, y)
+    return codes, owner, y_range
+
+
+def braille_text(codes: list[list[int]]) -> list[str]:
+    """The rows of a grid as strings (a blank braille cell where no dot is set)."""
+    return ["".join(chr(BRAILLE_BASE + c) if c else " " for c in row) for row in codes]

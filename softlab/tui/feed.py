@@ -1,0 +1,131 @@
+"""Getting documents from the engine's thread to the UI's: a bus subscriber that decimates and coalesces.
+
+The bus calls subscribers on the engine's thread, so :class:`LiveFeed` does
+O(1) work per document there: it appends non-sample documents to a deque and,
+for a ``samples`` chunk, keeps a strided view of its rows (decimation in the
+subscriber: a 1 kHz stream becomes the few hundred points a terminal plot
+can show). It wakes the UI at most once per drain: the first document after
+a drain calls ``wake`` (the app posts itself a message, which Textual makes
+thread-safe); documents that arrive before the UI drains ride on that one
+wake-up. The UI drains at its own pace (the app caps it at ~15 Hz), so a
+fast engine never floods the UI's queue and a slow UI never blocks the engine.
+
+:class:`StreamTap` keeps per stream a bounded buffer of decimated rows
+covering the last ``window_s`` of run-clock time.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import deque
+from typing import Callable
+
+import numpy as np
+
+
+class StreamTap:
+    """Decimated recent rows of one stream: every ``stride``-th row, stride set from the stream's rate."""
+
+    def __init__(self, name: str, window_s: float = 5.0, max_points: int = 320):
+        self.name = name
+        self.window_s = float(window_s)
+        self.max_points = int(max_points)
+        self.columns: list[str] = []
+        self.stride: int | None = None
+        self._skip = 0  # rows still to skip before the next kept row (keeps spacing across chunks)
+        # each kept chunk is a 2-D array whose first column is t; bounded so memory stays flat
+        self._chunks: deque[np.ndarray] = deque(maxlen=4 * self.max_points)
+        self.index = None
+        self.rows_seen = 0
+
+    def reset(self, index=None) -> None:
+        self._chunks.clear()
+        self._skip = 0
+        self.index = index
+
+    def add(self, columns: list[str], data, index=None) -> None:
+        arr = data if isinstance(data, np.ndarray) else np.asarray(data, dtype=float)
+        if arr.ndim != 2 or arr.shape[0] == 0:
+            return
+        if index != self.index:
+            self.reset(index)
+        if columns != self.columns:
+            self.columns = list(columns)
+            self._chunks.clear()
+        n = arr.shape[0]
+        self.rows_seen += n
+        if self.stride is None:
+            self.stride = self._stride_for(arr)
+        start = self._skip
+        if start >= n:
+            self._skip -= n
+            return
+        kept = arr[start :: self.stride]
+        # a view, not a copy: the engine hands over chunks it no longer writes to
+        self._chunks.append(kept)
+        last = start + (kept.shape[0] - 1) * self.stride
+        self._skip = last + self.stride - n
+
+    def _stride_for(self, arr: np.ndarray) -> int:
+        if arr.shape[0] >= 2:
+            span = float(arr[-1, 0] - arr[0, 0])
+            if span > 0:
+                rate = (arr.shape[0] - 1) / span
+                return max(1, int(rate * self.window_s / self.max_points))
+        return 1
+
+    def window(self) -> tuple[list[str], np.ndarray]:
+        """Columns and the decimated rows of the last ``window_s`` (run clock)."""
+        if not self._chunks:
+            return self.columns, np.empty((0, len(self.columns) or 1))
+        rows = np.concatenate(list(self._chunks), axis=0)
+        t_end = rows[-1, 0]
+        rows = rows[rows[:, 0] >= t_end - self.window_s]
+        return self.columns, rows[-self.max_points :]
+
+
+class LiveFeed:
+    """A bus subscriber: queues documents for the UI thread and decimates sample chunks."""
+
+    def __init__(self, wake: Callable[[], None] | None = None, window_s: float = 5.0, max_points: int = 320):
+        self.wake = wake
+        self.window_s = window_s
+        self.max_points = max_points
+        self._docs: deque[dict] = deque()
+        self.taps: dict[str, StreamTap] = {}
+        self._lock = threading.Lock()  # guards taps against a drain that copies them mid-add
+        self._woken = False
+        self.streams_changed = False
+        self.received = 0
+
+    def __call__(self, doc: dict) -> None:  # engine thread
+        self.received += 1
+        if doc.get("type") == "samples":
+            name = str(doc.get("stream"))
+            with self._lock:
+                tap = self.taps.get(name)
+                if tap is None:
+                    tap = self.taps[name] = StreamTap(name, self.window_s, self.max_points)
+                tap.add(list(doc.get("columns") or []), doc.get("data"), doc.get("index"))
+                self.streams_changed = True
+        else:
+            self._docs.append(doc)
+        if not self._woken:
+            self._woken = True
+            if self.wake is not None:
+                self.wake()
+
+    def drain(self) -> list[dict]:  # UI thread
+        """Every queued document, oldest first. Re-arms the wake-up first, so none is stranded."""
+        self._woken = False
+        out = []
+        while True:
+            try:
+                out.append(self._docs.popleft())
+            except IndexError:
+                return out
+
+    def windows(self) -> dict[str, tuple[list[str], np.ndarray]]:
+        with self._lock:
+            self.streams_changed = False
+            return {name: tap.window() for name, tap in self.taps.items()}

@@ -1,0 +1,434 @@
+"""What the monitor knows about a run, built from documents alone (no textual here).
+
+The live app and ``softlab monitor`` feed the same :class:`RunModel`: the live
+app with the documents of the bus, the monitor with documents rebuilt from the
+store. Widgets render from the model, so what a screen shows is a pure
+function of the documents it has seen, which is what the tests check.
+
+Times are the run clock's (the documents' ``t``, seconds): on a simulated rig
+that is virtual time, so the ETA is in run-clock seconds, never wall time.
+
+Blinding: :meth:`RunModel.scrub` removes the level names of blinded variables
+from free text shown to participants, and the participant-facing cell labels
+use the participant-facing codes only.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping
+
+FINAL_TRIAL = ("done", "failed", "aborted", "skipped")
+FINAL_RUN = ("done", "stopped", "aborted", "failed")
+REDACTED = "▒▒▒"
+
+
+@dataclass
+class EventLine:
+    """One line of the event log."""
+
+    t: float
+    index: int | None
+    kind: str
+    message: str
+
+    def text(self) -> str:
+        where = f"#{self.index}" if self.index is not None else "run"
+        return f"{self.t:9.2f}s {where:>5} {self.kind:<14} {self.message}"
+
+
+@dataclass
+class Request:
+    """Something the operator (or participant) must answer: a prompt, a questionnaire, a verdict."""
+
+    kind: str  # "prompt", "questionnaire", "verdict-needed"
+    id: str  # prompt/questionnaire id, or "verdict:<index>"
+    data: dict = field(default_factory=dict)
+
+    @property
+    def index(self) -> int | None:
+        idx = self.data.get("index")
+        return int(idx) if idx is not None else None
+
+
+@dataclass
+class TrialRecord:
+    """The latest attempt of one scheduled trial."""
+
+    index: int
+    phase: str
+    cell: tuple  # sorted (variable, level) pairs
+    codes: tuple  # sorted (variable, code) pairs
+    status: str = "running"
+    success: bool | None = None
+    outcome: str = ""
+    attempt: int = 0
+
+
+@dataclass
+class CellRow:
+    """One row of the success table."""
+
+    phase: str
+    label: str
+    successes: int
+    judged: int
+    trials: int
+    planned: int
+
+    @property
+    def rate(self) -> float | None:
+        return self.successes / self.judged if self.judged else None
+
+
+def _levels_key(levels: Mapping[str, Any]) -> tuple:
+    return tuple(sorted((str(k), str(v)) for k, v in (levels or {}).items()))
+
+
+def _fmt_duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "--"
+    s = int(round(max(0.0, seconds)))
+    h, rem = divmod(s, 3600)
+    m, s = divmod(rem, 60)
+    if h:
+        return f"{h}h{m:02d}m"
+    if m:
+        return f"{m}m{s:02d}s"
+    return f"{s}s"
+
+
+class RunModel:
+    """The state of one run as seen through its documents."""
+
+    def __init__(self, run_id: str = "", log_size: int = 500):
+        self.run_id = run_id
+        self.protocol_name = ""
+        self.backend = ""
+        self.status = "idle"
+        self.reason = ""
+        self.schedule: list[dict] = []
+        self.phases: dict[str, dict] = {}  # phase name -> {"instructions": ..., "gate": ...}
+        self.blinded: set[str] = set()
+        self.blinded_levels: set[str] = set()
+        self.streams_declared: list[str] = []
+        self.index: int | None = None
+        self.attempt = 0
+        self.phase = ""
+        self.participant = ""
+        self.codes: dict[str, str] = {}
+        self.levels: dict[str, Any] = {}
+        self.method_state = ""
+        self.t_now = 0.0
+        self.t_first: float | None = None
+        self.trials: dict[int, TrialRecord] = {}
+        self.events: deque[EventLine] = deque(maxlen=log_size)
+        self.events_total = 0  # lines ever logged (the deque forgets the oldest)
+        self.requests: deque[Request] = deque()
+        self._answered: set[str] = set()
+        self.gate_waiting = False
+        self.version = 0  # bumped on every change; widgets redraw when it moves
+        self._scrub_re: re.Pattern | None = None
+
+    # -- set-up ---------------------------------------------------------------
+    def set_protocol(self, protocol: Any) -> None:
+        """Take names, phases, blinding and streams from a Protocol model or its plain dict."""
+        if protocol is None:
+            return
+        if hasattr(protocol, "model_dump"):
+            protocol = protocol.model_dump()
+        if not isinstance(protocol, Mapping):
+            return
+        self.protocol_name = str(protocol.get("name") or self.protocol_name)
+        for ph in protocol.get("phases") or []:
+            if isinstance(ph, Mapping) and ph.get("name"):
+                self.phases[str(ph["name"])] = {
+                    "instructions": str(ph.get("instructions") or ""),
+                    "gate": ph.get("gate"),
+                }
+        blinding = protocol.get("blinding") or {}
+        variables = protocol.get("variables") or {}
+        self.blinded = {str(v) for v in (blinding.get("variables") or [])}
+        self.blinded_levels = set()
+        for name in self.blinded:
+            var = variables.get(name) or {}
+            self.blinded_levels.update(str(x) for x in (var.get("levels") or []))
+        codes = blinding.get("codes")
+        if isinstance(codes, Mapping):
+            self.blinded_levels.update(str(k) for k in codes)
+        self.streams_declared = [str(s) for s in (protocol.get("streams") or {})]
+        self._scrub_re = None
+        self.version += 1
+
+    def set_protocol_text(self, text: str | None) -> None:
+        """Parse a stored protocol's YAML for its phases and blinding (best effort)."""
+        if not text:
+            return
+        try:
+            import yaml
+
+            data = yaml.safe_load(text)
+        except Exception:  # a monitor must still show the run when the text does not parse
+            return
+        self.set_protocol(data)
+
+    def set_schedule(self, schedule: Iterable[Any]) -> None:
+        out = []
+        for spec in schedule or []:
+            out.append(spec.to_dict() if hasattr(spec, "to_dict") else dict(spec))
+        self.schedule = out
+        for spec in out:
+            # codes are only ever given for blinded variables
+            for var in (spec.get("codes") or {}):
+                if var not in self.blinded:
+                    self.blinded.add(str(var))
+                    self._scrub_re = None
+            for var in self.blinded:
+                if var in (spec.get("levels") or {}):
+                    self.blinded_levels.add(str(spec["levels"][var]))
+                    self._scrub_re = None
+        self.version += 1
+
+    # -- documents ------------------------------------------------------------
+    def apply(self, doc: Mapping[str, Any]) -> None:
+        kind = doc.get("type")
+        t = doc.get("t")
+        if t is not None:
+            self.t_now = max(self.t_now, float(t))
+        handler = getattr(self, "_on_" + str(kind).replace("-", "_"), None)
+        if handler is not None:
+            handler(doc)
+            self.version += 1
+
+    def apply_all(self, docs: Iterable[Mapping[str, Any]]) -> None:
+        for d in docs:
+            self.apply(d)
+
+    def _on_run_start(self, doc: Mapping[str, Any]) -> None:
+        self.run_id = str(doc.get("run") or self.run_id)
+        self.set_protocol_text(doc.get("protocol_text"))
+        self.protocol_name = str(doc.get("protocol_name") or self.protocol_name)
+        self.backend = str(doc.get("backend") or "")
+        if doc.get("schedule") is not None:
+            self.set_schedule(doc["schedule"])
+        if self.status in ("idle", ""):
+            self.status = "running"
+
+    def _on_trial_start(self, doc: Mapping[str, Any]) -> None:
+        spec = dict(doc.get("spec") or {})
+        index = int(doc.get("index", spec.get("index", 0)))
+        if not spec and 0 <= index < len(self.schedule):
+            spec = self.schedule[index]
+        self.index = index
+        self.attempt = int(doc.get("attempt") or 0)
+        self.phase = str(spec.get("phase", ""))
+        self.participant = str(spec.get("participant", ""))
+        self.levels = dict(spec.get("levels") or {})
+        self.codes = {str(k): str(v) for k, v in (spec.get("codes") or {}).items()}
+        self.method_state = ""
+        self.gate_waiting = False
+        if self.t_first is None:
+            self.t_first = float(doc.get("t", 0.0))
+        self.trials[index] = TrialRecord(
+            index, self.phase, _levels_key(self.levels), _levels_key(self.codes), "running", None, "", self.attempt
+        )
+        if self.status in ("idle", ""):
+            self.status = "running"
+
+    def _on_state(self, doc: Mapping[str, Any]) -> None:
+        self.method_state = str(doc.get("state", ""))
+
+    def _on_trial_stop(self, doc: Mapping[str, Any]) -> None:
+        index = int(doc.get("index", -1))
+        rec = self.trials.get(index)
+        if rec is None:
+            spec = self.schedule[index] if 0 <= index < len(self.schedule) else {}
+            rec = TrialRecord(
+                index,
+                str(spec.get("phase", "")),
+                _levels_key(spec.get("levels") or {}),
+                _levels_key(spec.get("codes") or {}),
+            )
+            self.trials[index] = rec
+        rec.status = str(doc.get("status", "done"))
+        rec.success = doc.get("success")
+        rec.outcome = str(doc.get("outcome") or "")
+        rec.attempt = int(doc.get("attempt") or 0)
+        if rec.status in FINAL_TRIAL and rec.status != "skipped":
+            label = {True: "success", False: "failure", None: "no verdict"}[rec.success]
+            msg = f"{rec.status}: {label}" + (f" ({rec.outcome})" if rec.outcome else "")
+            self._log(EventLine(float(doc.get("t", self.t_now)), index, "trial-stop", msg))
+        elif rec.status == "cutoff":
+            self._log(EventLine(float(doc.get("t", self.t_now)), index, "trial-stop", "cut off"))
+
+    def _on_event(self, doc: Mapping[str, Any]) -> None:
+        kind = str(doc.get("kind", ""))
+        data = dict(doc.get("data") or {})
+        index = doc.get("index")
+        self._log(EventLine(float(doc.get("t", self.t_now)), index, kind, str(doc.get("message") or "")))
+        if kind in ("prompt", "questionnaire"):
+            rid = str(data.get("id", ""))
+            if rid and rid not in self._answered:
+                self.requests.append(Request(kind, rid, data))
+        elif kind == "verdict-needed":
+            idx = data.get("index", index)
+            rid = f"verdict:{idx}"
+            if rid not in self._answered:
+                self.requests.append(Request(kind, rid, {**data, "index": idx}))
+        elif kind == "answer":
+            self.mark_answered(str(data.get("id", "")))
+        elif kind == "verdict":
+            idx = data.get("index", index)
+            self.mark_answered(f"verdict:{idx}")
+            if idx is not None and int(idx) in self.trials and "success" in data:
+                self.trials[int(idx)].success = data["success"]
+        elif kind == "pause":
+            self.status = "paused"
+        elif kind == "resume":
+            self.status = "running"
+        elif kind == "estop":
+            self.status = "emergency stop"
+        elif kind == "gate" and data.get("waiting", True):
+            self.gate_waiting = bool(data.get("waiting", True))
+        elif kind == "ready":
+            self.gate_waiting = False
+
+    def _on_run_stop(self, doc: Mapping[str, Any]) -> None:
+        self.status = str(doc.get("status", "done"))
+        self.reason = str(doc.get("reason") or "")
+        self.method_state = ""
+        self.requests.clear()
+        self._log(EventLine(float(doc.get("t", self.t_now)), None, "run-stop", self.status))
+
+    def _log(self, line: EventLine) -> None:
+        self.events.append(line)
+        self.events_total += 1
+
+    # -- requests ---------------------------------------------------------------
+    def mark_answered(self, request_id: str) -> None:
+        self._answered.add(request_id)
+        self.requests = deque(r for r in self.requests if r.id != request_id)
+        self.version += 1
+
+    def next_request(self) -> Request | None:
+        return self.requests[0] if self.requests else None
+
+    # -- derived ------------------------------------------------------------------
+    @property
+    def total(self) -> int:
+        return len(self.schedule) or (max(self.trials) + 1 if self.trials else 0)
+
+    @property
+    def finished(self) -> int:
+        return sum(1 for r in self.trials.values() if r.status in FINAL_TRIAL)
+
+    @property
+    def current_number(self) -> int:
+        """1-based number of the trial in progress (or the last one, when the run is over)."""
+        n = self.finished
+        if self.index is not None and self.trials.get(self.index) and self.trials[self.index].status not in FINAL_TRIAL:
+            n += 1
+        return max(1, min(n, self.total)) if self.total else 0
+
+    @property
+    def run_over(self) -> bool:
+        return self.status in FINAL_RUN
+
+    def eta(self) -> float | None:
+        """Run-clock seconds left: mean run-clock time per finished trial × trials left."""
+        done = self.finished
+        if self.t_first is None or done == 0 or self.run_over:
+            return None if not self.run_over else 0.0
+        per_trial = (self.t_now - self.t_first) / done
+        return per_trial * max(0, self.total - done)
+
+    def eta_text(self) -> str:
+        return _fmt_duration(self.eta())
+
+    def elapsed_text(self) -> str:
+        if self.t_first is None:
+            return "--"
+        return _fmt_duration(self.t_now - self.t_first)
+
+    def cell_rows(self, participant_view: bool = False) -> list[CellRow]:
+        """Success counts per (phase, cell), in schedule order; blinded variables by code only."""
+        rows: dict[tuple, CellRow] = {}
+
+        def label_of(levels: tuple, codes: tuple) -> str:
+            code_map = dict(codes)
+            parts = []
+            for var, level in levels:
+                if var in self.blinded or var in code_map:
+                    if participant_view:
+                        parts.append(f"{var}={code_map.get(var, '?')}")
+                    else:
+                        parts.append(f"{var}={level} [{code_map.get(var, '?')}]")
+                else:
+                    parts.append(f"{var}={level}")
+            return ",".join(parts) or "(all)"
+
+        # variables with one level across the whole schedule say nothing about the cell
+        seen: dict[str, set] = {}
+        for spec in self.schedule:
+            for var, level in (spec.get("levels") or {}).items():
+                seen.setdefault(str(var), set()).add(str(level))
+        constant = {v for v, levels in seen.items() if len(levels) == 1 and len(seen) > 1}
+
+        def label_of(levels: tuple, codes: tuple, _inner=label_of) -> str:
+            shown = tuple(p for p in levels if p[0] not in constant)
+            text = _inner(shown, codes)
+            if len(shown) == 1:  # one variable: its name is the column's meaning
+                text = text.split("=", 1)[1]
+            return text
+
+        for spec in self.schedule:
+            key = (str(spec.get("phase", "")), _levels_key(spec.get("levels") or {}))
+            if key not in rows:
+                rows[key] = CellRow(key[0], label_of(key[1], _levels_key(spec.get("codes") or {})), 0, 0, 0, 0)
+            if not spec.get("optional"):
+                rows[key].planned += 1
+        for rec in sorted(self.trials.values(), key=lambda r: r.index):
+            key = (rec.phase, rec.cell)
+            if key not in rows:
+                rows[key] = CellRow(rec.phase, label_of(rec.cell, rec.codes), 0, 0, 0, 0)
+            if rec.status in FINAL_TRIAL and rec.status != "skipped":
+                rows[key].trials += 1
+                if rec.success is not None:
+                    rows[key].judged += 1
+                    rows[key].successes += int(bool(rec.success))
+        return list(rows.values())
+
+    # -- blinding -------------------------------------------------------------------
+    def scrub(self, text: str) -> str:
+        """Text safe for participants: every blinded level name replaced by a redaction mark."""
+        if not self.blinded_levels or not text:
+            return text
+        if self._scrub_re is None:
+            names = sorted((n for n in self.blinded_levels if n), key=len, reverse=True)
+            self._scrub_re = re.compile(
+                r"(?<![A-Za-z0-9_])(" + "|".join(re.escape(n) for n in names) + r")(?![A-Za-z0-9_])",
+                re.IGNORECASE,
+            )
+        return self._scrub_re.sub(REDACTED, text)
+
+    def instructions(self) -> str:
+        return str((self.phases.get(self.phase) or {}).get("instructions") or "")
+
+    def participant_condition(self) -> str:
+        """The condition as participants may see it: codes for blinded variables, names otherwise."""
+        parts = []
+        for var, level in sorted(self.levels.items()):
+            if var in self.blinded or var in self.codes:
+                parts.append(f"condition {self.codes.get(var, '?')}")
+            else:
+                parts.append(f"{var}: {self.scrub(str(level))}")
+        return " · ".join(parts)
+
+    def operator_condition(self) -> str:
+        parts = []
+        for var, level in sorted(self.levels.items()):
+            code = self.codes.get(var)
+            parts.append(f"{var}={level}" + (f" [{code}]" if code else ""))
+        return ", ".join(parts)

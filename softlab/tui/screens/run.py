@@ -1,0 +1,57 @@
+"""The run screen: the operator's view (status, success table, plots, event log) or the participant's.
+
+The two views are siblings in one screen and the app toggles which one is
+displayed; the participant view holds only the participant panel, so the
+operator's widgets (with level names and metrics) are never on screen there.
+"""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.screen import Screen
+from textual.widgets import Footer
+
+from softlab.tui.widgets import EventLog, ParticipantPanel, RunStatus, StreamPlots, SuccessTable, TitleBar
+
+
+class RunScreen(Screen):
+    def __init__(self, participant_view: bool = False):
+        super().__init__()
+        self.participant_view = participant_view
+
+    def compose(self) -> ComposeResult:
+        yield TitleBar(id="titlebar")
+        with Vertical(id="operator"):
+            with Horizontal(id="top"):
+                yield RunStatus(id="status")
+                yield SuccessTable(id="cells")
+            yield StreamPlots(id="plots")
+            yield EventLog(id="log")
+        yield ParticipantPanel(id="participant")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.set_view(self.participant_view)
+
+    def set_view(self, participant_view: bool) -> None:
+        self.participant_view = participant_view
+        self.query_one("#operator").display = not participant_view
+        self.query_one("#participant").display = participant_view
+
+    def show(self, model, windows: dict | None = None) -> None:
+        """Redraw from the model; ``windows`` (stream -> columns, rows) when plots have new rows."""
+        pv = self.participant_view
+        name = model.protocol_name or "-"
+        status = model.status.upper() if model.status else "-"
+        if pv:
+            self.query_one(TitleBar).show(f"softlab · session {model.participant or '-'}")
+            self.query_one(ParticipantPanel).show(model)
+            return
+        self.query_one(TitleBar).show(f"softlab · {name} · {status}")
+        self.query_one(RunStatus).show(model, participant_view=False)
+        self.query_one(SuccessTable).show(model.cell_rows(participant_view=False))
+        lines = [e.text() for e in model.events]
+        self.query_one(EventLog).sync(lines, model.events_total)
+        if windows is not None:
+            self.query_one(StreamPlots).update_windows(windows)

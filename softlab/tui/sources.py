@@ -1,0 +1,264 @@
+"""Where the monitor's documents come from: the live bus (with control) or the store (read-only).
+
+Both sources give the app the same three things: ``drain()`` (new documents,
+oldest first), ``windows()`` (decimated recent rows per stream) and
+``control`` (an EngineControl, or None when read-only). No textual here.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+from softlab.tui.feed import LiveFeed
+from softlab.tui.model import FINAL_RUN
+
+
+def _protocol_of(loaded: Any) -> Any:
+    """The validated Protocol inside a LoadedProtocol (or the object itself)."""
+    return getattr(loaded, "protocol", None) or loaded
+
+
+class LiveSource:
+    """Documents from a running engine's bus; controls go to its handle."""
+
+    live = True
+
+    def __init__(self, handle: Any, window_s: float = 5.0, max_points: int = 320):
+        self.handle = handle
+        self.control = handle
+        self.feed = LiveFeed(window_s=window_s, max_points=max_points)
+        # subscribe at once: the engine is already running in its own thread
+        self._unsubscribe: Callable[[], None] = handle.bus.subscribe(self.feed)
+
+    def prime(self, model) -> None:
+        """What the handle knows before any document arrives: run id, protocol, schedule."""
+        model.run_id = str(getattr(self.handle, "run_id", "") or "")
+        loaded = getattr(self.handle, "loaded", None)
+        if loaded is not None:
+            model.set_protocol(_protocol_of(loaded))
+        schedule = getattr(self.handle, "schedule", None)
+        if schedule is not None:
+            model.set_schedule(getattr(schedule, "trials", schedule))
+        state = getattr(self.handle, "state", None)
+        if isinstance(state, str) and state:
+            model.status = state
+
+    def set_wake(self, wake: Callable[[], None]) -> None:
+        self.feed.wake = wake
+
+    def drain(self) -> list[dict]:
+        return self.feed.drain()
+
+    @property
+    def streams_changed(self) -> bool:
+        return self.feed.streams_changed
+
+    def windows(self) -> dict:
+        return self.feed.windows()
+
+    def run_over(self) -> bool:
+        return str(getattr(self.handle, "state", "")) in FINAL_RUN
+
+    def close(self) -> None:
+        self._unsubscribe()
+
+
+def _clean(value: Any) -> Any:
+    """pandas/numpy scalars and NaN as plain Python values."""
+    if value is None:
+        return None
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        try:
+            value = value.item()
+        except Exception:
+            pass
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+class StoreSource:
+    """Documents rebuilt from the store by polling, for a running or a finished run. Read-only."""
+
+    live = False
+    control = None
+
+    def __init__(self, run_id: str, store_path: str | Path | None = None, reader: Any = None, max_points: int = 320):
+        if reader is None:
+            from softlab.store.read import read_store
+
+            reader = read_store(store_path)
+        self.reader = reader
+        self.run_id = run_id
+        self.max_points = max_points
+        self._after = 0
+        self._seen_trials: dict[tuple, tuple] = {}
+        self._started = False
+        self._final = False
+        self._streams: list[str] = []
+        self._pending: list[dict] = []
+        self.streams_changed = False
+        self.run: dict = {}
+
+    def prime(self, model) -> None:
+        self.poll()
+        model.run_id = self.run_id
+
+    def set_wake(self, wake: Callable[[], None]) -> None:  # polled, never woken
+        pass
+
+    def poll(self) -> None:
+        """Read what is new in the store into the pending documents."""
+        if self._final:
+            return
+        run = self.reader.run(self.run_id)
+        self.run = dict(run)
+        docs = self._pending
+        if not self._started:
+            self._started = True
+            docs.append(
+                {
+                    "type": "run-start",
+                    "run": self.run_id,
+                    "t": 0.0,
+                    "protocol_name": run.get("protocol_name", ""),
+                    "protocol_text": run.get("protocol_text", ""),
+                    "backend": run.get("backend", ""),
+                    "seed": run.get("seed"),
+                    "schedule": run.get("schedule") or [],
+                }
+            )
+            self._streams = self._stream_names(run)
+        trials = self.reader.trials(self.run_id)
+        docs.extend(self._trial_docs(trials))
+        for ev in self.reader.events(self.run_id, after_id=self._after):
+            self._after = max(self._after, int(ev.get("id", self._after)))
+            docs.append(self._event_doc(ev))
+        if self._streams:
+            self.streams_changed = True
+        status = str(run.get("status") or "")
+        if status in FINAL_RUN:
+            self._final = True
+            docs.append({"type": "run-stop", "run": self.run_id, "t": self._t_last(trials), "status": status,
+                         "reason": run.get("reason") or ""})
+        elif status == "paused":
+            docs.append({"type": "event", "run": self.run_id, "t": self._t_last(trials), "index": None,
+                         "kind": "pause", "message": "paused", "data": {}})
+
+    def _stream_names(self, run: dict) -> list[str]:
+        names = list(run.get("streams") or [])
+        if not names and run.get("protocol_text"):
+            try:
+                import yaml
+
+                names = list((yaml.safe_load(run["protocol_text"]) or {}).get("streams") or {})
+            except Exception:
+                names = []
+        return [str(n) for n in names]
+
+    @staticmethod
+    def _t_last(trials) -> float:
+        try:
+            if len(trials) and "t_stop" in trials:
+                return float(trials["t_stop"].max())
+        except Exception:
+            pass
+        return 0.0
+
+    def _trial_docs(self, trials) -> list[dict]:
+        out = []
+        if trials is None or len(trials) == 0:
+            return out
+        records = trials.to_dict("records") if hasattr(trials, "to_dict") else list(trials)
+        for row in records:
+            row = {k: _clean(v) for k, v in row.items()}
+            index = int(row.get("index", 0))
+            attempt = int(row.get("attempt") or 0)
+            status = str(row.get("status") or "")
+            key = (index, attempt)
+            sig = (status, row.get("success"))
+            if self._seen_trials.get(key) == sig:
+                continue
+            self._seen_trials[key] = sig
+            levels = {k[len("level."):]: v for k, v in row.items() if k.startswith("level.")}
+            codes = row.get("codes") or {}
+            if isinstance(codes, str):
+                import json
+
+                try:
+                    codes = json.loads(codes)
+                except ValueError:
+                    codes = {}
+            spec = {"index": index, "phase": row.get("phase", ""), "participant": row.get("participant", ""),
+                    "levels": levels, "codes": codes}
+            t0 = row.get("t_start") or 0.0
+            out.append({"type": "trial-start", "run": self.run_id, "t": float(t0), "index": index,
+                        "attempt": attempt, "spec": spec})
+            if status and status not in ("running", "pending"):
+                cut = bool(row.get("cutoff")) and status == "cutoff"
+                out.append({"type": "trial-stop", "run": self.run_id, "t": float(row.get("t_stop") or t0),
+                            "index": index, "attempt": attempt, "status": "cutoff" if cut else status,
+                            "success": row.get("success"), "outcome": row.get("outcome") or "",
+                            "metrics": {k[2:]: v for k, v in row.items() if k.startswith("m.")}})
+        return out
+
+    def _event_doc(self, ev: dict) -> dict:
+        data = ev.get("data") or {}
+        if isinstance(data, str):
+            import json
+
+            try:
+                data = json.loads(data)
+            except ValueError:
+                data = {}
+        return {"type": "event", "run": self.run_id, "t": float(ev.get("t") or 0.0), "index": ev.get("index"),
+                "kind": ev.get("kind", ""), "message": ev.get("message") or "", "data": data}
+
+    def drain(self) -> list[dict]:
+        self.poll()
+        out, self._pending = self._pending, []
+        return out
+
+    def windows(self) -> dict:
+        self.streams_changed = False
+        out = {}
+        for name in self._streams:
+            try:
+                frame = self.reader.latest_samples(self.run_id, name, max_rows=2000)
+            except Exception:  # a stream with no samples yet
+                continue
+            columns, rows = _as_rows(frame)
+            if rows is None or len(rows) == 0:
+                continue
+            stride = max(1, len(rows) // self.max_points)
+            out[name] = (columns, rows[::stride])
+        return out
+
+    def run_over(self) -> bool:
+        return self._final
+
+    def close(self) -> None:
+        close = getattr(self.reader, "close", None)
+        if callable(close):
+            close()
+
+
+def _as_rows(frame: Any):
+    """A (columns, 2-D float array) pair from a DataFrame or an array whose first column is t."""
+    import numpy as np
+
+    if frame is None:
+        return [], None
+    if hasattr(frame, "columns") and hasattr(frame, "to_numpy"):
+        cols = [str(c) for c in frame.columns]
+        if "t" in cols and cols[0] != "t":
+            cols = ["t"] + [c for c in cols if c != "t"]
+            frame = frame[cols]
+        numeric = [c for c in cols if c == "t" or np.issubdtype(frame[c].dtype, np.number)]
+        return numeric, frame[numeric].to_numpy(dtype=float)
+    arr = np.asarray(frame, dtype=float)
+    if arr.ndim != 2:
+        return [], None
+    return ["t"] + [f"c{i}" for i in range(1, arr.shape[1])], arr
