@@ -154,9 +154,10 @@ def design_problems(protocol: Protocol) -> list[Problem]:
 
     # -- participants and between-subject groups -------------------------------
     n = len(protocol.participants.id_list())
+    n_path = ("participants", "count") if protocol.participants.count is not None else ("participants", "ids")
     groups = between_cells(protocol)
     if groups > n:
-        out.append(_p(("participants",), f"the between-subject design has {groups} groups but only {n} participants",
+        out.append(_p(n_path, f"the between-subject design has {groups} groups but only {n} participants",
                       f"use at least {groups} participants (a multiple of {groups} keeps groups equal)"))
 
     # -- counterbalancing ------------------------------------------------------
@@ -187,7 +188,7 @@ def design_problems(protocol: Protocol) -> list[Problem]:
                     lo = (n // step) * step
                     allowed = [x for x in (lo, lo + step) if x > 0]
                     per = f" ({rows} orders x {groups} between-subject groups)" if groups > 1 else ""
-                    out.append(_p(("participants",),
+                    out.append(_p(n_path,
                                   f"a balanced Latin square of {L} levels needs a multiple of {step} participants"
                                   f"{per}; there are {n}",
                                   "use " + " or ".join(str(x) for x in allowed) + " participants"

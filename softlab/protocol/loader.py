@@ -265,6 +265,41 @@ def _hook_problems(pm, protocol: Protocol, src: Source) -> list[Problem]:
     return out
 
 
+# Top-level sections whose errors would make the design checks misleading: with
+# these broken, cross-references would be checked against defaults.
+_DESIGN_CORE = {"variables", "phases", "participants"}
+_DUMMIES: dict[str, Any] = {"format": 1, "name": "unnamed", "method": {"plugin": "unknown"}}
+
+
+def _design_view(data: dict, exc: ValidationError) -> Protocol | None:
+    """A Protocol for the design checks with the broken top-level sections reset, or None.
+
+    So a typo in `safety` does not hide a wrong variable name in a phase; but
+    when variables, phases or participants are themselves broken, the design
+    checks are skipped rather than run against defaults.
+    """
+    broken = {e["loc"][0] for e in exc.errors() if e.get("loc")}
+    if not broken or broken & _DESIGN_CORE or any(not isinstance(k, str) for k in broken):
+        return None
+    view = {k: v for k, v in data.items() if k not in broken}
+    for k in broken:
+        if k in _DUMMIES:
+            view[k] = _DUMMIES[k]
+    try:
+        return Protocol.model_validate(view)
+    except ValidationError:
+        return None
+
+
+def sort_problems(problems: list[Problem]) -> list[Problem]:
+    """Problems in file order (file, line, column); unlocated ones first, stable otherwise."""
+    def key(p: Problem):
+        w = p.where
+        return (w.file or "", w.line or 0, w.column or 0)
+
+    return sorted(problems, key=key)
+
+
 def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | None = None,
                file: str | None = None) -> tuple[LoadedProtocol | None, list[Problem]]:
     """Validate protocol text; returns (LoadedProtocol or None, every problem found)."""
@@ -296,10 +331,13 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
     if "rig" in data:
         schema_data["rig"] = rig if rig is not None else Rig(devices={})
     protocol: Protocol | None = None
+    design_view: Protocol | None = None
     try:
         protocol = Protocol.model_validate(schema_data)
+        design_view = protocol
     except ValidationError as exc:
         chk.problems.extend(pydantic_problems(exc, schema_data, src, Protocol))
+        design_view = _design_view(schema_data, exc)
 
     method_cls, method_options = chk.plugin(src, "method", data.get("method"), ("method",))
     world_options = None
@@ -333,17 +371,17 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
                 f"the rig has: {', '.join(rig.devices) or '(no devices)'}; needed: "
                 + ", ".join(f"{r} ({k})" for r, k in roles.items())))
 
-    if protocol is not None:
+    if design_view is not None:
         from softlab.protocol.checks import design_problems
 
-        for p in design_problems(protocol):
+        for p in design_problems(design_view):
             chk.problems.append(Problem(p.message, src.locate(p.where.path), p.hint))
     if protocol is not None and not chk.problems:
         chk.problems.extend(_hook_problems(pm, protocol, src))
     if chk.problems or protocol is None or rig is None or method_options is None:
         if not chk.problems:
             chk.problems.append(Problem("the protocol could not be loaded", Location(file)))
-        return None, chk.problems
+        return None, sort_problems(chk.problems)
     eff_backend = backend or protocol.backend or rig.backend
     loaded = LoadedProtocol(
         path=path, text=text, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest(), protocol=protocol,

@@ -1,0 +1,110 @@
+"""`softlab plan FILE`: the expanded trial schedule of a protocol, touching no device."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+app = typer.Typer(add_completion=False)
+
+WIDTH = 100
+
+
+def _cut(text: str, width: int) -> str:
+    return text if len(text) <= width else text[: max(0, width - 1)] + "…"
+
+
+def plan_document(loaded, schedule) -> dict:
+    """The stable JSON form of a plan."""
+    return {
+        "format": 1,
+        "protocol": loaded.protocol.name,
+        "file": str(loaded.path) if loaded.path is not None else None,
+        "sha256": loaded.sha256,
+        "backend": loaded.backend,
+        **schedule.to_dict(),
+    }
+
+
+def plan_text(loaded, schedule) -> str:
+    """A readable table of every trial (fits 100 columns), the assignments, then counts."""
+    trials = schedule.trials
+    lines: list[str] = []
+    p = loaded.protocol
+    lines.append(f"plan: {p.name}  seed {schedule.seed}  backend {loaded.backend}  "
+                 f"{len(trials)} trials, {len(schedule.participants)} participants")
+    w_idx = max(3, len(str(len(trials) - 1)) if trials else 3)
+    w_pid = max([len("participant")] + [len(t.participant) for t in trials])
+    w_phase = min(16, max([5] + [len(t.phase) for t in trials]))
+    w_rep = 3
+    w_opt = 3
+    w_seed = 16
+    has_codes = any(t.codes for t in trials)
+    w_code = min(14, max([5] + [len(",".join(t.codes.values())) for t in trials])) if has_codes else 0
+    fixed = w_idx + w_pid + w_phase + w_rep + w_opt + w_seed + (w_code + 1 if has_codes else 0) + 6
+    w_lv = max(10, WIDTH - fixed)
+    head = (f"{'#':>{w_idx}} {'participant':<{w_pid}} {'phase':<{w_phase}} {'rep':>{w_rep}} "
+            f"{'levels':<{w_lv}} " + (f"{'codes':<{w_code}} " if has_codes else "") + f"{'opt':<{w_opt}} seed")
+    lines.append(head.rstrip())
+    lines.append("-" * min(WIDTH, len(head)))
+    for t in trials:
+        levels = " ".join(f"{k}={v}" for k, v in t.levels.items())
+        codes = ",".join(f"{v}" for v in t.codes.values())
+        row = (f"{t.index:>{w_idx}} {t.participant:<{w_pid}} {_cut(t.phase, w_phase):<{w_phase}} "
+               f"{t.repetition:>{w_rep}} {_cut(levels, w_lv):<{w_lv}} "
+               + (f"{_cut(codes, w_code):<{w_code}} " if has_codes else "")
+               + f"{'opt' if t.optional else '':<{w_opt}} {t.seed:016x}")
+        lines.append(row)
+    if schedule.assignments and (any(a.between for a in schedule.assignments)
+                                 or any(a.order for a in schedule.assignments)):
+        lines.append("")
+        lines.append("assignments:")
+        for a in schedule.assignments:
+            parts = []
+            if a.between:
+                parts.append("group " + " ".join(f"{k}={v}" for k, v in a.between.items()))
+            if a.order is not None:
+                parts.append(f"{p.counterbalance.variable} order " + " → ".join(str(x) for x in a.order))
+            lines.append(_cut(f"  {a.participant}: " + "; ".join(parts), WIDTH))
+    if schedule.codes:
+        lines.append("")
+        lines.append("blinding codes (operator only):")
+        for var, mapping in schedule.codes.items():
+            lines.append(_cut(f"  {var}: " + ", ".join(f"{lv} → {c}" for lv, c in mapping.items()), WIDTH))
+    counts = schedule.counts()
+    lines.append("")
+    lines.append(f"counts: {counts['trials']} trials ({counts['required']} required, "
+                 f"{counts['optional']} optional beyond gates), {counts['participants']} participants")
+    for name, ph in counts["phases"].items():
+        opt = f", {ph['optional']} optional" if ph["optional"] else ""
+        lines.append(f"  {name}: {ph['trials']} trials{opt}")
+        for cell, c in ph["cells"].items():
+            copt = f" ({c['optional']} optional)" if c["optional"] else ""
+            lines.append(_cut(f"    {cell or '(no variables)'}: {c['trials']}{copt}", WIDTH))
+    lines.append("")
+    lines.append("seeds are shown in hex; --json gives them as integers")
+    return "\n".join(lines)
+
+
+@app.command()
+def plan(
+    file: Path = typer.Argument(..., help="Protocol file (YAML).", show_default=False),
+    as_json: bool = typer.Option(False, "--json", help="Print the plan as one JSON document."),
+    seed: int = typer.Option(None, "--seed", help="Run seed (default: the protocol's seed)."),
+    backend: str = typer.Option(None, "--backend", help="sim or real (default: protocol, then rig)."),
+) -> None:
+    """Print every trial (index, phase, participant, levels, code, seed, optional) and counts per cell."""
+    from softlab.errors import Location, Problem, ProtocolError
+    from softlab.protocol.loader import load_protocol
+    from softlab.protocol.schedule import expand
+
+    if seed is not None and not (0 <= seed < 2**63):
+        raise ProtocolError([Problem(f"--seed {seed} is out of range", Location(), "use 0 <= seed < 2**63")])
+    loaded = load_protocol(file, backend=backend)
+    schedule = expand(loaded.protocol, seed=seed)
+    if as_json:
+        typer.echo(json.dumps(plan_document(loaded, schedule), indent=2, sort_keys=True))
+    else:
+        typer.echo(plan_text(loaded, schedule))
