@@ -1,0 +1,120 @@
+"""FingerPen metrics: text bounding box, tracing errors against the contour, completion time (thesis §5.4).
+
+Pure functions on touch samples (CSS px, s), and the metric plugins that
+apply them to a trial's recorded ``touch`` stream.
+
+- Exp. 1 (§5.4.1): width and height of the bounding box of all touches of the word.
+- Exp. 2 (§5.4.2): for each touch p_i, e_i = ‖p_i − nn_i‖ with nn_i the
+  nearest point of the original contour (resampled densely, 0.25 px, so the
+  discretisation adds at most 0.125 px), after the displaced copy's offset
+  is removed; mean, max and std of {e_i} (std with ddof = 0, the population
+  sd of the trial's errors; MATLAB's ``std`` would use ddof = 1, which
+  differs by a factor √(N/(N−1)) ≈ 1.003 at N ≈ 200 samples).
+- time: from the first touch to the last lift.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from softlab.engine.api import Metric, NoOptions, TrialResult, TrialSpec
+
+
+def bbox_size(x, y) -> tuple[float, float]:
+    """Width and height (px) of the bounding box of the touches."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size == 0:
+        return float("nan"), float("nan")
+    return float(x.max() - x.min()), float(y.max() - y.min())
+
+
+def nn_errors(points, contour) -> np.ndarray:
+    """Distance from each point to its nearest neighbour on the densely sampled contour (scipy cKDTree)."""
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, float).reshape(-1, 2)
+    if pts.size == 0:
+        return np.empty(0)
+    d, _ = cKDTree(np.asarray(contour, float)).query(pts)
+    return d
+
+
+def tracing_errors(x, y, contour, offset=(0.0, 0.0)) -> dict[str, float]:
+    """mean_err, max_err, std_err (px) of a displaced copy: touches minus ``offset`` against ``contour``."""
+    pts = np.column_stack([np.asarray(x, float) - offset[0], np.asarray(y, float) - offset[1]])
+    e = nn_errors(pts, contour)
+    if e.size == 0:
+        return {"mean_err": float("nan"), "max_err": float("nan"), "std_err": float("nan")}
+    return {"mean_err": float(e.mean()), "max_err": float(e.max()), "std_err": float(e.std())}
+
+
+def completion_time(t) -> float:
+    """Seconds from the first touch to the last lift (the last sample is the lift)."""
+    t = np.asarray(t, float)
+    return float(t.max() - t.min()) if t.size else float("nan")
+
+
+def trial_metrics(touch: Mapping[str, np.ndarray], figure_name: str, offset=None) -> dict[str, float]:
+    """All metrics of one trial: the word's box for words, the tracing errors for figures; time always."""
+    from softlab_plugins.methods.fingerpen.figures import DISPLACEMENT_PX, figure
+
+    fig = figure(figure_name)
+    out = {"time": completion_time(touch["t"])}
+    if fig.kind == "word":
+        w, h = bbox_size(touch["x"], touch["y"])
+        out.update(width=w, height=h)
+    else:
+        off = DISPLACEMENT_PX if offset is None else offset
+        out.update(tracing_errors(touch["x"], touch["y"], _dense(fig.name), off))
+    out["samples"] = float(len(touch["t"]))
+    return out
+
+
+_DENSE: dict[str, np.ndarray] = {}
+
+
+def _dense(name: str) -> np.ndarray:
+    from softlab_plugins.methods.fingerpen.figures import figure
+
+    if name not in _DENSE:
+        _DENSE[name] = figure(name).dense(0.25)
+    return _DENSE[name]
+
+
+class _TouchMetric(Metric):
+    Options = NoOptions
+    keys: tuple[str, ...] = ()
+
+    def evaluate(self, result: TrialResult, streams: Mapping[str, Any], trial: TrialSpec) -> dict[str, float]:
+        touch = streams.get("touch")
+        name = trial.levels.get("figure") or result.data.get("figure")
+        if touch is None or name is None or len(touch.get("t", ())) == 0:
+            return {}
+        m = trial_metrics(touch, str(name), result.data.get("offset"))
+        return {k: m[k] for k in self.keys if k in m}
+
+
+class TextBoxMetric(_TouchMetric):
+    """Width and height (CSS px) of the written word's bounding box (thesis §5.4.1)."""
+
+    name = "text_bbox"
+    summary = "width and height (CSS px) of the bounding box of a written word's touches"
+    keys = ("width", "height")
+
+
+class TracingErrorMetric(_TouchMetric):
+    """Nearest-neighbour tracing errors of a displaced copy (thesis §5.4.2)."""
+
+    name = "tracing_error"
+    summary = "mean, max and std (CSS px) of the nearest-neighbour error of a traced figure"
+    keys = ("mean_err", "max_err", "std_err")
+
+
+class CompletionTimeMetric(_TouchMetric):
+    """Time from the first touch to the last lift (s)."""
+
+    name = "completion_time"
+    summary = "time (s) from the first touch to the last lift"
+    keys = ("time",)
