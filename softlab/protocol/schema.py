@@ -102,15 +102,22 @@ class Participants(Strict):
             raise ValueError("give either count or ids")
         if self.count is not None and self.ids is not None and self.count != len(self.ids):
             raise ValueError("count and ids disagree")
-        if self.ids is not None:
-            bad = [i for i in self.ids if not PSEUDONYM.match(i)]
-            if bad:
-                raise ValueError(
-                    f"ids must be pseudonyms (a letter, then up to 15 letters, digits, _ or -): {bad[:3]}"
-                )
-            if len(set(self.ids)) != len(self.ids):
-                raise ValueError("ids must be unique")
         return self
+
+    @field_validator("ids")
+    @classmethod
+    def _pseudonyms(cls, ids: list[str] | None) -> list[str] | None:
+        # a field validator (not the model's) so the error points at `ids`
+        if ids is None:
+            return ids
+        bad = [i for i in ids if not PSEUDONYM.match(i)]
+        if bad:
+            raise ValueError(
+                f"ids must be pseudonyms (a letter, then up to 15 letters, digits, _ or -): {bad[:3]}"
+            )
+        if len(set(ids)) != len(ids):
+            raise ValueError("ids must be unique")
+        return ids
 
     def id_list(self) -> list[str]:
         if self.ids is not None:
