@@ -240,3 +240,32 @@ def urdf_text() -> str:
         ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+def finger_origins_axes(finger: str, q, scale=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Frame origins and z axes (each (..., 5, 3)) of a finger: the lean FK for large batches.
+
+    The same DH chain as :func:`finger_frames`, propagated column by column
+    (x ← cθ x + sθ y; then Rx(α) mixes y and z) instead of 4×4 products:
+    a few element-wise operations per joint, which is what makes 10⁵–10⁶
+    postures per second possible in numpy.
+    """
+    _check_finger(finger)
+    q = np.asarray(q, dtype=float)
+    batch = q.shape[:-1]
+    scale = np.broadcast_to(np.asarray(scale, dtype=float), batch)[..., None]
+    x = np.broadcast_to(BASE_ROTATION[:, 0], batch + (3,))
+    y = np.broadcast_to(BASE_ROTATION[:, 1], batch + (3,))
+    z = np.broadcast_to(BASE_ROTATION[:, 2], batch + (3,))
+    p = scale * BASE_POSITION[finger]
+    origins, axes = [p], [z]
+    for k, (alpha, a, theta0, d) in enumerate(DH[finger]):
+        th = q[..., k : k + 1] + theta0
+        c, s = np.cos(th), np.sin(th)
+        x, y1 = c * x + s * y, c * y - s * x
+        p = p + scale * (a * x + d * z)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        y, z = ca * y1 + sa * z, ca * z - sa * y1
+        origins.append(p)
+        axes.append(z)
+    return np.stack(origins, axis=-2), np.stack(axes, axis=-2)
