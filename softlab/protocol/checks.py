@@ -61,7 +61,8 @@ def trials_per_participant(protocol: Protocol, index: int) -> tuple[int, int]:
     base = cells * phase.repetitions
     if phase.gate is None:
         return base, base
-    return phase.gate.max_trials, max(phase.gate.min_trials, base)
+    g = phase.gate
+    return g.max_trials, (g.min_trials if g.min_trials is not None else base)
 
 
 def design_problems(protocol: Protocol) -> list[Problem]:
@@ -149,8 +150,9 @@ def design_problems(protocol: Protocol) -> list[Problem]:
             _, required_base = _base(protocol, i)
             if ph.gate.max_trials < required_base:
                 out.append(_p(("phases", i, "gate", "max_trials"),
-                              f"max_trials {ph.gate.max_trials} is below the phase's repetitions x cells = "
-                              f"{required_base}", f"use max_trials >= {required_base}, or fewer repetitions"))
+                              f"max_trials {ph.gate.max_trials} is below one round of the phase "
+                              f"(repetitions x cells = {required_base})",
+                              f"use max_trials >= {required_base}, or fewer repetitions"))
 
     # -- participants and between-subject groups -------------------------------
     n = len(protocol.participants.id_list())

@@ -102,12 +102,14 @@ def gate_satisfied(gate: Gate, outcomes: list[bool | None], operator_ready: bool
 
     ``outcomes`` are the successes of this participant's completed trials in
     this phase, in order (None: not judged, which counts as not a success).
-    Nothing opens the gate before ``gate.min_trials`` trials are done. Then
+    Nothing opens the gate before ``gate.min_trials`` trials are done (when
+    min_trials is not given the schedule marks one round required and the
+    gate is open to the check from the first optional trial on). Then
     ``operator_ready`` opens it when the operator said so; ``successes_in_row``
     when the last ``k`` outcomes are all successes. The engine asks before
     each optional trial of the phase, so the listed required trials always run.
     """
-    if len(outcomes) < gate.min_trials:
+    if len(outcomes) < (gate.min_trials or 0):
         return False
     if gate.until == "operator_ready":
         return bool(operator_ready)
@@ -196,17 +198,26 @@ def assign(protocol: Protocol, seed: int) -> list[Assignment]:
     return out
 
 
-def _cells(protocol: Protocol, index: int, a: Assignment, follow_cb: bool) -> list[dict]:
+def _cells(protocol: Protocol, index: int, a: Assignment, cb_place: str | None) -> list[dict]:
+    """The phase's cells in order. cb_place: where the counterbalanced variable goes.
+
+    "outer" (blocked): its levels make the blocks, in the participant's order;
+    "inner" (alternating): it changes fastest, so consecutive trials alternate
+    its levels, starting from the participant's first; None: declared order.
+    """
     crossed, used = phase_levels(protocol, index)
     cb = protocol.counterbalance
     axes: list[tuple[str, list]] = []
+    cb_axis = None
     for v in crossed:
         lv = used[v]
-        if follow_cb and cb is not None and v == cb.variable and a.order is not None:
-            lv = [x for x in a.order if str(x) in {str(y) for y in lv}]
-            axes.insert(0, (v, lv))  # the counterbalanced variable makes the blocks: outermost
+        if cb_place and cb is not None and v == cb.variable and a.order is not None:
+            wanted = {str(y) for y in lv}
+            cb_axis = (v, [x for x in a.order if str(x) in wanted])
         else:
             axes.append((v, lv))
+    if cb_axis is not None:
+        axes = [cb_axis] + axes if cb_place == "outer" else axes + [cb_axis]
     names = [n for n, _ in axes]
     return [dict(zip(names, combo)) for combo in itertools.product(*[lv for _, lv in axes])]
 
@@ -215,12 +226,17 @@ def _phase_trials(protocol: Protocol, index: int, a: Assignment, seed: int) -> l
     """(cell, repetition, optional) of one participant's trials in phase `index`, in run order."""
     phase = protocol.phases[index]
     order = phase.order
-    cells = _cells(protocol, index, a, follow_cb=order in ("blocked", "alternating"))
+    cb_place = {"blocked": "outer", "alternating": "inner"}.get(order)
+    cells = _cells(protocol, index, a, cb_place)
     reps = phase.repetitions
     base = len(cells) * reps
     gate = phase.gate
     listed = gate.max_trials if gate is not None else base
-    required = max(gate.min_trials, base) if gate is not None else base
+    # required: min_trials when given (it may be below one round), else one round
+    if gate is None:
+        required = base
+    else:
+        required = gate.min_trials if gate.min_trials is not None else base
     out: list[tuple[dict, int, bool]] = []
     round_ = 0
     while len(out) < listed:

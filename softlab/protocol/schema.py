@@ -149,13 +149,16 @@ class Gate(Strict):
     until: Literal["operator_ready", "successes_in_row"]
     k: int | None = Field(None, ge=1, description="successes in a row (for successes_in_row)")
     max_trials: int = Field(ge=1, description="cap on the phase's trials per participant")
-    min_trials: int = Field(0, ge=0, description="trials before the gate is checked")
+    min_trials: int | None = Field(
+        None, ge=0,
+        description="required trials before the gate is checked (default: one round, repetitions x cells)",
+    )
 
     @model_validator(mode="after")
     def _k(self) -> "Gate":
         if self.until == "successes_in_row" and self.k is None:
             raise ValueError("successes_in_row needs k")
-        if self.min_trials > self.max_trials:
+        if self.min_trials is not None and self.min_trials > self.max_trials:
             raise ValueError("min_trials exceeds max_trials")
         return self
 
