@@ -34,9 +34,14 @@ def launch_live(handle: Any, participant_view: bool | None = None) -> None:
             wait(timeout=60)
 
 
-def launch_monitor(run_id: str, store_path: str | Path | None = None, participant_view: bool = False) -> None:
-    """Watch a run (running or finished) by reading the store; needs no engine connection. Read-only."""
+def launch_monitor(
+    run_id: str, store_path: str | Path | None = None, participant_view: bool = False, reader: Any = None
+) -> None:
+    """Watch a run (running or finished) by reading the store; needs no engine connection. Read-only.
+
+    ``reader`` is an open ``softlab.store.read.StoreReader`` to reuse (one is opened on ``store_path`` otherwise).
+    """
     from softlab.tui.app import SoftlabApp
     from softlab.tui.sources import StoreSource
 
-    SoftlabApp(StoreSource(run_id, store_path), participant_view=participant_view).run()
+    SoftlabApp(StoreSource(run_id, store_path, reader=reader), participant_view=participant_view).run()

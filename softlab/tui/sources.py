@@ -132,10 +132,15 @@ class StoreSource:
             )
             self._streams = self._stream_names(run)
         trials = self.reader.trials(self.run_id)
-        docs.extend(self._trial_docs(trials))
+        batch = self._trial_docs(trials)
         for ev in self.reader.events(self.run_id, after_id=self._after):
             self._after = max(self._after, int(ev.get("id", self._after)))
-            docs.append(self._event_doc(ev))
+            batch.append(self._event_doc(ev))
+        # one poll may cover many trials: interleave trials and events by run-clock time, as they happened
+        batch.sort(key=lambda d: (d["t"], 0 if d["type"] == "trial-start" else 1))
+        docs.extend(batch)
+        if not self._streams or len(batch):
+            self._streams = self._stream_names(run) or self._streams
         if self._streams:
             self.streams_changed = True
         status = str(run.get("status") or "")
@@ -149,6 +154,11 @@ class StoreSource:
 
     def _stream_names(self, run: dict) -> list[str]:
         names = list(run.get("streams") or [])
+        if not names and hasattr(self.reader, "streams"):
+            try:
+                names = list(self.reader.streams(self.run_id))
+            except Exception:
+                names = []
         if not names and run.get("protocol_text"):
             try:
                 import yaml
@@ -182,8 +192,9 @@ class StoreSource:
             if self._seen_trials.get(key) == sig:
                 continue
             self._seen_trials[key] = sig
-            levels = {k[len("level."):]: v for k, v in row.items() if k.startswith("level.")}
-            codes = row.get("codes") or {}
+            levels = {k[len("level."):]: v for k, v in row.items() if k.startswith("level.") and v is not None}
+            codes = {k[len("code."):]: v for k, v in row.items() if k.startswith("code.") and v is not None}
+            codes = codes or row.get("codes") or {}
             if isinstance(codes, str):
                 import json
 
@@ -213,6 +224,9 @@ class StoreSource:
                 data = json.loads(data)
             except ValueError:
                 data = {}
+        if ev.get("kind") == "state":  # the store keeps state documents as events
+            return {"type": "state", "run": self.run_id, "t": float(ev.get("t") or 0.0), "index": ev.get("index"),
+                    "state": ev.get("message") or ""}
         return {"type": "event", "run": self.run_id, "t": float(ev.get("t") or 0.0), "index": ev.get("index"),
                 "kind": ev.get("kind", ""), "message": ev.get("message") or "", "data": data}
 

@@ -87,9 +87,13 @@ class FakeHandle(EngineControl):
 
     def verdict(self, index, success):
         self.calls.append(("verdict", index, success))
+        # as the engine does: the verdict is recorded as an event, which the monitor reads back
+        self.event("verdict", "success" if success else "failure", index=index,
+                   data={"index": index, "success": success})
 
     def answer(self, prompt_id, value):
         self.calls.append(("answer", prompt_id, value))
+        self.event("answer", str(value), data={"id": prompt_id, "value": value})
 
     def ready(self):
         self.calls.append(("ready",))
@@ -120,8 +124,8 @@ class FakeHandle(EngineControl):
         self.publish("trial-stop", index=index, attempt=0, status="done", success=success,
                      outcome="held" if success else "dropped", metrics={"time": duration}, notes="", data={})
 
-    def event(self, kind, message="", index=None, **data):
-        self.publish("event", index=index, kind=kind, message=message, data=data)
+    def event(self, kind, message="", index=None, data=None, **more):
+        self.publish("event", index=index, kind=kind, message=message, data={**(data or {}), **more})
 
     def run_stop(self, status="done"):
         self.state = status

@@ -1,0 +1,44 @@
+"""Watch a run live (or read a finished one) in the terminal UI.
+
+``softlab monitor RUN`` reads the store only: it needs no connection to the
+engine, works for a running run (it polls the run's events and trials by id)
+and for a finished one, and is read-only. ``--view participant`` shows the
+participant-facing view (codes and instructions only) for a second screen.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, rich_markup_mode=None, pretty_exceptions_enable=False)
+
+
+@app.command("monitor")
+def monitor(
+    run: str = typer.Argument(..., help="Run id (see `softlab runs`)."),
+    store: Optional[Path] = typer.Option(
+        None, "--store", help="Store file (SQLite); default $SOFTLAB_STORE or ./softlab-store.sqlite."
+    ),
+    view: str = typer.Option("operator", "--view", help="operator (levels, metrics) or participant (codes only)."),
+) -> None:
+    """Watch a run live (or read a finished one) in the terminal UI."""
+    from softlab.errors import SoftlabError, did_you_mean
+
+    if view not in ("operator", "participant"):
+        raise SoftlabError(f"unknown view '{view}'", hint=did_you_mean(view, ["operator", "participant"]))
+    from softlab.store.read import read_store, store_path
+
+    path = store_path(store)
+    if not path.exists():
+        raise SoftlabError(f"store file not found: {path}", hint="give the path used by `softlab run --store`")
+
+    reader = read_store(store)
+    run = reader.resolve(run) if hasattr(reader, "resolve") else run  # unknown ids: SoftlabError with a hint
+    reader.run(run)
+
+    from softlab.tui import launch_monitor
+
+    launch_monitor(run, store, participant_view=(view == "participant"), reader=reader)

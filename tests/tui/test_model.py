@@ -1,0 +1,147 @@
+"""The run model and the feed, without textual: what the monitor shows is a function of the documents."""
+
+import threading
+
+import numpy as np
+
+from fakes import BLINDED_LEVELS, CODES, FakeHandle
+from softlab.tui.feed import LiveFeed, StreamTap
+from softlab.tui.model import REDACTED, RunModel
+from softlab.tui.sources import LiveSource
+
+
+def _model_after(handle_actions) -> tuple[RunModel, FakeHandle]:
+    h = FakeHandle()
+    src = LiveSource(h)
+    model = RunModel()
+    src.prime(model)
+    handle_actions(h)
+    model.apply_all(src.drain())
+    return model, h
+
+
+def test_progress_and_eta_come_from_the_run_clock():
+    """Two trials of 2 s (run clock) done out of 8 → trial 3 of 8, ETA = 6 × 2 s = 12 s, whatever the wall time."""
+
+    def act(h):
+        h.run_start()
+        h.trial(0)
+        h.trial(1, success=False)
+        h.publish("trial-start", index=2, attempt=0, spec=h.schedule[2].to_dict())
+
+    model, _ = _model_after(act)
+    assert model.total == 8
+    assert model.finished == 2
+    assert model.current_number == 3
+    assert model.eta() == 12.0
+    assert model.eta_text() == "12s"
+    assert model.phase == "test" and model.participant == "P01"
+
+
+def test_method_state_follows_state_documents():
+    def act(h):
+        h.run_start()
+        h.publish("trial-start", index=0, attempt=0, spec=h.schedule[0].to_dict())
+        for s in ("approach", "contact", "close", "lift"):
+            h.publish("state", index=0, state=s)
+
+    model, _ = _model_after(act)
+    assert model.method_state == "lift"
+
+
+def test_success_table_fills_per_cell_and_verdicts_update_it():
+    """Cells are (phase, levels); an operator verdict (event 'verdict') fills a trial judged None."""
+
+    def act(h):
+        h.run_start()
+        h.trial(0, success=True)
+        h.trial(1, success=None)
+        h.trial(2, success=False)
+
+    model, h = _model_after(act)
+    rows = {(r.phase, r.label): r for r in model.cell_rows()}
+    ep = rows[("training", "extended_patch [K7]")]
+    sp = rows[("training", "single_patch [Q2]")]
+    assert (ep.successes, ep.judged, ep.trials, ep.planned) == (1, 1, 1, 2)
+    assert (sp.successes, sp.judged, sp.trials) == (0, 0, 1)
+    assert [r.id for r in model.requests] == []
+    model.apply({"type": "event", "run": "r", "t": 9.0, "index": 1, "kind": "verdict-needed", "message": "",
+                 "data": {"index": 1}})
+    assert model.next_request().id == "verdict:1"
+    model.apply({"type": "event", "run": "r", "t": 9.5, "index": 1, "kind": "verdict", "message": "",
+                 "data": {"index": 1, "success": True}})
+    assert model.next_request() is None
+    sp = {(r.phase, r.label): r for r in model.cell_rows()}[("training", "single_patch [Q2]")]
+    assert (sp.successes, sp.judged) == (1, 1)
+
+
+def test_participant_labels_and_scrub_hide_blinded_levels():
+    def act(h):
+        h.run_start()
+        h.publish("trial-start", index=1, attempt=0, spec=h.schedule[1].to_dict())
+
+    model, _ = _model_after(act)
+    labels = " ".join(r.label for r in model.cell_rows(participant_view=True))
+    assert all(level not in labels for level in BLINDED_LEVELS)
+    assert "K7" in labels and "Q2" in labels
+    assert model.participant_condition() == "box: small · condition Q2"
+    text = "Now try Single_Patch again; extended_patch next. single_patches stays."
+    scrubbed = model.scrub(text)
+    assert scrubbed == f"Now try {REDACTED} again; {REDACTED} next. single_patches stays."
+
+
+def test_cutoff_attempt_is_not_finished_and_rerun_counts_once():
+    def act(h):
+        h.run_start()
+        h.publish("trial-start", index=0, attempt=0, spec=h.schedule[0].to_dict())
+        h.publish("trial-stop", index=0, attempt=0, status="cutoff", success=None, outcome="", metrics={},
+                  notes="", data={})
+        h.trial(0)
+
+    model, _ = _model_after(act)
+    assert model.finished == 1
+
+
+def test_tap_decimates_a_1khz_stream_and_keeps_spacing_across_chunks():
+    """1 kHz, 5 s window, 250 points → stride 20; chunks of 7 rows must still give every 20th row."""
+    tap = StreamTap("ft", window_s=5.0, max_points=250)
+    t = np.arange(0, 3.0, 1e-3)
+    data = np.column_stack([t, np.sin(t)])
+    tap.add(["t", "f"], data[:1000], index=0)  # first chunk sets the stride from its rate
+    for k in range(1000, len(t), 7):
+        tap.add(["t", "f"], data[k : k + 7], index=0)
+    assert tap.stride == 20
+    cols, rows = tap.window()
+    assert cols == ["t", "f"]
+    assert np.allclose(np.diff(rows[:, 0]), 0.020)
+    assert rows.shape[0] == 150
+    tap.add(["t", "f"], data[:10], index=1)  # a new trial starts a new plot
+    assert tap.window()[1].shape[0] == 1
+
+
+def test_feed_wakes_once_per_drain_and_strands_nothing():
+    """Many documents from another thread → few wake-ups, and every document is drained exactly once."""
+    wakes = []
+    feed = LiveFeed(wake=lambda: wakes.append(1))
+    n = 20000
+    got = []
+    done = threading.Event()
+
+    def engine():
+        for i in range(n):
+            feed({"type": "event", "i": i})
+        done.set()
+
+    th = threading.Thread(target=engine)
+    th.start()
+    while not done.is_set():
+        got.extend(d["i"] for d in feed.drain())
+    th.join()
+    got.extend(d["i"] for d in feed.drain())
+    assert got == list(range(n))
+    assert len(wakes) <= len(got)
+    # no drain between these: one wake for all of them
+    before = len(wakes)
+    for i in range(100):
+        feed({"type": "event", "i": i})
+    assert len(wakes) == before + 1
