@@ -1,0 +1,182 @@
+"""Closure Signature: compute a hand's CS from tracked points, simulate closures, choose one for an object.
+
+Only typer is imported at module level; numpy, scipy, mujoco and matplotlib
+load inside the commands that need them.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(
+    help="Closure Signature (thesis ch. 1): compute, simulate and select closures of soft hands.",
+    no_args_is_help=True,
+    add_completion=False,
+    rich_markup_mode=None,
+    pretty_exceptions_enable=False,
+)
+
+
+def _vec(v, fmt="{:.4f}") -> str:
+    return "[" + ", ".join(fmt.format(float(x)) for x in v) + "]"
+
+
+def _parse_frames(text: str):
+    from softlab.errors import SoftlabError
+
+    try:
+        a, b = text.split(":")
+        return int(a), int(b)
+    except ValueError:
+        raise SoftlabError(f"--frames must be FIRST:LAST (frame numbers of the file), got '{text}'",
+                           hint="e.g. --frames 1:240") from None
+
+
+def _report(cs, header: str, extra: list[str] | None = None) -> None:
+    lines = [header]
+    lines.append(f"  v_CS  = {_vec(cs.v_cs)}   (unit vector; sign: largest component positive)")
+    lines.append(f"  o_h   = {_vec(cs.o_h * 1000, '{:.1f}')} mm")
+    lines.append(f"  eigenvalues of U = {_vec(cs.eigenvalues)}")
+    if cs.planar:
+        lines.append(f"  fit: planar transform (6 unknowns), plane normal {_vec(cs.plane_normal)}")
+    else:
+        lines.append("  fit: affine transform (12 unknowns), Eq. 1.3 least squares")
+    lines.append(f"  fit residual (RMS over points) = {cs.residual_rms * 1000:.2f} mm")
+    lines += extra or []
+    for w in cs.warnings:
+        lines.append(f"  warning: {w}")
+    typer.echo("\n".join(lines))
+
+
+@app.command("compute")
+def compute(
+    file: Path = typer.Argument(..., help="TRC file, or long CSV with columns frame, point, x, y, z"),
+    points: Optional[str] = typer.Option(None, "--points", help="comma-separated point names to use (default: all)"),
+    frames: Optional[str] = typer.Option(None, "--frames", help="FIRST:LAST frame numbers of the file (inclusive): the sub-motion"),
+    planar: bool = typer.Option(False, "--planar", help="fit the planar transform (6 unknowns) even when the points span 3-D"),
+    units: Optional[str] = typer.Option(None, "--units", help="length unit of a CSV file: mm, cm or m (default m); TRC files state theirs"),
+    max_gap: int = typer.Option(10, "--max-gap", help="longest gap (frames) filled by linear interpolation"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON (lengths in mm)"),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="write the Fig. 1.3-style plot to this PNG"),
+) -> None:
+    """The CS of a recorded closing motion (initial→final fit, o_h over all frames)."""
+    from .io import read_motion
+    from .model import closure_signature
+
+    names = [p.strip() for p in points.split(",") if p.strip()] if points else None
+    data = read_motion(file, units=units, max_gap=max_gap, points=names)
+    window = None
+    if frames:
+        a, b = _parse_frames(frames)
+        window = (data.frame_index(a), data.frame_index(b))
+    cs = closure_signature(data.positions, window=window, planar=True if planar else None, points=data.names)
+    f0, f1 = int(data.frames[cs.window[0]]), int(data.frames[cs.window[1]])
+    filled = [f"{n}: frames {', '.join(f'{a}-{b}' for a, b in r)}" for n, r in data.filled.items()]
+    if plot:
+        from .plot import plot_cs
+
+        plot_cs(data.positions, cs, plot, title=str(file), points=data.names)
+    if as_json:
+        out = cs.to_dict("mm")
+        out.update({"file": str(file), "frames": [f0, f1], "units_in_file": data.units_in_file,
+                    "frame_of_reference": "the file's", "interpolated": data.filled})
+        typer.echo(json.dumps(out, indent=2))
+        return
+    extra = [f"  interpolated gaps: {'; '.join(filled)}"] if filled else []
+    if plot:
+        extra.append(f"  plot: {plot}")
+    _report(cs, f"Closure Signature of {file}: {cs.n_points} points ({', '.join(data.names)}), "
+                f"frames {f0}-{f1}, in the file's frame (file units {data.units_in_file}, shown in mm)", extra)
+
+
+@app.command("simulate")
+def simulate(
+    hand: str = typer.Option(..., "--hand", help="pisa_iit_softhand or rbo_hand2"),
+    closure: str = typer.Option(..., "--closure", help="heavy_wrap, precision (SoftHand) or lateral_pinch (RBO Hand 2)"),
+    side: Optional[str] = typer.Option(None, "--side", help="right or left (the SoftHand has both)"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON (lengths in mm)"),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="write the Fig. 1.3-style plot to this PNG"),
+    trc: Optional[Path] = typer.Option(None, "--save-trc", help="also write the tracked points as a TRC file (mm)"),
+) -> None:
+    """Close a hand model in free space in MuJoCo, track its reference points and compute the CS."""
+    from .simulate import simulate_closure
+
+    r = simulate_closure(hand, closure, side)
+    if plot:
+        from .plot import plot_cs
+
+        plot_cs(r.trajectories, r.cs, plot, title=f"{hand} {r.side}: {closure} (simulated)", points=r.points)
+    if trc:
+        from .io import write_trc
+
+        write_trc(trc, r.points, r.trajectories, rate=1.0 / (r.t[1] - r.t[0]))
+    if as_json:
+        typer.echo(json.dumps(r.to_dict(), indent=2))
+        return
+    extra = [f"  simulated {r.sim_time:.2f} s in {r.wall_time:.2f} s wall ({r.sim_time / max(r.wall_time, 1e-9):.0f}x real time), "
+             f"{len(r.t)} frames, {'settled' if r.settled else 'not settled at the time limit'}"]
+    if r.comparison:
+        c = r.comparison
+        extra.append(f"  thesis (same frame): v_CS {_vec(c['thesis_v_cs'])}, o_h {_vec(c['thesis_o_h_mm'], '{:.0f}')} mm; "
+                     f"angle {c['angle_deg']:.1f} deg, o_h distance {c['o_h_distance_mm']:.1f} mm (models not tuned to it)")
+    if plot:
+        extra.append(f"  plot: {plot}")
+    _report(r.cs, f"Closure Signature of the simulated {closure} of {hand} ({r.side}), reference points "
+                  f"{', '.join(r.points)}, in the wrist frame (x middle finger, z back of the hand)", extra)
+
+
+@app.command("select")
+def select(
+    hand: str = typer.Option(..., "--hand", help="pisa_iit_softhand or rbo_hand2"),
+    obj: Optional[str] = typer.Option(None, "--object", help="an object of the thesis's Table 1.1, e.g. small_cube"),
+    size_mm: Optional[float] = typer.Option(None, "--size", help="object width along the grasp direction (mm)"),
+    rule: str = typer.Option("size", "--rule", help="size (closest CS aperture above the object) or thesis (heavy wrap unless small)"),
+    as_json: bool = typer.Option(False, "--json"),
+) -> None:
+    """Choose the closure of a hand for an object (§1.2.2), from the hand's simulated closures."""
+    from softlab.errors import SoftlabError
+
+    from .library import Closure, object_size, select_closure
+    from .simulate import closures, simulate_closure
+
+    if (obj is None) == (size_mm is None):
+        raise SoftlabError("give either --object NAME or --size MM", hint="e.g. --object small_cube")
+    size = object_size(obj) if obj else size_mm / 1000.0
+    lib = []
+    for name, spec in closures(hand).items():
+        r = simulate_closure(hand, name)
+        lib.append(Closure.from_trajectories(hand, name, spec["kind"], r.cs, r.trajectories))
+    chosen, warnings = select_closure(lib, size, rule=rule)
+    if as_json:
+        typer.echo(json.dumps({"chosen": chosen.name, "size_mm": size * 1000, "rule": rule,
+                               "library": [c.to_dict() for c in lib], "warnings": warnings}, indent=2))
+        return
+    for c in lib:
+        typer.echo(f"  {c.name:14s} {c.kind:9s} aperture {c.aperture * 1000:6.1f} mm  closed {c.closed_width * 1000:6.1f} mm")
+    for w in warnings:
+        typer.echo(f"  warning: {w}", err=True)
+    typer.echo(f"{hand}: {chosen.name} for an object of {size * 1000:.0f} mm (rule: {rule})")
+
+
+@app.command("models")
+def models(
+    out: Path = typer.Option(Path("devices/hands"), "--out", help="directory for the MJCF files"),
+) -> None:
+    """Regenerate the hands' MJCF files from their Python models."""
+    from softlab_plugins.hands.pisa_iit_softhand.model import write_models as w1
+    from softlab_plugins.hands.rbo_hand2.model import write_models as w2
+
+    out.mkdir(parents=True, exist_ok=True)
+    for p in w1(out) + w2(out):
+        typer.echo(str(p))
+
+
+def main() -> None:  # pragma: no cover - convenience for `python -m`
+    from softlab.cli.app import main as softlab_main
+
+    softlab_main(["cs", *sys.argv[1:]])
