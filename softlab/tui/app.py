@@ -61,7 +61,7 @@ class SoftlabApp(App):
         if participant_view is None:
             # a blinded protocol starts in the participant's view: the screen may face them
             participant_view = bool(self.model.blinded)
-        self.run_screen = RunScreen(participant_view=participant_view)
+        self.run_screen = RunScreen(participant_view=participant_view, read_only=self.control is None)
         self._last_redraw = 0.0
         self._timer = None
         self._modal_request: str | None = None
@@ -74,7 +74,7 @@ class SoftlabApp(App):
         self.push_screen(self.run_screen)
         self.source.set_wake(lambda: self.post_message(EngineActivity()))
         self.set_interval(self.poll_s, self.refresh_model)
-        self.refresh_model()
+        self.call_after_refresh(self.refresh_model)
 
     def on_unmount(self) -> None:
         self.source.close()
@@ -93,16 +93,15 @@ class SoftlabApp(App):
 
     def refresh_model(self) -> None:
         """Apply new documents, redraw, and open the next modal request if any."""
+        if not self.run_screen.is_mounted:
+            return  # documents wait in the source until the screen can show them
         self._last_redraw = time.monotonic()
         docs = self.source.drain()
         before = self.model.version
         self.model.apply_all(docs)
         windows = self.source.windows() if self.source.streams_changed else None
-        if self.model.version != before or windows is not None or not docs:
-            try:
-                self.run_screen.show(self.model, windows)
-            except Exception:  # the screen is not mounted yet (first poll) or is closing
-                pass
+        if self.model.version != before or windows is not None:
+            self.run_screen.show(self.model, windows)
         if any(d.get("type") == "event" and d.get("kind") == "estop" for d in docs):
             self._estop_shown()
         self._open_next_request()

@@ -106,8 +106,11 @@ class FakeHandle(EngineControl):
         self.bus.publish(doc(type_, self.run_id, self.t, **fields))
 
     def run_start(self):
+        import yaml
+
         p = self.loaded.protocol
-        self.publish("run-start", protocol_name=p.name, protocol_text="", protocol_hash="x", versions={},
+        text = yaml.safe_dump(p.model_dump(mode="json", exclude_none=True), sort_keys=False)
+        self.publish("run-start", protocol_name=p.name, protocol_text=text, protocol_hash="x", versions={},
                      backend="sim", seed=0, schedule=[s.to_dict() for s in self.schedule],
                      participants=["P01", "P02"], wall_time="2026-01-01T00:00:00")
 

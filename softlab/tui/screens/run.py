@@ -16,9 +16,10 @@ from softlab.tui.widgets import EventLog, ParticipantPanel, RunStatus, StreamPlo
 
 
 class RunScreen(Screen):
-    def __init__(self, participant_view: bool = False):
+    def __init__(self, participant_view: bool = False, read_only: bool = False):
         super().__init__()
         self.participant_view = participant_view
+        self.is_read_only = read_only
 
     def compose(self) -> ComposeResult:
         yield TitleBar(id="titlebar")
@@ -33,6 +34,9 @@ class RunScreen(Screen):
 
     def on_mount(self) -> None:
         self.set_view(self.participant_view)
+        if self.is_read_only:
+            # no engine link (``softlab monitor``): say so where the E-STOP banner would be
+            self.query_one("#estop").update("read-only: no engine link")
 
     def set_view(self, participant_view: bool) -> None:
         self.participant_view = participant_view
