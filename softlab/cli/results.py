@@ -1,0 +1,174 @@
+"""`softlab runs`, `softlab show RUN` and `softlab export RUN`: what the store holds, summarised or exported."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True)
+
+STORE_HELP = "store file (default $SOFTLAB_STORE or ./softlab-store.sqlite)"
+
+
+def _clean(x):
+    """JSON-safe: NaN becomes null, numpy scalars become Python numbers."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        try:
+            x = x.item()
+        except Exception:
+            pass
+    if isinstance(x, float) and (math.isnan(x) or math.isinf(x)):
+        return None
+    return x
+
+
+@app.command("runs")
+def runs(
+    store: Optional[Path] = typer.Option(None, "--store", help=STORE_HELP),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """List the runs in the store."""
+    from softlab.store.read import read_store
+
+    with read_store(store) as r:
+        rows = r.runs()
+    if as_json:
+        typer.echo(json.dumps(_clean(rows), indent=2))
+        return
+    if not rows:
+        typer.echo("no runs")
+        return
+    w = max(len(x["id"]) for x in rows)
+    typer.echo(f"{'run':<{w}}  {'status':<8} {'trials':>11}  {'backend':<7} {'seed':>6}  started")
+    for x in rows:
+        typer.echo(f"{x['id']:<{w}}  {x['status']:<8} {x['n_finished']:>5}/{x['n_trials']:<5}  {x['backend']:<7} "
+                   f"{x['seed']:>6}  {x['started'] or ''}")
+
+
+def summary(reader, run_id: str, pm=None) -> dict:
+    """The `show` document: run, status counts, success table, metric summary and the method's tables."""
+    from softlab.analysis.tables import metric_summary, status_counts, success_table
+
+    info = reader.run(run_id)
+    trials = reader.trials(info["id"])
+    out = {
+        "run": {k: info[k] for k in ("id", "protocol_name", "protocol_hash", "status", "reason", "seed", "backend",
+                                     "started", "ended", "n_trials", "participants", "versions")},
+        "counts": status_counts(trials),
+        "success": success_table(trials),
+        "metrics": metric_summary(trials),
+        "limit_hits": len(reader.events(info["id"], kind="limit")),
+        "method": {},
+    }
+    try:
+        out["method"] = _method_tables(info, trials, pm)
+    except Exception as exc:  # a method's optional summary must not hide the run's own tables
+        out["method"] = {"error": f"{type(exc).__name__}: {exc}"}
+    return out
+
+
+def _method_tables(info: dict, trials, pm) -> dict:
+    import yaml
+
+    from softlab.protocol.schema import Protocol
+
+    if pm is None:
+        from softlab.plugins import get_plugin_manager
+
+        pm = get_plugin_manager()
+    protocol = Protocol.model_validate(yaml.safe_load(info["protocol_text"]))
+    cls = pm.get("method", protocol.method.plugin).cls
+    method = cls.__new__(cls)  # summarize needs no options or devices
+    tables = cls.summarize(method, trials, protocol) or {}
+    return _tables_jsonable(tables)
+
+
+def _tables_jsonable(tables):
+    if hasattr(tables, "to_dict") and hasattr(tables, "columns"):
+        return tables.reset_index().to_dict(orient="records")
+    if isinstance(tables, dict):
+        return {str(k): _tables_jsonable(v) for k, v in tables.items()}
+    return tables
+
+
+def _fmt(v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def render(s: dict) -> str:
+    r = s["run"]
+    lines = [f"run {r['id']}  {r['protocol_name']}  {r['status']}" + (f" ({r['reason']})" if r["reason"] else ""),
+             f"  backend {r['backend']}  seed {r['seed']}  started {r['started']}  ended {r['ended'] or '-'}"]
+    c = s["counts"]
+    lines.append(f"  trials: {c['final']}/{r['n_trials']} closed, {c['attempts']} attempts, {c['cutoff']} cut off; "
+                 + ", ".join(f"{k} {v}" for k, v in c["by_status"].items()))
+    if s["limit_hits"]:
+        lines.append(f"  limit hits: {s['limit_hits']}")
+    if s["success"]:
+        lines.append("")
+        lines.append("success (final done trials; Wilson 95 % interval)")
+        w = max(len(x["cell"]) for x in s["success"]) if s["success"] else 4
+        w = max(w, 4)
+        lines.append(f"  {'phase':<12} {'cell':<{w}} {'succ/judged':>11} {'rate':>6}  interval")
+        for x in s["success"]:
+            lines.append(f"  {x['phase']:<12} {x['cell']:<{w}} {x['successes']:>5}/{x['judged']:<5} "
+                         f"{_fmt(x['rate']):>6}  [{_fmt(x['ci_low'])}, {_fmt(x['ci_high'])}]")
+    if s["metrics"]:
+        lines.append("")
+        lines.append("metrics (mean ± sd, n)")
+        for x in s["metrics"]:
+            lines.append(f"  {x['phase']:<12} {x['cell']:<24} {x['metric']:<16} {_fmt(x['mean']):>10} ± "
+                         f"{_fmt(x['std']):<10} n={x['n']}")
+    if s["method"]:
+        lines.append("")
+        lines.append("method")
+        lines.append("  " + json.dumps(_clean(s["method"]), indent=2, default=str).replace("\n", "\n  "))
+    return "\n".join(lines)
+
+
+@app.command("show")
+def show(
+    run_id: str = typer.Argument(..., metavar="RUN", help="run id (or a unique prefix)"),
+    store: Optional[Path] = typer.Option(None, "--store", help=STORE_HELP),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """Summarise a run: status counts, success table, metrics."""
+    from softlab.store.read import read_store
+
+    with read_store(store) as r:
+        s = summary(r, r.resolve(run_id))
+    if as_json:
+        typer.echo(json.dumps(_clean(s), indent=2, default=str))
+    else:
+        typer.echo(render(s))
+
+
+@app.command("export")
+def export(
+    run_id: str = typer.Argument(..., metavar="RUN", help="run id (or a unique prefix)"),
+    fmt: str = typer.Option("csv", "--format", help="csv or parquet"),
+    out: Path = typer.Option(..., "--out", help="output directory (created)"),
+    store: Optional[Path] = typer.Option(None, "--store", help=STORE_HELP),
+) -> None:
+    """Export a run's trials, events and streams as CSV or Parquet."""
+    from softlab.store.export import export_run
+    from softlab.store.read import read_store
+
+    with read_store(store) as r:
+        files = export_run(r, r.resolve(run_id), out, fmt)
+    for f in files:
+        typer.echo(str(f))
+    sys.stdout.flush()

@@ -1,0 +1,119 @@
+"""`softlab run PROTOCOL` and `softlab resume RUN`: run (or continue) a protocol, recording every trial.
+
+With a terminal on stdout and without ``--headless`` the live monitor
+(softlab.tui) opens; otherwise progress lines go to stderr. The run id is
+printed on stdout. Exit codes: 0 the run is done, 1 it failed or was stopped
+(resume it), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True)
+
+
+def _drive(handle, interactive: bool, printer) -> int:
+    """Hand the run to the monitor (or wait headless), stopping cleanly on Ctrl-C / SIGTERM."""
+    def on_term(signum, frame):  # a clean stop: the current attempt is cut off, resumable
+        handle.stop()
+
+    old = None
+    try:
+        old = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        if interactive:
+            from softlab.tui import launch_live
+
+            launch_live(handle)
+            if handle.state not in ("done", "stopped", "aborted", "failed"):
+                printer.handle = handle
+                handle.bus.subscribe(printer)
+        else:
+            sys.stdout.write(handle.run_id + "\n")
+            sys.stdout.flush()
+        while True:
+            try:
+                status = handle.wait(timeout=0.5)
+                if status in ("done", "stopped", "aborted", "failed"):
+                    break
+            except KeyboardInterrupt:
+                sys.stderr.write("stopping the run (Ctrl-C again to leave at once)...\n")
+                handle.stop()
+                try:
+                    status = handle.wait()
+                except KeyboardInterrupt:
+                    return 130
+                break
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+    if interactive:
+        sys.stdout.write(handle.run_id + "\n")
+    if status != "done":
+        sys.stderr.write(f"run {handle.run_id} ended {status}: {handle.reason}\n")
+        if status == "stopped":
+            sys.stderr.write(f"continue it with: softlab resume {handle.run_id}\n")
+        return 1
+    return 0
+
+
+def _interactive(headless: bool) -> bool:
+    if headless or not sys.stdout.isatty():
+        return False
+    try:
+        import softlab.tui  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@app.command("run")
+def run(
+    protocol: Path = typer.Argument(..., help="protocol file (YAML)"),
+    backend: Optional[str] = typer.Option(None, "--backend", help="sim or real, for the whole rig"),
+    seed: Optional[int] = typer.Option(None, "--seed", help="run seed (default: the protocol's seed)"),
+    store: Optional[Path] = typer.Option(None, "--store", help="store file (default $SOFTLAB_STORE or "
+                                         "./softlab-store.sqlite)"),
+    headless: bool = typer.Option(False, "--headless", help="no monitor: progress lines on stderr"),
+) -> None:
+    """Run a protocol on the simulated or real rig, recording every trial."""
+    from softlab.engine.progress import ProgressPrinter
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+
+    if backend is not None and backend not in ("sim", "real"):
+        from softlab.errors import SoftlabError
+
+        raise SoftlabError(f"unknown backend '{backend}'", hint="use --backend sim or --backend real")
+    loaded = load_protocol(protocol, backend=backend)
+    interactive = _interactive(headless)
+    printer = ProgressPrinter()
+    handle = start_run(loaded, store=store, seed=seed, headless=not interactive,
+                       observers=[] if interactive else [printer])
+    printer.handle = handle
+    raise typer.Exit(_drive(handle, interactive, printer))
+
+
+@app.command("resume")
+def resume(
+    run_id: str = typer.Argument(..., metavar="RUN", help="run id (or a unique prefix)"),
+    store: Optional[Path] = typer.Option(None, "--store", help="store file"),
+    headless: bool = typer.Option(False, "--headless", help="no monitor: progress lines on stderr"),
+) -> None:
+    """Resume an interrupted run with the same order and seeds."""
+    from softlab.engine.progress import ProgressPrinter
+    from softlab.engine.runner import resume_run
+
+    interactive = _interactive(headless)
+    printer = ProgressPrinter()
+    handle = resume_run(run_id, store=store, headless=not interactive, observers=[] if interactive else [printer])
+    printer.handle = handle
+    raise typer.Exit(_drive(handle, interactive, printer))

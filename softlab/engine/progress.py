@@ -1,0 +1,51 @@
+"""Headless progress: one line per finished trial (and per fault, pause, run end) on stderr."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, TextIO
+
+
+class ProgressPrinter:
+    """A bus subscriber that prints progress lines. ``handle`` (optional) lets it stop a run that
+    paused on a fault when no operator can resume it."""
+
+    def __init__(self, stream: TextIO | None = None, total: int | None = None, handle: Any = None):
+        self.stream = stream or sys.stderr
+        self.total = total
+        self.handle = handle
+        self.finished = 0
+
+    def _line(self, text: str) -> None:
+        try:
+            self.stream.write(text + "\n")
+            self.stream.flush()
+        except Exception:
+            pass
+
+    def __call__(self, d: dict) -> None:
+        t = d["type"]
+        if t == "run-start":
+            self.total = len(d.get("schedule") or [])
+            word = "resuming" if d.get("resumed") else "run"
+            self._line(f"{word} {d['run']}: {d['protocol_name']}, {self.total} trials, backend {d['backend']}, "
+                       f"seed {d['seed']}")
+        elif t == "trial-stop":
+            if d.get("final"):
+                self.finished += 1
+            succ = d.get("success")
+            mark = {True: "success", False: "failure", None: "-"}[succ if succ in (True, False) else None]
+            width = len(str(self.total or 0))
+            metrics = " ".join(f"{k}={v:.4g}" for k, v in list((d.get("metrics") or {}).items())[:4]
+                               if isinstance(v, (int, float)))
+            self._line(f"[{d['index'] + 1:>{width}}/{self.total}] {d['status']:<8} {mark:<8} "
+                       f"attempt {d['attempt']} {d.get('outcome') or ''} {metrics}".rstrip())
+        elif t == "event" and d["kind"] in ("fault", "estop", "error", "stop", "watchdog"):
+            self._line(f"  {d['kind']}: {d.get('message', '')}")
+        elif t == "event" and d["kind"] == "pause":
+            self._line(f"  paused: {d.get('message', '')}")
+            if self.handle is not None and d.get("data", {}).get("reason") in ("fault", "estop"):
+                self._line("  no operator in headless mode: stopping the run (continue it with softlab resume)")
+                self.handle.stop()
+        elif t == "run-stop":
+            self._line(f"run {d['run']} {d['status']}" + (f": {d['reason']}" if d.get("reason") else ""))

@@ -1,0 +1,133 @@
+"""Starting, resuming and running protocols: the entry points the CLI, the TUI and tests use.
+
+``start_run`` and ``resume_run`` build everything on the caller's thread (so a
+bad protocol, an unknown plugin or a device that fails to start is a
+SoftlabError raised right there), write the run and its schedule to the
+store, and return the :class:`EngineHandle` with the engine running on its
+own thread. ``run_protocol`` is the blocking, headless form.
+"""
+
+from __future__ import annotations
+
+import secrets
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from softlab.engine.engine import Engine
+from softlab.errors import SoftlabError
+
+#: The handle the TUI and CLI hold: the engine itself (EngineControl + run_id, store_path, bus, loaded,
+#: schedule, state, wait(), pending()).
+EngineHandle = Engine
+
+
+def new_run_id(protocol_name: str) -> str:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    return f"{protocol_name}-{stamp}-{secrets.token_hex(2)}"
+
+
+def _pm(pm: Any):
+    if pm is not None:
+        return pm
+    from softlab.plugins import get_plugin_manager
+
+    return get_plugin_manager()
+
+
+def _subscribe(engine: Engine, observers: Iterable[Callable[[dict], None]]) -> None:
+    for fn in observers:
+        engine.bus.subscribe(fn)
+
+
+def start_run(loaded: Any, *, store: str | Path | None = None, seed: int | None = None, pm: Any = None,
+              headless: bool = True, observers: Iterable[Callable[[dict], None]] = (), schedule: Any = None,
+              run_id: str | None = None) -> Engine:
+    """Start a run of a loaded protocol; returns the handle with the engine running on its own thread.
+
+    ``headless``: nobody answers prompts, verdicts or questionnaires (defaults
+    are taken) and operator-gated phases are ready after their minimum.
+    ``observers`` are subscribed to the bus before the first document.
+    """
+    from softlab.store import open_store
+
+    pm = _pm(pm)
+    seed = int(loaded.protocol.seed if seed is None else seed)
+    if schedule is None:
+        from softlab.protocol.schedule import expand
+
+        schedule = expand(loaded.protocol, seed)
+    st = open_store(store)
+    try:
+        engine = Engine(loaded, schedule, st, run_id or new_run_id(loaded.protocol.name), seed=seed, pm=pm,
+                        headless=headless)
+    except BaseException:
+        st.close()
+        raise
+    _subscribe(engine, observers)
+    return engine.start()
+
+
+def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, headless: bool = True,
+               observers: Iterable[Callable[[dict], None]] = ()) -> Engine:
+    """Continue a run after a crash or a stop: same order and seeds; cut-off attempts kept and marked."""
+    from softlab.engine.api import TrialSpec
+    from softlab.protocol.loader import load_protocol
+    from softlab.protocol.schedule import Schedule
+    from softlab.store import open_store
+    from softlab.store.read import read_store
+
+    pm = _pm(pm)
+    with read_store(store) as reader:
+        run_id = reader.resolve(run_id)
+        info = reader.run(run_id)
+        if info["status"] == "done":
+            raise SoftlabError(f"run {run_id} is done: nothing to resume",
+                               hint=f"softlab show {run_id}")
+        path = info["protocol_path"]
+        loaded = load_protocol(path or f"{info['protocol_name']}.yaml", pm=pm, backend=info["backend"],
+                               text=info["protocol_text"])
+        if loaded.sha256 != info["protocol_hash"]:
+            raise SoftlabError(f"run {run_id}: stored protocol text does not match its hash; the store is damaged")
+        trials = [TrialSpec.from_dict(d) for d in info["schedule"]]
+        schedule = Schedule(trials, list(info["participants"]), info["codes"], int(info["seed"]))
+    st = open_store(store)
+    try:
+        cut = st.mark_cutoff(run_id)
+        with read_store(store) as reader:
+            rows = reader.trial_rows(run_id)
+            events = reader.events(run_id, kind="questionnaire-answer")
+        t0 = max([r["t_stop"] or r["t_start"] or 0.0 for r in rows] or [0.0])
+        engine = Engine(loaded, schedule, st, run_id, seed=int(info["seed"]), pm=pm, headless=headless,
+                        prior=rows, prior_events=events, clock_start=float(t0))
+    except BaseException:
+        st.close()
+        raise
+    _subscribe(engine, observers)
+    engine.start()
+    engine._post("run-resumed", f"resumed; {cut} cut-off attempt(s) marked", cutoff=cut)
+    return engine
+
+
+def run_protocol(path: str | Path, *, store: str | Path | None = None, seed: int | None = None,
+                 backend: str | None = None, pm: Any = None, progress: bool = False) -> str:
+    """Load and run a protocol headless, blocking until it ends; returns the run id.
+
+    Raises RunFailed (exit code 1) when the run does not finish as "done".
+    """
+    from softlab.errors import RunFailed
+    from softlab.protocol.loader import load_protocol
+
+    pm = _pm(pm)
+    loaded = load_protocol(path, pm=pm, backend=backend)
+    observers = []
+    if progress:
+        from softlab.engine.progress import ProgressPrinter
+
+        observers.append(ProgressPrinter())
+    handle = start_run(loaded, store=store, seed=seed, pm=pm, headless=True, observers=observers)
+    status = handle.wait()
+    if status != "done":
+        raise RunFailed(f"run {handle.run_id} ended {status}: {handle.reason}",
+                        hint=f"softlab resume {handle.run_id}" if status == "stopped" else None)
+    return handle.run_id

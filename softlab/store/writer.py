@@ -1,0 +1,293 @@
+"""The store writer: consumes the engine's documents and makes them durable in SQLite (WAL).
+
+Durability rules (docs/engine.md, "Crash safety"):
+
+- ``run-start`` (run row, full schedule, participants) is committed with
+  ``synchronous=FULL`` before the first trial starts;
+- ``trial-start`` inserts the attempt's row with status "running" at once, so
+  a crash leaves a row that ``resume`` marks "cutoff";
+- samples and events are buffered and flushed at least every
+  ``FLUSH_INTERVAL`` seconds of wall time by a flusher thread (and whenever a
+  buffer grows large); urgent events (faults, stops) are flushed at once;
+- ``trial-stop`` flushes the attempt's buffers and updates its row in one
+  transaction committed with ``synchronous=FULL`` before the engine goes on.
+
+The writer is thread-safe (one connection behind a lock): the engine thread
+writes, the flusher thread flushes, an operator's late verdict updates a row.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from softlab.store import codec
+from softlab.store.schema import connect
+
+FLUSH_INTERVAL = 0.25  # s of wall time; the promise is 0.5 s, half of it leaves slack
+MAX_BUFFERED_ROWS = 100_000
+URGENT_EVENTS = frozenset({"fault", "estop", "abort", "stop", "pause", "resume", "watchdog", "error"})
+
+
+def wall_now() -> str:
+    """Wall-clock time for the record only (ISO 8601, UTC); never used for control."""
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, default=_json_default, sort_keys=True)
+
+
+def _json_default(o: Any):
+    try:
+        import numpy as np
+
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+    except ImportError:  # pragma: no cover
+        pass
+    if isinstance(o, (set, tuple)):
+        return list(o)
+    if isinstance(o, Path):
+        return str(o)
+    return repr(o)
+
+
+def _bool_or_none(v: Any) -> int | None:
+    return None if v is None else int(bool(v))
+
+
+class Store:
+    """A writable store file. ``write(document)`` is the whole interface the engine needs."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if self.path.parent and not self.path.parent.exists():
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._con = connect(str(self.path))
+        self._lock = threading.RLock()
+        self._chunks: dict[tuple, list] = {}  # (run, idx, attempt, stream, columns) -> [arrays]
+        self._rows = 0
+        self._events: list[tuple] = []
+        self._last_flush = time.monotonic()
+        self._closed = False
+        self._flusher: threading.Thread | None = None
+        self._stop_flusher = threading.Event()
+
+    # -- flushing ------------------------------------------------------------
+    def start_flusher(self) -> None:
+        """Flush buffered samples and events from a background thread (at most FLUSH_INTERVAL apart)."""
+        if self._flusher is not None:
+            return
+
+        def loop() -> None:
+            while not self._stop_flusher.wait(FLUSH_INTERVAL):
+                try:
+                    self.flush()
+                except Exception:  # the next trial-stop commit will surface a real problem
+                    pass
+
+        self._flusher = threading.Thread(target=loop, name="softlab-store-flusher", daemon=True)
+        self._flusher.start()
+
+    def _flush_locked(self) -> None:
+        if not self._chunks and not self._events:
+            return
+        import numpy as np
+
+        chunks, self._chunks, self._rows = self._chunks, {}, 0
+        events, self._events = self._events, []
+        rows = []
+        for (run, idx, attempt, stream, columns), arrays in chunks.items():
+            block = arrays[0] if len(arrays) == 1 else np.concatenate(arrays, axis=0)
+            rows.append(
+                (run, idx, attempt, stream, _json(list(columns)), int(block.shape[0]), codec.CODEC,
+                 codec.encode(block), float(block[0, 0]), float(block[-1, 0]))
+            )
+        if rows:
+            self._con.executemany(
+                "INSERT INTO chunks(run, idx, attempt, stream, columns, nrows, codec, data, t0, t1) "
+                "VALUES (?,?,?,?,?,?,?,?,?,?)",
+                rows,
+            )
+        if events:
+            self._con.executemany(
+                "INSERT INTO events(run, idx, attempt, t, wall, kind, message, data) VALUES (?,?,?,?,?,?,?,?)",
+                events,
+            )
+        self._last_flush = time.monotonic()
+
+    def flush(self) -> None:
+        """Write buffered samples and events (synchronous=NORMAL: survives a process crash)."""
+        with self._lock:
+            if self._closed or (not self._chunks and not self._events):
+                return
+            self._con.execute("BEGIN IMMEDIATE")
+            try:
+                self._flush_locked()
+                self._con.execute("COMMIT")
+            except BaseException:
+                self._con.execute("ROLLBACK")
+                raise
+
+    def _commit_full(self, fn) -> None:
+        """Run fn inside one transaction committed with synchronous=FULL (fsync before returning)."""
+        with self._lock:
+            self._con.execute("PRAGMA synchronous=FULL")
+            try:
+                self._con.execute("BEGIN IMMEDIATE")
+                try:
+                    self._flush_locked()
+                    fn()
+                    self._con.execute("COMMIT")
+                except BaseException:
+                    self._con.execute("ROLLBACK")
+                    raise
+            finally:
+                self._con.execute("PRAGMA synchronous=NORMAL")
+
+    # -- documents -----------------------------------------------------------
+    def write(self, d: dict) -> None:
+        getattr(self, "_on_" + d["type"].replace("-", "_"))(d)
+
+    def _on_run_start(self, d: dict) -> None:
+        run = d["run"]
+
+        def fn() -> None:
+            exists = self._con.execute("SELECT 1 FROM runs WHERE id=?", (run,)).fetchone()
+            if exists:  # a resumed run: the schedule is already there
+                self._con.execute(
+                    "UPDATE runs SET status='running', reason='', wall_stop=NULL WHERE id=?", (run,)
+                )
+                return
+            schedule = d["schedule"]
+            self._con.execute(
+                "INSERT INTO runs(id, protocol_name, protocol_path, protocol_text, protocol_hash, versions, "
+                "backend, seed, status, codes, wall_start, n_trials) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
+                (run, d["protocol_name"], d.get("protocol_path"), d["protocol_text"], d["protocol_hash"],
+                 _json(d.get("versions", {})), d["backend"], int(d["seed"]), "running",
+                 _json(d.get("codes", {})), d.get("wall_time") or wall_now(), len(schedule)),
+            )
+            self._con.executemany(
+                "INSERT INTO schedule(run, idx, phase, participant, participant_index, repetition, optional, "
+                "seed, levels, codes) VALUES (?,?,?,?,?,?,?,?,?,?)",
+                [
+                    (run, s["index"], s["phase"], s["participant"], s.get("participant_index", 0),
+                     s.get("repetition", 0), int(bool(s.get("optional", False))), int(s["seed"]),
+                     _json(s.get("levels", {})), _json(s.get("codes", {})))
+                    for s in schedule
+                ],
+            )
+            kinds = d.get("participant_kind", "virtual")
+            self._con.executemany(
+                "INSERT INTO participants(run, id, idx, kind) VALUES (?,?,?,?)",
+                [(run, p, i, kinds) for i, p in enumerate(d.get("participants", []))],
+            )
+
+        self._commit_full(fn)
+
+    def _on_trial_start(self, d: dict) -> None:
+        with self._lock:
+            self._con.execute(
+                "INSERT INTO trials(run, idx, attempt, retry, status, t_start, wall_start) "
+                "VALUES (?,?,?,?,?,?,?)",
+                (d["run"], d["index"], d["attempt"], d.get("retry", 0), "running", d["t"], wall_now()),
+            )
+
+    def _on_state(self, d: dict) -> None:
+        self._on_event(
+            {"run": d["run"], "index": d.get("index"), "attempt": d.get("attempt"), "t": d["t"],
+             "kind": "state", "message": d["state"], "data": {}}
+        )
+
+    def _on_event(self, d: dict) -> None:
+        row = (d["run"], d.get("index"), d.get("attempt"), float(d["t"]), wall_now(), d["kind"],
+               d.get("message", ""), _json(d.get("data", {})))
+        with self._lock:
+            self._events.append(row)
+            if d["kind"] in URGENT_EVENTS:
+                self.flush()
+
+    def _on_samples(self, d: dict) -> None:
+        key = (d["run"], d["index"], d["attempt"], d["stream"], tuple(d["columns"]))
+        data = d["data"]
+        with self._lock:
+            self._chunks.setdefault(key, []).append(data)
+            self._rows += data.shape[0]
+            if self._rows >= MAX_BUFFERED_ROWS:
+                self.flush()
+
+    def _on_trial_stop(self, d: dict) -> None:
+        def fn() -> None:
+            cur = self._con.execute(
+                "UPDATE trials SET status=?, success=?, outcome=?, metrics=?, notes=?, data=?, t_stop=?, "
+                "wall_stop=?, cutoff=?, final=? WHERE run=? AND idx=? AND attempt=?",
+                (d["status"], _bool_or_none(d.get("success")), d.get("outcome", "") or "",
+                 _json(d.get("metrics", {})), d.get("notes", "") or "", _json(d.get("data", {})), d["t"],
+                 wall_now(), int(d["status"] == "cutoff"), int(bool(d.get("final", True))), d["run"],
+                 d["index"], d["attempt"]),
+            )
+            if cur.rowcount == 0:  # skipped trials never started
+                self._con.execute(
+                    "INSERT INTO trials(run, idx, attempt, retry, status, success, outcome, metrics, notes, "
+                    "data, t_start, t_stop, wall_start, wall_stop, cutoff, final) "
+                    "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                    (d["run"], d["index"], d["attempt"], d.get("retry", 0), d["status"],
+                     _bool_or_none(d.get("success")), d.get("outcome", "") or "", _json(d.get("metrics", {})),
+                     d.get("notes", "") or "", _json(d.get("data", {})), d["t"], d["t"], wall_now(), wall_now(),
+                     int(d["status"] == "cutoff"), int(bool(d.get("final", True)))),
+                )
+
+        self._commit_full(fn)
+
+    def _on_run_stop(self, d: dict) -> None:
+        def fn() -> None:
+            self._con.execute(
+                "UPDATE runs SET status=?, reason=?, wall_stop=? WHERE id=?",
+                (d["status"], d.get("reason", ""), wall_now(), d["run"]),
+            )
+
+        self._commit_full(fn)
+
+    # -- maintenance ---------------------------------------------------------
+    def mark_cutoff(self, run: str) -> int:
+        """Mark attempts left "running" by a crash as cut off; returns how many."""
+
+        def fn() -> None:
+            cur = self._con.execute(
+                "UPDATE trials SET status='cutoff', cutoff=1, final=0 WHERE run=? AND status='running'", (run,)
+            )
+            self._marked = cur.rowcount
+
+        self._marked = 0
+        self._commit_full(fn)
+        return self._marked
+
+    def set_success(self, run: str, index: int, success: bool | None) -> None:
+        """An operator's late verdict on a finished trial (its final attempt)."""
+
+        def fn() -> None:
+            self._con.execute(
+                "UPDATE trials SET success=? WHERE run=? AND idx=? AND final=1", (_bool_or_none(success), run, index)
+            )
+
+        self._commit_full(fn)
+
+    def close(self) -> None:
+        self._stop_flusher.set()
+        if self._flusher is not None:
+            self._flusher.join(timeout=2)
+        with self._lock:
+            if self._closed:
+                return
+            try:
+                self.flush()
+            finally:
+                self._closed = True
+                self._con.close()
