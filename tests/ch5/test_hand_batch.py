@@ -1,0 +1,56 @@
+"""Batched FingerPen manipulability: fast numpy, generic numpy and pytorch-kinematics agree with single postures."""
+
+import numpy as np
+import pytest
+
+from softlab.errors import SoftlabError
+from softlab_plugins.hands.human_hand import batch, manipulability, posture
+
+
+@pytest.fixture(scope="module")
+def sample():
+    return batch.sample_postures(64, posture.COMFORT_Q, joint_sd=0.1, scale_sd=0.1, seed=1, per_finger=True)
+
+
+def test_fast_equals_generic(sample):
+    q, s = sample
+    a = batch.fingerpen_batch(q, s, tilt=0.2, ellipsoid=True)
+    b = batch.fingerpen_batch(q, s, tilt=0.2, method="generic", ellipsoid=True)
+    for key in a:
+        np.testing.assert_allclose(a[key], b[key], atol=1e-12, err_msg=key)
+
+
+def test_batch_element_equals_single_analysis(sample):
+    q, _ = sample
+    res = batch.fingerpen_batch(q, 1.0)
+    for i in (0, 17, 63):
+        rep = manipulability.analyze("fingerpen", q=q[i])
+        np.testing.assert_allclose(res["section_semi_axes"][i], rep["section"]["semi_axes"], rtol=1e-10)
+        np.testing.assert_allclose(res["projection_area"][i], rep["projection"]["area"], rtol=1e-10)
+
+
+def test_torch_path_agrees(sample):
+    pytest.importorskip("pytorch_kinematics")
+    q, s = sample
+    a = batch.fingerpen_batch(q, s)
+    t = batch.fingerpen_batch_torch(q, s)
+    np.testing.assert_allclose(t["Jeq"], a["Jeq"], atol=1e-9)
+    np.testing.assert_allclose(t["section_semi_axes"], a["section_semi_axes"], rtol=1e-6)
+
+
+def test_freefinger_batch_golden():
+    """Batched FreeFinger ellipsoid through J_i: the facts' golden index configuration, σ in mm/rad."""
+    q = np.tile([0.1, 0.5, 0.5, 0.5], (3, 1))
+    res = batch.freefinger_batch(q)
+    sv = np.linalg.svd(res["Ji"] * 1e3, compute_uv=False)
+    np.testing.assert_allclose(sv, np.tile([88.1892, 49.7407, 13.9388], (3, 1)), atol=5e-4)
+
+
+def test_sampling_is_seeded_and_checked():
+    a = batch.sample_postures(5, np.zeros(12), seed=3)
+    b = batch.sample_postures(5, np.zeros(12), seed=3)
+    np.testing.assert_array_equal(a[0], b[0])
+    with pytest.raises(SoftlabError):
+        batch.sample_postures(0, np.zeros(12))
+    with pytest.raises(SoftlabError):
+        batch.fingerpen_batch(np.zeros((2, 12)), method="gpu")
