@@ -41,6 +41,11 @@ from softlab_plugins.methods.cooperative_grasp.contact import (
 
 Method = Literal["sp", "ep"]
 
+#: the smoother aims at this fraction of the velocity bounds: a target that changes while the
+#: twist is still accelerating curves its path in velocity space, and the margin keeps that
+#: path inside the norm ball, so the hard clip at the bound (a jerk discontinuity) stays rare
+TARGET_MARGIN = 0.98
+
 
 class ControllerOptions(BaseModel):
     """Parameters of the cooperative-grasp force controller (SI units)."""
@@ -230,6 +235,8 @@ class ForceController:
         self._faulted = False
         self._last_stamp: float | None = None
         self._same = 0
+        self.fallback_count = 0  # cycles where ruckig failed and a plain acceleration bound was used
+        self.clip_count = 0  # cycles where the smoothed twist was clipped back onto a norm bound
         inp = self._inp
         inp.current_position = [0.0] * 6
         inp.current_velocity = [0.0] * 6
@@ -325,15 +332,16 @@ class ForceController:
         """
         vx, vy, vz, wx, wy, wz = xi
         s = math.sqrt(vx * vx + vy * vy + vz * vz)
-        if s > self._vmax:
-            k = self._vmax / s
+        vaim, waim = self._vmax * TARGET_MARGIN, self._wmax * TARGET_MARGIN
+        if s > vaim:
+            k = vaim / s
             vx, vy, vz = vx * k, vy * k, vz * k
         s = math.sqrt(wx * wx + wy * wy + wz * wz)
-        if s > self._wmax:
-            k = self._wmax / s
+        if s > waim:
+            k = waim / s
             wx, wy, wz = wx * k, wy * k, wz * k
         target = [vx, vy, vz, wx, wy, wz]
-        v = self._v
+        v, acur = self._v, self._a
         amax, jmax = [0.0] * 6, [0.0] * 6
         for lo, a_lim, j_lim in ((0, self._amax, self._jmax), (3, self._aamax, self._jjmax)):
             d0, d1, d2 = target[lo] - v[lo], target[lo + 1] - v[lo + 1], target[lo + 2] - v[lo + 2]
@@ -341,14 +349,22 @@ class ForceController:
             for i, d in ((lo, d0), (lo + 1, d1), (lo + 2, d2)):
                 frac = abs(d) / dn if dn > 1e-12 else 0.0
                 frac = frac if frac > 1e-3 else 1e-3  # ruckig refuses zero limits
-                amax[i] = a_lim * frac
+                a_i = a_lim * frac
+                # never below the axis's present acceleration: ruckig's synchronisation can fail
+                # when a limit sits an ulp under it (the norm was already within the bound)
+                floor = abs(acur[i]) * (1.0 + 1e-9) + 1e-12
+                amax[i] = a_i if a_i > floor else floor
                 jmax[i] = j_lim * frac
         inp, out = self._inp, self._out
         inp.target_velocity = target
         inp.max_acceleration = amax
         inp.max_jerk = jmax
-        result = self._otg.update(inp, out)
-        if int(result) < 0:  # ruckig error: fall back to an acceleration-bounded step
+        try:
+            result = int(self._otg.update(inp, out))
+        except RuntimeError:  # ruckig.RuckigError derives from it
+            result = -1
+            self.fallback_count += 1
+        if result < 0:  # ruckig error: fall back to an acceleration-bounded step
             new = []
             for i in range(6):
                 lim = amax[i] * self.dt
@@ -359,7 +375,27 @@ class ForceController:
             inp.current_velocity = new
             inp.current_acceleration = self._a
         else:
-            self._v = list(out.new_velocity)
-            self._a = list(out.new_acceleration)
             out.pass_to_input(inp)
+            nv = out.new_velocity
+            self._a = list(out.new_acceleration)
+            # a change of target mid-transition curves the path in velocity space, which can
+            # poke out of the norm ball by a fraction of a percent: clip it back on the norm
+            # and drop the outward part of the acceleration so the next cycle does not push out again
+            clipped = False
+            acc = self._a
+            for lo, lim in ((0, self._vmax), (3, self._wmax)):
+                s = math.sqrt(nv[lo] ** 2 + nv[lo + 1] ** 2 + nv[lo + 2] ** 2)
+                if s > lim:
+                    k = lim / s
+                    nv[lo], nv[lo + 1], nv[lo + 2] = nv[lo] * k, nv[lo + 1] * k, nv[lo + 2] * k
+                    radial = (acc[lo] * nv[lo] + acc[lo + 1] * nv[lo + 1] + acc[lo + 2] * nv[lo + 2]) / (lim * lim)
+                    if radial > 0.0:
+                        for i in (lo, lo + 1, lo + 2):
+                            acc[i] -= radial * nv[i]
+                    clipped = True
+            if clipped:
+                self.clip_count += 1
+                inp.current_velocity = nv
+                inp.current_acceleration = acc
+            self._v = nv
         return np.array(self._v)
