@@ -1,0 +1,461 @@
+"""Devices of the ch. 4 rig: a velocity-controlled arm and an ATI Net F/T sensor, each with sim and real backends.
+
+``velocity_arm``
+    sim: the transport world's end-effector (its contact frame C follows the
+    commanded twist through the world's first-order lag).
+    real: MoveIt Servo over rosbridge v2 (JSON over a websocket): advertises
+    ``geometry_msgs/TwistStamped`` on ``/servo_node/delta_twist_cmds`` and
+    republishes the latest command continuously at ``publish_rate_hz`` (Servo
+    and Sawyer's velocity mode stop the arm when commands stop coming); a
+    command older than ``command_timeout_s`` is replaced by a zero twist (a
+    dead man's switch). The pose comes from a ``geometry_msgs/PoseStamped``
+    topic when one is given. Safe state: zero twist.
+
+``ati_netft``
+    sim: the world's patch wrench (the load on the plate, at C, plate frame)
+    plus a constant bias and white noise; ``stall_at_s`` freezes it (stale
+    data) for fault tests.
+    real: Raw Data Transfer over UDP (port 49152, big-endian): request
+    ``!HHI`` = (0x1234, command, count); command 2 starts an endless stream
+    (count 0), 0 stops it, 0x42 sets the sensor's bias; records ``!3I6i`` =
+    rdt_sequence, ft_sequence, status, Fx Fy Fz Tx Ty Tz in counts, divided by
+    counts-per-force/torque (options, or cfgcpf/cfgcpt from
+    ``http://<host>/netftapi2.xml`` when ``fetch_calibration``). Lost packets
+    are counted with the signed 32-bit difference of rdt_sequence. The
+    wrench is moved from the sensor origin to C (``contact_offset`` along the
+    sensor's z). Safe state: stop the stream.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import struct
+import threading
+import time
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from softlab.errors import DeviceFault, SoftlabError
+from softlab.hardware.interfaces import DevicePlugin
+
+RDT_REQUEST = struct.Struct("!HHI")
+RDT_RECORD = struct.Struct("!3I6i")
+RDT_HEADER = 0x1234
+CMD_STOP, CMD_STREAM, CMD_BIAS = 0, 2, 0x42
+
+
+def _need_world(world: Any, name: str) -> Any:
+    sim = getattr(world, "sim", None)
+    if sim is None:
+        raise SoftlabError(
+            f"the sim backend of '{name}' needs the cooperative_transport_world",
+            hint="add `world: {plugin: cooperative_transport_world}` to the protocol",
+        )
+    return sim
+
+
+# -- arm -----------------------------------------------------------------------------
+class SimVelocityArm:
+    """The world's end-effector as an Arm."""
+
+    def __init__(self, sim: Any):
+        self.sim = sim
+
+    def command_twist(self, twist: Any) -> None:
+        self.sim.command_twist(twist)
+
+    def pose(self) -> np.ndarray:
+        return self.sim.plate_pose()
+
+    def safe_state(self) -> None:
+        self.sim.command_twist(np.zeros(6))
+
+    def close(self) -> None:
+        self.safe_state()
+
+
+class RosbridgeArmOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    url: str = Field("ws://localhost:9090", description="rosbridge v2 websocket URL")
+    twist_topic: str = Field("/servo_node/delta_twist_cmds", description="MoveIt Servo twist input")
+    frame_id: str = Field("base", description="frame of the published twists")
+    pose_topic: str | None = Field(None, description="geometry_msgs/PoseStamped of the contact frame, if any")
+    publish_rate_hz: float = Field(100.0, gt=0, le=1000, description="Hz, republishing rate of the latest command")
+    command_timeout_s: float = Field(0.1, gt=0, description="s, a command older than this is replaced by zero")
+    connect_timeout_s: float = Field(3.0, gt=0)
+
+
+def twist_message(twist: Any, frame_id: str, stamp: float) -> dict:
+    """A geometry_msgs/TwistStamped as rosbridge JSON."""
+    v = [float(x) for x in twist]
+    secs = int(stamp)
+    return {
+        "header": {"stamp": {"secs": secs, "nsecs": int((stamp - secs) * 1e9)}, "frame_id": frame_id},
+        "twist": {"linear": {"x": v[0], "y": v[1], "z": v[2]}, "angular": {"x": v[3], "y": v[4], "z": v[5]}},
+    }
+
+
+def pose_from_message(msg: dict) -> np.ndarray:
+    """4x4 pose from a geometry_msgs/PoseStamped (or Pose) message."""
+    pose = msg.get("pose", msg)
+    p, q = pose["position"], pose["orientation"]
+    w, x, y, z = q["w"], q["x"], q["y"], q["z"]
+    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
+    w, x, y, z = w / n, x / n, y / n, z / n
+    T = np.eye(4)
+    T[:3, :3] = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    T[:3, 3] = [p["x"], p["y"], p["z"]]
+    return T
+
+
+class RosbridgeVelocityArm:
+    """MoveIt Servo twist commands over rosbridge v2, republished continuously from a thread."""
+
+    def __init__(self, options: RosbridgeArmOptions):
+        from websockets.sync.client import connect
+
+        self.o = options
+        try:
+            self.ws = connect(options.url, open_timeout=options.connect_timeout_s)
+        except Exception as exc:  # connection refused, bad URL, timeout
+            raise DeviceFault(f"cannot reach rosbridge at {options.url}: {exc}", device="velocity_arm",
+                              kind="connection") from exc
+        self._lock = threading.Lock()
+        self._twist = np.zeros(6)
+        self._t_cmd = time.monotonic()
+        self._pose = np.eye(4)
+        self._pose_stamp: float | None = None
+        self._stop = threading.Event()
+        self.published = 0
+        self.error: str | None = None
+        self.ws.send(json.dumps({"op": "advertise", "topic": options.twist_topic, "type": "geometry_msgs/TwistStamped"}))
+        if options.pose_topic:
+            self.ws.send(json.dumps({"op": "subscribe", "topic": options.pose_topic, "type": "geometry_msgs/PoseStamped"}))
+        self._thread = threading.Thread(target=self._loop, name="rosbridge-arm", daemon=True)
+        self._thread.start()
+
+    def _publish(self, twist: np.ndarray) -> None:
+        msg = {"op": "publish", "topic": self.o.twist_topic, "msg": twist_message(twist, self.o.frame_id, time.time())}
+        self.ws.send(json.dumps(msg))
+        self.published += 1
+
+    def _loop(self) -> None:
+        period = 1.0 / self.o.publish_rate_hz
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if now >= next_t:
+                with self._lock:
+                    stale = now - self._t_cmd > self.o.command_timeout_s
+                    twist = np.zeros(6) if stale else self._twist.copy()
+                try:
+                    self._publish(twist)
+                except Exception as exc:
+                    self.error = f"{type(exc).__name__}: {exc}"
+                    return
+                next_t += period
+                if next_t < now:  # fell behind: do not burst
+                    next_t = now + period
+            try:
+                raw = self.ws.recv(timeout=max(0.0, next_t - time.monotonic()))
+            except TimeoutError:
+                continue
+            except Exception as exc:
+                if not self._stop.is_set():
+                    self.error = f"{type(exc).__name__}: {exc}"
+                return
+            try:
+                msg = json.loads(raw)
+            except ValueError:
+                continue
+            if msg.get("op") == "publish" and msg.get("topic") == self.o.pose_topic:
+                with self._lock:
+                    self._pose = pose_from_message(msg["msg"])
+                    self._pose_stamp = time.monotonic()
+
+    def command_twist(self, twist: Any) -> None:
+        if self.error:
+            raise DeviceFault(f"rosbridge connection lost: {self.error}", device="velocity_arm", kind="connection")
+        with self._lock:
+            self._twist = np.asarray(twist, float).reshape(6).copy()
+            self._t_cmd = time.monotonic()
+
+    def pose(self) -> np.ndarray:
+        with self._lock:
+            return self._pose.copy()
+
+    def safe_state(self) -> None:
+        with self._lock:
+            self._twist = np.zeros(6)
+            self._t_cmd = time.monotonic()
+        try:
+            for _ in range(3):
+                self._publish(np.zeros(6))
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        self.safe_state()
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        try:
+            self.ws.close()
+        except Exception:
+            pass
+
+
+class VelocityArmOptions(BaseModel):
+    """Options of the velocity_arm device."""
+
+    model_config = ConfigDict(extra="forbid")
+    real: RosbridgeArmOptions = Field(default_factory=RosbridgeArmOptions, description="real backend (rosbridge)")
+
+
+class VelocityArm(DevicePlugin):
+    """A velocity-controlled arm: the world's end-effector (sim) or MoveIt Servo via rosbridge (real)."""
+
+    kind = "arm"
+    name = "velocity_arm"
+    summary = "Velocity-controlled end-effector: sim transport world, or MoveIt Servo/Sawyer over rosbridge"
+    Options = VelocityArmOptions
+    backends = ("sim", "real")
+
+    @classmethod
+    def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
+        opts = options if isinstance(options, VelocityArmOptions) else VelocityArmOptions.model_validate(options or {})
+        if backend == "sim":
+            return SimVelocityArm(_need_world(world, cls.name))
+        if backend == "real":
+            return RosbridgeVelocityArm(opts.real)
+        raise SoftlabError(f"velocity_arm has no backend '{backend}'", hint="use sim or real")
+
+
+# -- force/torque sensor ---------------------------------------------------------------
+class SimFTOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    noise_force: float = Field(0.05, ge=0, description="N rms white noise per force channel")
+    noise_torque: float = Field(0.0025, ge=0, description="N·m rms white noise per torque channel")
+    bias: list[float] = Field([0.3, -0.2, 0.5, 0.01, -0.02, 0.005], min_length=6, max_length=6,
+                              description="N, N·m: constant offset (the plate's weight, drift), removed by tare")
+    stall_at_s: float | None = Field(None, ge=0, description="s: the readings freeze from this time (stale-data test)")
+    seed: int = Field(0, ge=0, description="noise seed (combined with the world's)")
+
+
+class SimNetFT:
+    """The world's plate wrench as a ForceTorqueSensor."""
+
+    def __init__(self, sim: Any, o: SimFTOptions, seed: int = 0):
+        self.sim = sim
+        self.o = o
+        self.rng = np.random.default_rng([o.seed, seed, 0x47])
+        self.bias = np.asarray(o.bias, float)
+        self.offset = np.zeros(6)
+        self.sigma = np.array([o.noise_force] * 3 + [o.noise_torque] * 3)
+        self._frozen: tuple[np.ndarray, float] | None = None
+        self._noise = self.rng.standard_normal((4096, 6))
+        self._k = 0
+
+    def read(self) -> tuple[np.ndarray, float]:
+        t = self.sim.t
+        if self.o.stall_at_s is not None and t >= self.o.stall_at_s:
+            if self._frozen is None:
+                self._frozen = self._sample(t)
+            return self._frozen
+        self._frozen = None
+        return self._sample(t)
+
+    def _sample(self, t: float) -> tuple[np.ndarray, float]:
+        if self._k >= len(self._noise):
+            self._noise = self.rng.standard_normal((4096, 6))
+            self._k = 0
+        n = self._noise[self._k]
+        self._k += 1
+        return self.sim.wrench_plate + self.bias + self.sigma * n - self.offset, t
+
+    def tare(self) -> None:
+        # a tare averages many samples: take the noise-free reading
+        self.offset = self.sim.wrench_plate + self.bias
+
+    def safe_state(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class NetFTRealOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    host: str = Field("192.168.1.1", description="Net F/T box address")
+    port: int = Field(49152, ge=1, le=65535, description="RDT UDP port")
+    counts_per_force: float = Field(1000000.0, gt=0, description="counts per N (cfgcpf)")
+    counts_per_torque: float = Field(1000000.0, gt=0, description="counts per N·m (cfgcpt)")
+    fetch_calibration: bool = Field(False, description="read cfgcpf/cfgcpt from http://<host>/netftapi2.xml")
+    http_port: int = Field(80, ge=1, le=65535)
+    hardware_bias: bool = Field(False, description="tare with the sensor's bias command (0x42) instead of in software")
+    contact_offset: float = Field(0.0, description="m, from the sensor origin to the patch centre C along sensor z")
+    stale_timeout_s: float = Field(0.05, gt=0, description="s without a record before read() faults")
+
+
+def fetch_counts(host: str, port: int = 80, timeout: float = 2.0) -> tuple[float, float]:
+    """(counts per force, counts per torque) from the Net F/T's netftapi2.xml."""
+    import urllib.request
+    import xml.etree.ElementTree as ET
+
+    url = f"http://{host}:{port}/netftapi2.xml"
+    try:
+        with urllib.request.urlopen(url, timeout=timeout) as resp:
+            root = ET.fromstring(resp.read())
+        return float(root.findtext("cfgcpf")), float(root.findtext("cfgcpt"))
+    except Exception as exc:
+        raise DeviceFault(f"cannot read the Net F/T calibration from {url}: {exc}", device="ati_netft",
+                          kind="connection") from exc
+
+
+def shift_wrench(w: np.ndarray, offset: float) -> np.ndarray:
+    """Move a wrench from the sensor origin to a point `offset` m along its z axis: m_C = m_S - r x f."""
+    out = w.copy()
+    # r = (0, 0, offset): r x f = (-offset fy, offset fx, 0)
+    out[3] = w[3] + offset * w[1]
+    out[4] = w[4] - offset * w[0]
+    return out
+
+
+def seq_diff(new: int, old: int) -> int:
+    """Signed difference of two uint32 sequence numbers (wrap-around safe)."""
+    d = (int(new) - int(old)) & 0xFFFFFFFF
+    return d - 0x100000000 if d >= 0x80000000 else d
+
+
+class NetFTReal:
+    """ATI Net F/T over RDT/UDP: a receiving thread keeps the latest record."""
+
+    def __init__(self, o: NetFTRealOptions):
+        self.o = o
+        cpf, cpt = (o.counts_per_force, o.counts_per_torque)
+        if o.fetch_calibration:
+            cpf, cpt = fetch_counts(o.host, o.http_port)
+        self.scale = np.array([1.0 / cpf] * 3 + [1.0 / cpt] * 3)
+        self.addr = (o.host, o.port)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.settimeout(0.05)
+        self.sock.connect(self.addr)
+        self._lock = threading.Lock()
+        self._latest: np.ndarray | None = None
+        self._stamp = 0.0
+        self._seq: int | None = None
+        self.lost = 0
+        self.received = 0
+        self.status = 0
+        self.offset = np.zeros(6)
+        self._stop = threading.Event()
+        self._t0 = time.monotonic()
+        self._thread = threading.Thread(target=self._loop, name="netft-rdt", daemon=True)
+        self._thread.start()
+        self.send(CMD_STREAM, 0)
+
+    def send(self, command: int, count: int = 0) -> None:
+        try:
+            self.sock.send(RDT_REQUEST.pack(RDT_HEADER, command, count))
+        except OSError as exc:
+            raise DeviceFault(f"cannot send to the Net F/T at {self.addr}: {exc}", device="ati_netft",
+                              kind="connection") from exc
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data = self.sock.recv(2048)
+            except socket.timeout:
+                continue
+            except OSError:
+                if self._stop.is_set():
+                    return
+                time.sleep(0.01)
+                continue
+            if len(data) < RDT_RECORD.size:
+                continue
+            rec = RDT_RECORD.unpack_from(data)
+            seq = rec[0]
+            with self._lock:
+                if self._seq is not None:
+                    d = seq_diff(seq, self._seq)
+                    if d <= 0:  # duplicate or reordered: keep the newer one we have
+                        continue
+                    self.lost += d - 1
+                self._seq = seq
+                self.received += 1
+                self.status = rec[2]
+                w = np.asarray(rec[3:], float) * self.scale
+                self._latest = shift_wrench(w, self.o.contact_offset) if self.o.contact_offset else w
+                self._stamp = time.monotonic() - self._t0
+
+    def read(self) -> tuple[np.ndarray, float]:
+        with self._lock:
+            latest, stamp = self._latest, self._stamp
+        now = time.monotonic() - self._t0
+        if latest is None or now - stamp > self.o.stale_timeout_s:
+            raise DeviceFault(f"no Net F/T record for {self.o.stale_timeout_s * 1000:.0f} ms", device="ati_netft",
+                              kind="stale")
+        return latest - self.offset, stamp
+
+    def tare(self) -> None:
+        if self.o.hardware_bias:
+            self.send(CMD_BIAS, 0)
+            self.offset = np.zeros(6)
+            return
+        deadline = time.monotonic() + max(0.5, 4 * self.o.stale_timeout_s)
+        while True:
+            with self._lock:
+                latest = self._latest
+            if latest is not None:
+                self.offset = latest.copy()
+                return
+            if time.monotonic() > deadline:
+                raise DeviceFault("no Net F/T record to tare with", device="ati_netft", kind="stale")
+            time.sleep(0.005)
+
+    def safe_state(self) -> None:
+        try:
+            self.send(CMD_STOP, 0)
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        self.safe_state()
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        self.sock.close()
+
+
+class NetFTOptions(BaseModel):
+    """Options of the ati_netft device."""
+
+    model_config = ConfigDict(extra="forbid")
+    sim: SimFTOptions = Field(default_factory=SimFTOptions, description="sim backend")
+    real: NetFTRealOptions = Field(default_factory=NetFTRealOptions, description="real backend (RDT over UDP)")
+
+
+class NetFT(DevicePlugin):
+    """ATI Net F/T six-axis sensor: the world's plate wrench with noise (sim) or RDT over UDP (real)."""
+
+    kind = "sensor"
+    name = "ati_netft"
+    summary = "ATI Net F/T: sim plate wrench with bias and noise, or the RDT UDP stream"
+    Options = NetFTOptions
+    backends = ("sim", "real")
+
+    @classmethod
+    def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
+        opts = options if isinstance(options, NetFTOptions) else NetFTOptions.model_validate(options or {})
+        if backend == "sim":
+            return SimNetFT(_need_world(world, cls.name), opts.sim, seed=int(getattr(world, "seed", 0) or 0))
+        if backend == "real":
+            return NetFTReal(opts.real)
+        raise SoftlabError(f"ati_netft has no backend '{backend}'", hint="use sim or real")
