@@ -3,7 +3,7 @@
   <compiler angle="radian" autolimits="true" boundmass="0.0001" boundinertia="1e-09"/>
   <option timestep="0.001" gravity="0 0 0" integrator="implicitfast"/>
   <default>
-    <joint type="hinge" stiffness="0.5" springref="0" damping="0.01" armature="1e-05" limited="true"/>
+    <joint type="hinge" stiffness="0.5" springref="0" damping="0.01" armature="1e-05" limited="true" solreflimit="0.004 1"/>
     <geom density="1100" friction="0.8 0.005 0.0001" solref="0.005 1"/>
   </default>
   <worldbody>

@@ -8,7 +8,7 @@
   </default>
   <worldbody>
     <body name="palm_body" pos="0 0 0">
-      <geom name="palm" type="box" pos="0.035 0.02 0" size="0.035 0.02 0.008" contype="32" conaffinity="31"/>
+      <geom name="palm" type="box" pos="0.032 0.02 0" size="0.032 0.02 0.008" contype="32" conaffinity="31"/>
       <geom name="wrist_plate" type="box" pos="0.012 -0.022 0" size="0.012 0.021 0.008" contype="32" conaffinity="31"/>
       <site name="wrist" pos="0 0 0" size="0.004"/>
       <body name="index_base" pos="0.075 0.03 0">
@@ -67,9 +67,9 @@
       </body>
       <body name="thumb_mount_body" pos="0.025 0.045 -0.01">
         <joint name="palm_thumb_j" axis="-1 0 0" range="0 1.65806" stiffness="0.036833" damping="0.004"/>
-        <geom name="thumb_mount" type="box" pos="0.008 0.004 0" size="0.012 0.006 0.008" contype="32" conaffinity="31"/>
-        <site name="palm_thumb" pos="0.008 0.004 -0.008" size="0.004"/>
-        <body name="thumb_base" pos="0.014 0.012 0" quat="0.864361 -0.403058 -0.127084 0.272532">
+        <geom name="thumb_mount" type="box" pos="0.004 0 0" size="0.01 0.003 0.008" contype="32" conaffinity="31"/>
+        <site name="palm_thumb" pos="0.004 0 -0.008" size="0.004"/>
+        <body name="thumb_base" pos="0.016 0.014 0" quat="0.864361 -0.403058 -0.127084 0.272532">
           <body name="thumb_seg0" pos="0 0 0">
             <joint name="thumb_j0" axis="0 1 0" range="0 1.4" stiffness="0.106952" damping="0.002"/>
             <geom name="thumb_s0" type="capsule" fromto="0 0 0 0.0125 0 0" size="0.009" contype="1" conaffinity="254"/>
@@ -99,8 +99,8 @@
       </body>
       <body name="ulnar_plate_body" pos="0 -0.001 0">
         <joint name="palm_ulnar_j" axis="1 0 0" range="0 0.785398" stiffness="0.0859437" damping="0.004"/>
-        <geom name="ulnar_plate" type="box" pos="0.045 -0.022 0" size="0.02 0.021 0.008" contype="32" conaffinity="31"/>
-        <site name="palm_ulnar" pos="0.045 -0.022 -0.008" size="0.004"/>
+        <geom name="ulnar_plate" type="box" pos="0.04 -0.022 0" size="0.017 0.021 0.008" contype="32" conaffinity="31"/>
+        <site name="palm_ulnar" pos="0.04 -0.022 -0.008" size="0.004"/>
         <body name="ring_base" pos="0.075 -0.01 0">
           <body name="ring_seg0" pos="0 0 0">
             <joint name="ring_j0" axis="0 1 0" range="0 1.4" stiffness="0.106952" damping="0.002"/>

@@ -189,7 +189,8 @@ def mjcf(side: str = "right") -> str:
         el("compiler", angle="radian", autolimits="true", boundmass=1e-4, boundinertia=1e-9),
         el("option", timestep=0.001, gravity=(0, 0, 0), integrator="implicitfast"),
         el("default", [
-            el("joint", type="hinge", stiffness=STIFFNESS, springref=0.0, damping=0.01, armature=1e-5, limited="true"),
+            el("joint", type="hinge", stiffness=STIFFNESS, springref=0.0, damping=0.01, armature=1e-5, limited="true",
+               solreflimit=(0.004, 1.0)),
             el("geom", density=1100.0, friction=(0.8, 0.005, 0.0001), solref=(0.005, 1.0)),
         ]),
         el("worldbody", [el("body", palm, name="palm_body", pos=(0, 0, 0))]),

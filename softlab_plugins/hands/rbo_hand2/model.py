@@ -114,19 +114,19 @@ def mjcf() -> str:
     quat = _qmul(qz, qx)
     thumb = el("body", [
         el("joint", name="palm_thumb_j", axis=(-1, 0, 0), range=(0.0, math.radians(95)), stiffness=K_THUMB_MOUNT, damping=0.004),
-        el("geom", name="thumb_mount", type="box", pos=(0.008, 0.004, 0), size=(0.012, 0.006, 0.008), **palm_col),
-        el("site", name="palm_thumb", pos=(0.008, 0.004, -0.008), size=0.004),
-        el("body", _finger_chain("thumb", THUMB_LENGTH, 0), name="thumb_base", pos=(0.014, 0.012, 0),
+        el("geom", name="thumb_mount", type="box", pos=(0.004, 0.0, 0), size=(0.010, 0.003, 0.008), **palm_col),
+        el("site", name="palm_thumb", pos=(0.004, 0.0, -0.008), size=0.004),
+        el("body", _finger_chain("thumb", THUMB_LENGTH, 0), name="thumb_base", pos=(0.016, 0.014, 0),
            quat=quat),
     ], name="thumb_mount_body", pos=THUMB_MOUNT)
     ulnar = el("body", [
         el("joint", name="palm_ulnar_j", axis=(1, 0, 0), range=(0.0, math.radians(45)), stiffness=K_ULNAR, damping=0.004),
-        el("geom", name="ulnar_plate", type="box", pos=(0.045, -0.022, 0), size=(0.020, 0.021, 0.008), **palm_col),
-        el("site", name="palm_ulnar", pos=(0.045, -0.022, -0.008), size=0.004),
+        el("geom", name="ulnar_plate", type="box", pos=(0.040, -0.022, 0), size=(0.017, 0.021, 0.008), **palm_col),
+        el("site", name="palm_ulnar", pos=(0.040, -0.022, -0.008), size=0.004),
         *fingers_ulnar,
     ], name="ulnar_plate_body", pos=(0.0, -0.001, 0.0))
     palm = [
-        el("geom", name="palm", type="box", pos=(0.035, 0.020, 0), size=(0.035, 0.020, 0.008), **palm_col),
+        el("geom", name="palm", type="box", pos=(0.032, 0.020, 0), size=(0.032, 0.020, 0.008), **palm_col),
         el("geom", name="wrist_plate", type="box", pos=(0.012, -0.022, 0), size=(0.012, 0.021, 0.008), **palm_col),
         el("site", name="wrist", pos=(0, 0, 0), size=0.004),
         *fingers_palm, thumb, ulnar,

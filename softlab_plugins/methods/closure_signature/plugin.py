@@ -1,0 +1,25 @@
+"""Closure Signature plugin: registers the soft hands (SoftHand, RBO Hand 2) and the free-space hand world.
+
+Kept light: the hook implementations import their classes when called (the
+registries load once), and those modules import no heavy library at top level.
+"""
+
+from __future__ import annotations
+
+from softlab.hookspecs import hookimpl
+
+
+@hookimpl
+def register_hands(register):
+    from softlab_plugins.hands.pisa_iit_softhand.device import PisaIitSoftHand
+    from softlab_plugins.hands.rbo_hand2.device import RboHand2
+
+    register(PisaIitSoftHand)
+    register(RboHand2)
+
+
+@hookimpl
+def register_worlds(register):
+    from .simhand import FreeSpaceWorld
+
+    register(FreeSpaceWorld)
