@@ -14,18 +14,25 @@ app = typer.Typer(add_completion=False)
 def check_file(path: Path, backend: str | None = None) -> dict:
     """Validate one file: {"file", "ok", "trials", "problems": [Problem dicts]} (never raises)."""
     from softlab.errors import Location, Problem, ProtocolError, SoftlabError
-    from softlab.protocol.loader import check_text
+    from softlab.protocol.loader import check_rig_text, check_text, is_rig_document
     from softlab.protocol.schedule import expand
     from softlab.protocol.yamlsrc import read_text
 
     file = str(path)
     problems: list[Problem] = []
     trials = None
+    kind = "protocol"
+    devices = None
     try:
         text = read_text(path, file)
-        loaded, problems = check_text(text, path=path, backend=backend, file=file)
-        if loaded is not None:
-            trials = len(expand(loaded.protocol).trials)
+        if is_rig_document(text):
+            kind = "rig"
+            rig, problems = check_rig_text(text, path=path, backend=backend, file=file)
+            devices = len(rig.devices) if rig is not None else None
+        else:
+            loaded, problems = check_text(text, path=path, backend=backend, file=file)
+            if loaded is not None:
+                trials = len(expand(loaded.protocol).trials)
     except ProtocolError as exc:
         problems = list(exc.problems)
     except SoftlabError as exc:
@@ -33,7 +40,8 @@ def check_file(path: Path, backend: str | None = None) -> dict:
     except Exception as exc:  # a bug in softlab or a plugin: still no traceback for the user
         problems = [Problem(f"internal error while validating ({type(exc).__name__}: {exc})", Location(file),
                             "this is a bug; please report it with the file")]
-    return {"file": file, "ok": not problems, "trials": trials, "problems": [p.to_dict() for p in problems],
+    return {"file": file, "kind": kind, "ok": not problems, "trials": trials, "devices": devices,
+            "problems": [p.to_dict() for p in problems],
             "_problems": problems}
 
 
@@ -43,7 +51,7 @@ def validate(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of text."),
     backend: str = typer.Option(None, "--backend", help="Validate for this backend (sim or real)."),
 ) -> None:
-    """Check protocol files; print every problem with file, line, column, key and a hint. Exit 2 if any."""
+    """Check protocol (and rig) files; print every problem with file, line, column, key and a hint. Exit 2 if any."""
     results = [check_file(f, backend) for f in files]
     bad = any(not r["ok"] for r in results)
     if as_json:
@@ -51,7 +59,10 @@ def validate(
         typer.echo(json.dumps(doc, indent=2))
     else:
         for r in results:
-            if r["ok"]:
+            if r["ok"] and r["kind"] == "rig":
+                n = r["devices"]
+                typer.echo(f"ok: {r['file']} (rig, {n} device{'s' if n != 1 else ''})")
+            elif r["ok"]:
                 typer.echo(f"ok: {r['file']} ({r['trials']} trials)")
             else:
                 for p in r["_problems"]:

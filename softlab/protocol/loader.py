@@ -406,3 +406,24 @@ def load_protocol(path: str | Path, *, pm=None, backend: str | None = None, text
     if problems or loaded is None:
         raise ProtocolError(problems)
     return loaded
+
+
+def is_rig_document(text: str) -> bool:
+    """Whether text reads as a rig file (devices, no method or phases) rather than a protocol."""
+    src, problems = yamlsrc.parse(text)
+    data = src.data
+    return isinstance(data, dict) and "devices" in data and "method" not in data and "phases" not in data
+
+
+def check_rig_text(text: str, *, path: Path | None = None, pm=None, backend: str | None = None,
+                   file: str | None = None) -> tuple[Rig | None, list[Problem]]:
+    """Validate a rig file's text (schema and device plugins' options); returns (Rig or None, problems)."""
+    file = file or (str(path) if path is not None else None)
+    chk = _Checker(_get_pm(pm))
+    src = _parse(text, file, chk.problems)
+    if src is None:
+        return None, chk.problems
+    rig, _ = _rig_from_source(src, src.data, (), chk, backend)
+    if chk.problems:
+        return None, sort_problems(chk.problems)
+    return rig, []

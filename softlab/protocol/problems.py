@@ -123,6 +123,18 @@ def pydantic_problems(
     for err in exc.errors(include_url=False):
         path = data_path(data, tuple(err.get("loc", ())))
         groups.setdefault(path, []).append(err)
+    # A misspelt required key shows up twice (unknown 'plugn', missing 'plugin'):
+    # report it once, as the unknown key whose nearest field is the missing one.
+    missing_by_parent: dict[tuple, set] = {}
+    for path, errs in groups.items():
+        if path and any(e["type"] == "missing" for e in errs):
+            missing_by_parent.setdefault(path[:-1], set()).add(path[-1])
+    absorbed: set[tuple] = set()
+    for path, errs in groups.items():
+        if path and any(e["type"] == "extra_forbidden" for e in errs):
+            near = nearest(str(path[-1]), [str(m) for m in missing_by_parent.get(path[:-1], ())])
+            if near is not None:
+                absorbed.add(path[:-1] + (near,))
     out: list[Problem] = []
     for path, errs in groups.items():
         full = prefix + path
@@ -131,9 +143,14 @@ def pydantic_problems(
         if "extra_forbidden" in types_:
             key = path[-1] if path else "?"
             fields = _field_names(model_at(root, path[:-1]))
-            out.append(src.problem(full, f"unknown key '{key}'", did_you_mean(str(key), fields), key=True))
+            hint = did_you_mean(str(key), fields)
+            if path[:-1] + (nearest(str(key), fields),) in absorbed:
+                hint = f"did you mean '{nearest(str(key), fields)}'? (a required key)"
+            out.append(src.problem(full, f"unknown key '{key}'", hint, key=True))
             continue
         if "missing" in types_:
+            if path in absorbed:
+                continue
             key = path[-1] if path else "?"
             parent = full[:-1]
             model = model_at(root, path[:-1])
