@@ -152,10 +152,21 @@ class SoftlabApp(App):
         self.refresh_model()
 
     # -- control --------------------------------------------------------------------------
-    def _send(self, name: str, *args) -> None:
+    def _send(self, name: str, *args) -> bool:
+        """Call the engine; a refusal (e.g. a prompt answered meanwhile) is logged, never a crash."""
         self.sent.append((name, *args))
-        if self.control is not None:
+        if self.control is None:
+            return False
+        try:
             getattr(self.control, name)(*args)
+            return True
+        except Exception as exc:  # the engine refuses with a SoftlabError; the operator sees why
+            from softlab.tui.model import EventLine
+
+            self.model._log(EventLine(self.model.t_now, None, "refused", f"{name}: {exc}"))
+            self.model.version += 1
+            self.notify(f"{name} refused: {exc}", severity="warning")
+            return False
 
     def check_action(self, action: str, parameters) -> bool | None:
         if action in CONTROL_ACTIONS and self.control is None:
@@ -189,8 +200,8 @@ class SoftlabApp(App):
         self.refresh_model()
 
     def action_ready(self) -> None:
-        self._send("ready")
-        self.model.gate_waiting = False
+        if self._send("ready"):
+            self.model.mark_ready()
         self.refresh_model()
 
     def action_note(self) -> None:

@@ -128,7 +128,7 @@ class RunModel:
         self.events_total = 0  # lines ever logged (the deque forgets the oldest)
         self.requests: deque[Request] = deque()
         self._answered: set[str] = set()
-        self.gate_waiting = False
+        self._gates_done: set[tuple[str, str]] = set()  # (participant, phase) readied or opened
         self.version = 0  # bumped on every change; widgets redraw when it moves
         self._scrub_re: re.Pattern | None = None
 
@@ -228,7 +228,6 @@ class RunModel:
         self.levels = dict(spec.get("levels") or {})
         self.codes = {str(k): str(v) for k, v in (spec.get("codes") or {}).items()}
         self.method_state = ""
-        self.gate_waiting = False
         if self.t_first is None:
             self.t_first = float(doc.get("t", 0.0))
         self.trials[index] = TrialRecord(
@@ -269,16 +268,14 @@ class RunModel:
         index = doc.get("index")
         self._log(EventLine(float(doc.get("t", self.t_now)), index, kind, str(doc.get("message") or "")))
         if kind in ("prompt", "questionnaire"):
-            rid = str(data.get("id", ""))
-            if rid and rid not in self._answered:
-                self.requests.append(Request(kind, rid, data))
+            self._request(Request(kind, str(data.get("id", "")), data))
         elif kind == "verdict-needed":
             idx = data.get("index", index)
-            rid = f"verdict:{idx}"
-            if rid not in self._answered:
-                self.requests.append(Request(kind, rid, {**data, "index": idx}))
+            self._request(Request(kind, f"verdict:{idx}", {**data, "index": idx}))
         elif kind == "answer":
             self.mark_answered(str(data.get("id", "")))
+        elif kind == "questionnaire-answer":  # the engine's id for it is "questionnaire-<key>"
+            self.mark_answered(f"questionnaire-{data.get('key', '')}")
         elif kind == "verdict":
             idx = data.get("index", index)
             self.mark_answered(f"verdict:{idx}")
@@ -290,10 +287,8 @@ class RunModel:
             self.status = "running"
         elif kind == "estop":
             self.status = "emergency stop"
-        elif kind == "gate" and data.get("waiting", True):
-            self.gate_waiting = bool(data.get("waiting", True))
-        elif kind == "ready":
-            self.gate_waiting = False
+        elif kind in ("gate", "ready"):
+            self._gates_done.add((str(data.get("participant", self.participant)), str(data.get("phase", self.phase))))
 
     def _on_run_stop(self, doc: Mapping[str, Any]) -> None:
         self.status = str(doc.get("status", "done"))
@@ -307,6 +302,21 @@ class RunModel:
         self.events_total += 1
 
     # -- requests ---------------------------------------------------------------
+    def _request(self, req: Request) -> None:
+        if req.id and req.id not in self._answered and all(r.id != req.id for r in self.requests):
+            self.requests.append(req)
+
+    @property
+    def gate_waiting(self) -> bool:
+        """The current phase ends when the operator says ready (``until: operator_ready``) and they have not yet."""
+        gate = (self.phases.get(self.phase) or {}).get("gate") or {}
+        until = gate.get("until") if isinstance(gate, Mapping) else getattr(gate, "until", None)
+        return until == "operator_ready" and (self.participant, self.phase) not in self._gates_done and not self.run_over
+
+    def mark_ready(self) -> None:
+        self._gates_done.add((self.participant, self.phase))
+        self.version += 1
+
     def mark_answered(self, request_id: str) -> None:
         self._answered.add(request_id)
         self.requests = deque(r for r in self.requests if r.id != request_id)

@@ -44,6 +44,29 @@ class LiveSource:
         state = getattr(self.handle, "state", None)
         if isinstance(state, str) and state:
             model.status = state
+        # the engine started before this subscriber: take what it already recorded
+        self._backfill(model)
+        pending = getattr(self.handle, "pending", None)
+        if callable(pending):
+            try:
+                model.apply_all(pending())  # prompts, questionnaires, verdicts already waiting
+            except Exception:
+                pass
+
+    def _backfill(self, model) -> None:
+        """Trials finished before the monitor attached, read from the store (trial documents are idempotent)."""
+        path = getattr(self.handle, "store_path", None)
+        if not path or not model.run_id:
+            return
+        try:
+            from softlab.store.read import read_store
+
+            with read_store(path) as reader:
+                src = StoreSource(model.run_id, reader=reader)
+                docs = src._trial_docs(reader.trials(model.run_id))
+        except Exception:  # nothing stored yet, or no store module: the bus brings the rest
+            return
+        model.apply_all(sorted(docs, key=lambda d: d["t"]))
 
     def set_wake(self, wake: Callable[[], None]) -> None:
         self.feed.wake = wake
