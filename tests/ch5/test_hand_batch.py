@@ -54,3 +54,12 @@ def test_sampling_is_seeded_and_checked():
         batch.sample_postures(0, np.zeros(12))
     with pytest.raises(SoftlabError):
         batch.fingerpen_batch(np.zeros((2, 12)), method="gpu")
+
+
+def test_chunked_fast_path_equals_one_block(sample, monkeypatch):
+    q, s = sample
+    whole = batch.fingerpen_batch(q, s)
+    monkeypatch.setattr(batch, "CHUNK", 10)
+    parts = batch.fingerpen_batch(q, s)
+    for key in whole:
+        np.testing.assert_array_equal(parts[key], whole[key], err_msg=key)

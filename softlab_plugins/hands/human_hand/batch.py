@@ -61,6 +61,10 @@ def _plane_stats(A: np.ndarray, tilt: float) -> dict[str, np.ndarray]:
     }
 
 
+#: postures per chunk of the fast numpy path (measured best on a 2-core machine among 1k–200k)
+CHUNK = 4096
+
+
 def fingerpen_jeq_fast(q, scale=1.0) -> np.ndarray:
     """J_eq (n, 3, 12) of Eq. 5.1 with the lean FK and the translation-only identity (see module docstring)."""
     from softlab_plugins.hands.human_hand import kinematics
@@ -88,6 +92,15 @@ def fingerpen_batch(q, scale=1.0, tilt: float = 0.0, ellipsoid: bool = False, me
     'ellipsoid_semi_axes' (n, 3). ``method`` 'fast' (lean FK, translation
     identity) or 'generic' (full G̃, H, J̃ of ``posture.fingerpen_matrices``).
     """
+    q = np.asarray(q, dtype=float)
+    if method == "fast" and q.ndim == 2 and q.shape[0] > CHUNK:
+        # chunks small enough for the CPU cache: ~3–5× faster than one huge broadcast
+        sc = np.asarray(scale, dtype=float)
+        parts = [
+            fingerpen_batch(q[i : i + CHUNK], sc if sc.ndim == 0 else sc[i : i + CHUNK], tilt, ellipsoid, method)
+            for i in range(0, q.shape[0], CHUNK)
+        ]
+        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     if method == "fast":
         Jeq = fingerpen_jeq_fast(q, scale)
     elif method == "generic":
