@@ -311,3 +311,108 @@ def stars(p: float) -> str:
     if not math.isfinite(p):
         return ""
     return "***" if p <= 0.001 else "**" if p <= 0.01 else "*" if p <= 0.05 else ""
+
+
+# -- comparisons over a trials table ----------------------------------------------------------
+def usable_trials(df: Any) -> Any:
+    """Final, completed, not cut-off attempts (the rows an analysis uses; the store keeps them all)."""
+    if "status" in df:
+        df = df[df["status"] == "done"]
+    if "final" in df:
+        df = df[df["final"].astype(bool)]
+    if "cutoff" in df:
+        df = df[~df["cutoff"].astype(bool)]
+    return df
+
+
+def compare_trials(
+    df: Any,
+    metric: str,
+    *,
+    within: str | None = None,
+    between: str | None = None,
+    paired_by: str = "participant",
+    levels: Sequence[Any] | None = None,
+    by: Sequence[str] | None = None,
+    alpha: float = 0.05,
+    nonparametric: str = "signed_rank",
+    equal_var: bool = False,
+) -> list[dict]:
+    """Compare ``metric`` between two levels of a variable, per cell, on a store's trials table.
+
+    ``df`` has the store's columns (``level.<var>``, ``m.<metric>``, ``phase``,
+    ``participant``; a ``run`` column when several runs are combined, since
+    participants of different runs are different people). Exactly one of
+    ``within`` (paired by ``paired_by``) and ``between`` (independent groups).
+    ``levels`` = (A, B): the difference is A − B; by default the variable's
+    two levels in order of appearance. ``by``: cell columns (names without
+    the ``level.`` prefix, or ``phase``); by default ``phase`` (within only)
+    and every other level column that varies. Each participant's instances
+    in a cell are averaged before the test. Returns one dict per cell.
+    """
+    from softlab.errors import SoftlabError, did_you_mean
+
+    if (within is None) == (between is None):
+        raise SoftlabError("give exactly one of --within VAR or --between VAR")
+    var = within or between
+    mcol, vcol = f"m.{metric}", f"level.{var}"
+    metrics = sorted(c[2:] for c in df.columns if c.startswith("m."))
+    variables = sorted(c[6:] for c in df.columns if c.startswith("level."))
+    if mcol not in df:
+        raise SoftlabError(f"no metric '{metric}' in these runs", hint=did_you_mean(metric, metrics))
+    if vcol not in df:
+        raise SoftlabError(f"no variable '{var}' in these runs", hint=did_you_mean(var, variables))
+    df = usable_trials(df).copy()
+    df[vcol] = df[vcol].astype(str)
+    present = list(dict.fromkeys(df[vcol].dropna()))
+    if levels:
+        lv = [str(x) for x in levels]
+        if len(lv) != 2:
+            raise SoftlabError(f"--levels needs two levels, got {len(lv)}", hint="e.g. --levels fingerpen,freefinger")
+        for x in lv:
+            if x not in present:
+                raise SoftlabError(f"variable '{var}' has no level '{x}' in these runs", hint=did_you_mean(x, present))
+    else:
+        if len(present) != 2:
+            raise SoftlabError(f"variable '{var}' has {len(present)} levels here ({', '.join(present)})",
+                               hint="choose two with --levels A,B")
+        lv = present
+    df = df[df[vcol].isin(lv)]
+    subject = paired_by
+    if subject not in df:
+        raise SoftlabError(f"no column '{subject}' to pair by", hint=did_you_mean(subject, list(df.columns)))
+    if "run" in df and df["run"].nunique() > 1:
+        df["_subject"] = df["run"].astype(str) + ":" + df[subject].astype(str)
+    else:
+        df["_subject"] = df[subject].astype(str)
+    if by is None:
+        cells = (["phase"] if within and "phase" in df else []) + [
+            c for c in df.columns if c.startswith("level.") and c != vcol and df[c].astype(str).nunique() > 1
+        ]
+    else:
+        cells = []
+        for c in by:
+            col = c if c in df else f"level.{c}"
+            if col not in df:
+                raise SoftlabError(f"no column '{c}' to split by", hint=did_you_mean(c, ["phase", *variables]))
+            cells.append(col)
+    rows = []
+    groups = df.groupby(cells, sort=False, dropna=False) if cells else [((), df)]
+    for key, cell in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        label = {c.removeprefix("level."): (v.item() if hasattr(v, "item") else v) for c, v in zip(cells, key)}
+        if within:
+            xa, xb = paired_table(cell, mcol, "_subject", vcol, lv[1], lv[0])
+            r = paired_comparison(xa.to_numpy(), xb.to_numpy(), alpha=alpha, nonparametric=nonparametric)
+        else:
+            avg = average_instances(cell, mcol, ["_subject", vcol])
+            ga = avg[avg[vcol] == lv[1]][mcol].to_numpy()
+            gb = avg[avg[vcol] == lv[0]][mcol].to_numpy()
+            r = independent_comparison(ga, gb, equal_var=equal_var)
+        row = {"cell": label, "metric": metric, "variable": var, "a": lv[0], "b": lv[1]}
+        row.update(r.to_dict())
+        # in the result, "a"/"b" are the levels: mean_a is level A's mean, the difference is A − B
+        row["mean_a"], row["mean_b"] = row.pop("mean_b"), row.pop("mean_a")
+        row["n_a"], row["n_b"] = row.pop("n_b"), row.pop("n_a")
+        rows.append(row)
+    return rows

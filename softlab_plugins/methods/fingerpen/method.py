@@ -20,6 +20,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from softlab.engine.api import Method, TrialContext, TrialResult
+from softlab_plugins.methods.fingerpen.writer import WriterModel
 
 
 class FingerPenOptions(BaseModel):
@@ -45,6 +46,8 @@ class FingerPenStudy(Method):
     name = "fingerpen_study"
     summary = "FingerPen study: trace figures / write CIAO on a touchscreen; box, NN errors, time"
     Options = FingerPenOptions
+    #: the protocol's ``participants.model`` is validated against the virtual writer's options
+    ParticipantModel = WriterModel
     roles = {"screen": "PointSource"}
 
     def stimulus(self, ctx: TrialContext) -> tuple[str, str]:

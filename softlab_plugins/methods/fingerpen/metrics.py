@@ -37,12 +37,16 @@ def nn_errors(points, contour) -> np.ndarray:
     pts = np.asarray(points, float).reshape(-1, 2)
     if pts.size == 0:
         return np.empty(0)
-    d, _ = cKDTree(np.asarray(contour, float)).query(pts)
+    tree = contour if isinstance(contour, cKDTree) else cKDTree(np.asarray(contour, float))
+    d, _ = tree.query(pts)
     return d
 
 
 def tracing_errors(x, y, contour, offset=(0.0, 0.0)) -> dict[str, float]:
-    """mean_err, max_err, std_err (px) of a displaced copy: touches minus ``offset`` against ``contour``."""
+    """mean_err, max_err, std_err (px) of a displaced copy: touches minus ``offset`` against ``contour``.
+
+    ``contour`` is an (M, 2) array of the densely resampled figure, or a cKDTree built on one.
+    """
     pts = np.column_stack([np.asarray(x, float) - offset[0], np.asarray(y, float) - offset[1]])
     e = nn_errors(pts, contour)
     if e.size == 0:
@@ -72,15 +76,18 @@ def trial_metrics(touch: Mapping[str, np.ndarray], figure_name: str, offset=None
     return out
 
 
-_DENSE: dict[str, np.ndarray] = {}
+_TREES: dict[str, object] = {}
 
 
-def _dense(name: str) -> np.ndarray:
+def _dense(name: str):
+    """The figure's contour resampled every 0.25 px, as a cKDTree (built once per figure)."""
+    from scipy.spatial import cKDTree
+
     from softlab_plugins.methods.fingerpen.figures import figure
 
-    if name not in _DENSE:
-        _DENSE[name] = figure(name).dense(0.25)
-    return _DENSE[name]
+    if name not in _TREES:
+        _TREES[name] = cKDTree(figure(name).dense(0.25))
+    return _TREES[name]
 
 
 class _TouchMetric(Metric):

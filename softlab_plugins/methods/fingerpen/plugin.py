@@ -30,3 +30,29 @@ def register_metrics(register):
     register(TextBoxMetric)
     register(TracingErrorMetric)
     register(CompletionTimeMetric)
+
+
+@hookimpl
+def validate_protocol(protocol):
+    """Figure levels (and the method's default figure) must name known stimuli."""
+    method = getattr(protocol, "method", None)
+    if method is None or method.plugin != "fingerpen_study":
+        return []
+    from softlab.errors import Location, Problem, did_you_mean
+    from softlab_plugins.methods.fingerpen.figures import names
+
+    known = names()
+    opts = method.options or {}
+    var = opts.get("figure_variable", "figure")
+    problems = []
+    variable = protocol.variables.get(var)
+    if variable is not None:
+        for i, lv in enumerate(variable.levels):
+            if str(lv).lower() not in known:
+                problems.append(Problem(f"unknown FingerPen figure '{lv}'",
+                                        Location(path=("variables", var, "levels", i)), did_you_mean(str(lv), known)))
+    fig = opts.get("figure")
+    if fig is not None and str(fig).lower() not in known:
+        problems.append(Problem(f"unknown FingerPen figure '{fig}'", Location(path=("method", "options", "figure")),
+                                did_you_mean(str(fig), known)))
+    return problems

@@ -63,9 +63,9 @@ def _bipolar(advantage: float, points: int) -> int:
 
 def virtual_answers(items: Iterable[Any], state: Any, postures: tuple[str, str], rng: np.random.Generator) -> dict:
     """A virtual participant's answers (item id -> choice or score) from their experienced writing."""
-    from softlab_plugins.methods.fingerpen.writer import WriterModel, writer_params
+    from softlab_plugins.methods.fingerpen.writer import model_of, writer_params
 
-    model = WriterModel.model_validate(dict(getattr(state, "model", None) or {}))
+    model = model_of(state)
     var = model.posture_variable
     a, b = postures
     n_a = state.practice(**{var: a}) if state is not None else 0

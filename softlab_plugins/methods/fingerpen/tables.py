@@ -16,7 +16,7 @@ WORD_METRICS = ("height", "width", "time")
 TRACE_METRICS = ("mean_err", "max_err", "std_err", "time")
 
 
-def usable(trials: Any) -> Any:
+def usable(trials: Any) -> Any:  # kept for callers; same rule as softlab.analysis.stats.usable_trials
     """Final, completed attempts only (cut-off and failed attempts are kept in the store, not analysed)."""
     df = trials
     if "status" in df:

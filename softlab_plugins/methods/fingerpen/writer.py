@@ -125,10 +125,14 @@ def writer_params(model: WriterModel, seed: int, posture: str, practice: int = 0
     return WriterParams(speed=speed, noise=noise, size_x=sx, size_y=sy, pointer=pp.pointer)
 
 
-def params_for(state, model: WriterModel | None = None) -> tuple[WriterModel, str]:
-    """The writer model of a ParticipantState and the posture variable's name."""
-    m = model or WriterModel.model_validate(dict(state.model or {}))
-    return m, m.posture_variable
+def model_of(state) -> WriterModel:
+    """The writer model of a ParticipantState (the engine passes it validated, or as a plain dict)."""
+    m = getattr(state, "model", None)
+    if isinstance(m, WriterModel):
+        return m
+    if isinstance(m, BaseModel):
+        m = m.model_dump()
+    return WriterModel.model_validate(dict(m or {}))
 
 
 def _speed_profile(path: np.ndarray, vmax: float, kappa0: float, ramp: float) -> np.ndarray:
@@ -183,23 +187,31 @@ def write_strokes(strokes, params: WriterParams, model: WriterModel, rng: np.ran
         t_path = t_now + np.concatenate([[0.0], np.cumsum(seg / (0.5 * (v[1:] + v[:-1])))])
         t_end = t_path[-1]
         # sample times: ~50 Hz with jitter, first sample at touch-down, last at lift
-        times = []
-        t = next_sample
-        while t < t_end:
-            times.append(t)
-            t += dt_nom * max(0.2, 1.0 + model.rate_jitter * rng.standard_normal())
-        times.append(t_end)
-        times = np.asarray(times)
+        n_max = int(math.ceil(max(0.0, t_end - next_sample) / (0.2 * dt_nom))) + 2
+        n_est = min(n_max, int(math.ceil(max(0.0, t_end - next_sample) / dt_nom * 1.5)) + 4)
+        steps = dt_nom * np.maximum(0.2, 1.0 + model.rate_jitter * rng.standard_normal(n_est))
+        times = next_sample + np.concatenate([[0.0], np.cumsum(steps)])
+        while times[-1] < t_end:  # rare: the jitter ran slow; draw more
+            more = dt_nom * np.maximum(0.2, 1.0 + model.rate_jitter * rng.standard_normal(n_est))
+            times = np.concatenate([times, times[-1] + np.cumsum(more)])
+        times = np.append(times[times < t_end], t_end)
         px = np.interp(times, t_path, path[:, 0])
         py = np.interp(times, t_path, path[:, 1])
         vs = np.interp(times, t_path, v)
-        # Ornstein–Uhlenbeck tracking error, exact discretisation between the (uneven) samples
-        e = np.empty((len(times), 2))
-        e[0] = err
+        # Ornstein–Uhlenbeck tracking error, exact discretisation between the (uneven) samples:
+        # e_i = a_i e_{i-1} + sqrt(1 - a_i^2) sd_i z_i with a_i = exp(-Δt_i / τ)
         sd = params.noise * np.sqrt(vs / model.v_ref_px_s)
-        for i in range(1, len(times)):
-            a = math.exp(-(times[i] - times[i - 1]) / model.tau_err_s)
-            e[i] = a * e[i - 1] + math.sqrt(1 - a * a) * sd[i] * rng.standard_normal(2)
+        a = np.exp(-np.diff(times) / model.tau_err_s)
+        b = (np.sqrt(1.0 - a * a) * sd[1:]).tolist()
+        z = rng.standard_normal((len(times) - 1, 2))
+        ex, ey = float(err[0]), float(err[1])
+        exs, eys = [ex], [ey]
+        for ai, bi, zx, zy in zip(a.tolist(), b, z[:, 0].tolist(), z[:, 1].tolist()):
+            ex = ai * ex + bi * zx
+            ey = ai * ey + bi * zy
+            exs.append(ex)
+            eys.append(ey)
+        e = np.column_stack([exs, eys])
         ts.append(times)
         xs.append(px + e[:, 0] + offset[0])
         ys.append(py + e[:, 1] + offset[1])

@@ -52,12 +52,12 @@ class SimTouchscreen:
     # -- the interface ------------------------------------------------------------------
     def present(self, task: dict, clock: Any) -> None:
         from softlab_plugins.methods.fingerpen.figures import figure
-        from softlab_plugins.methods.fingerpen.writer import WriterModel, write_strokes, writer_params
+        from softlab_plugins.methods.fingerpen.writer import model_of, write_strokes, writer_params
 
         self._clock = clock
         self.presented = dict(task)
         state = task.get("participant")
-        model = WriterModel.model_validate(dict(getattr(state, "model", None) or {}))
+        model = model_of(state)
         posture = str(task.get("posture", ""))
         practice = state.practice(**{model.posture_variable: posture}) if state is not None else 0
         seed = int(getattr(state, "seed", 0) or 0)
