@@ -89,3 +89,17 @@ def test_bad_values_exit_2(capsys, args, message):
 def test_pressure_bad_patch_exit_2(capsys):
     code, _, err = run(capsys, "pressure", "--wrench", "0,0,10,0,0,0", "--patch", "-0.1,0.1")
     assert code == 2 and "patch sides" in err
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--param", "k_fx", "--values", "1"], "unknown controller option"),
+        (["--param", "c_s", "--values", "1.5"], "c_s"),
+        (["--param", "k_f"], "go together"),
+        (["--method", "xx"], "unknown method"),
+    ],
+)
+def test_sweep_bad_values_exit_2(capsys, args, message):
+    code, _, err = run(capsys, "sweep", *args)
+    assert code == 2 and message in err and "Traceback" not in err

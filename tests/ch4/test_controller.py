@@ -235,3 +235,16 @@ def test_zero_normal_is_a_fault():
 def test_bad_method():
     with pytest.raises(SoftlabError):
         ForceController(ControllerOptions(), "xx")
+
+
+def test_sensitivity_following_needs_force_gain():
+    """Lumped elastic contact: the tangential force needed to follow the person's transport at speed v is
+    about μ_s f_n + v/k_f, so a higher K_f keeps the force inside the true cone for longer (less slip time)."""
+    from softlab_plugins.methods.cooperative_grasp.sensitivity import simulate
+
+    slow = simulate(ControllerOptions(k_f=0.0125), "ep", seconds=3.0)
+    fast = simulate(ControllerOptions(k_f=0.05), "ep", seconds=3.0)
+    assert fast["t_slip"] < slow["t_slip"]
+    assert slow["t_band"] == fast["t_band"] == 0.0
+    sp = simulate(ControllerOptions(), "sp", seconds=3.0)
+    assert sp["v_peak"] <= ControllerOptions().max_linear_velocity

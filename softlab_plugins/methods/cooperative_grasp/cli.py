@@ -175,3 +175,47 @@ def correction(
         typer.echo(f"p_min = {res.p_min:.6g} Pa, mu_t = {mu_t_eff:.6g} m")
     typer.echo(f"e_f = {_fmt(res.e_f)} N")
     typer.echo(f"e_m = {_fmt(res.e_m)} N*m")
+
+
+@app.command("sweep")
+def sweep_command(
+    param: str | None = typer.Option(None, "--param", help="one parameter to vary (k_f, k_m_sp, k_m_ep, k_mb, c_s, ...); default the standard sweep"),
+    values: str | None = typer.Option(None, "--values", help="comma-separated values for --param (SI units)"),
+    method: str = typer.Option("both", "--method", help="sp, ep or both"),
+    seconds: float = typer.Option(6.0, "--seconds", help="simulated time per run (s)"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON rows"),
+) -> None:
+    """Gain sensitivity of the controller on a lumped elastic contact held by a person (a bench check)."""
+    from softlab_plugins.methods.cooperative_grasp.controller import ControllerOptions, options_from
+    from softlab_plugins.methods.cooperative_grasp.sensitivity import DEFAULT_SWEEP, sweep
+
+    methods = {"both": ("sp", "ep"), "sp": ("sp",), "ep": ("ep",)}.get(method)
+    if methods is None:
+        raise SoftlabError(f"unknown method {method!r}", hint="--method sp, ep or both")
+    if not (math.isfinite(seconds) and 0 < seconds <= 120):
+        raise SoftlabError(f"--seconds must be in (0, 120], got {seconds:g}")
+    if (param is None) != (values is None):
+        raise SoftlabError("--param and --values go together")
+    if param is None:
+        params = DEFAULT_SWEEP
+    else:
+        if param not in ControllerOptions.model_fields:
+            from softlab.errors import did_you_mean
+
+            raise SoftlabError(f"unknown controller option {param!r}", hint=did_you_mean(param, ControllerOptions.model_fields))
+        vals = [float(v) for v in parse_vector(values, len([x for x in values.split(",") if x.strip()]), "--values")]
+        for v in vals:
+            options_from(**{param: v})  # a clear error for a value the options refuse
+        params = {param: tuple(vals)}
+    rows = sweep(ControllerOptions(), params, methods, seconds)
+    if as_json:
+        typer.echo(json.dumps(rows))
+        return
+    head = f"{'param':8s} {'value':>9s} {'method':6s} {'t_band':>7s} {'t_slip':>7s} {'t_lift':>7s} {'detach':>7s} {'t_twist':>7s} {'v_peak':>7s} {'jerk':>7s} {'sparc':>7s}"
+    typer.echo("times in s, v_peak in m/s, jerk rms in m/s^3, detach = largest patch fraction with p <= 0")
+    typer.echo(head)
+    for r in rows:
+        typer.echo(
+            f"{r['param']:8s} {r['value']:9.4g} {r['method']:6s} {r['t_band']:7.3f} {r['t_slip']:7.3f} {r['t_lift']:7.3f} "
+            f"{r['max_detached']:7.3f} {r['t_twist']:7.3f} {r['v_peak']:7.3f} {r['jerk_rms']:7.2f} {r['sparc']:7.3f}"
+        )

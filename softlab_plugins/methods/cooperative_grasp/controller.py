@@ -66,9 +66,9 @@ class ControllerOptions(BaseModel):
         None, min_length=3, description="convex patch outline in the patch frame (m); replaces `patch` when given"
     )
     k_mb: float | None = Field(None, gt=0, description="pressure-to-moment gain of Alg. 2 (m^3); default the patch's section modulus")
-    k_f: float = Field(0.01, gt=0, description="K_f diagonal (m/s per N), same for SP and EP")
-    k_m_sp: float = Field(0.3, gt=0, description="K_m,SP diagonal (rad/s per N*m)")
-    k_m_ep: float = Field(1.0, gt=0, description="K_m,EP diagonal (rad/s per N*m)")
+    k_f: float = Field(0.05, gt=0, description="K_f diagonal (m/s per N), same for SP and EP")
+    k_m_sp: float = Field(1.0, gt=0, description="K_m,SP diagonal (rad/s per N*m)")
+    k_m_ep: float = Field(3.0, gt=0, description="K_m,EP diagonal (rad/s per N*m)")
     max_linear_velocity: float = Field(0.25, gt=0, description="bound on |v| (m/s)")
     max_angular_velocity: float = Field(0.6, gt=0, description="bound on |omega| (rad/s)")
     max_linear_acceleration: float = Field(1.0, gt=0, description="bound on |dv/dt| (m/s^2)")
@@ -77,8 +77,8 @@ class ControllerOptions(BaseModel):
     max_angular_jerk: float = Field(60.0, gt=0, description="bound on the angular jerk (rad/s^3)")
     ft_noise_force: float = Field(0.05, gt=0, description="F/T force noise, rms (N): the filter's measurement noise")
     ft_noise_torque: float = Field(0.0025, gt=0, description="F/T torque noise, rms (N*m)")
-    filter_accel_force: float = Field(3000.0, gt=0, description="filter process noise: rms rate of change of the force rate (N/s^2)")
-    filter_accel_torque: float = Field(150.0, gt=0, description="filter process noise for torques (N*m/s^2)")
+    filter_accel_force: float = Field(300.0, gt=0, description="filter process noise: rms rate of change of the force rate (N/s^2)")
+    filter_accel_torque: float = Field(15.0, gt=0, description="filter process noise for torques (N*m/s^2)")
     stale_cycles: int = Field(20, ge=1, description="cycles without a new F/T timestamp before a stale-data fault")
     wrench_convention: Literal["load_on_plate", "plate_on_object"] = Field(
         "load_on_plate", description="what the raw wrench is: the sensor's load on the plate, or the plate's wrench on the object"
