@@ -1,0 +1,82 @@
+"""Snapshot tests at 80×24: the operator view, the participant view, the verdict and questionnaire modals.
+
+Deterministic on purpose: a fixed run id, run-clock times from the fake engine, no wall clock on screen.
+Update with ``pytest tests/tui/test_snapshots.py --snapshot-update`` after a deliberate change, and look.
+"""
+
+from fakes import FakeHandle
+from softlab.tui.app import SoftlabApp
+from softlab.tui.sources import LiveSource
+
+SIZE = (80, 24)
+
+QUESTIONNAIRE = [
+    {"id": "hand", "text": "Which hand did you use?", "type": "categorical", "choices": ["left", "right"]},
+    {"id": "ease", "text": "The task was easy.", "type": "likert", "points": 5, "anchors": ["disagree", "agree"]},
+    {"id": "feel", "text": "The plate felt", "type": "bipolar", "points": 7, "anchors": ["stiff", "soft"]},
+]
+
+
+def _app(participant_view=False, blinded=True):
+    h = FakeHandle(blinded=blinded)
+    return h, SoftlabApp(LiveSource(h), participant_view=participant_view)
+
+
+def _mid_run(h):
+    h.run_start()
+    h.trial(0, success=True)
+    h.trial(1, success=False)
+    h.trial(2, success=True)
+    h.publish("trial-start", index=3, attempt=0, spec=h.schedule[3].to_dict())
+    h.publish("state", index=3, state="contact")
+    h.event("note", "plate corner lifted briefly", index=3)
+
+
+async def _refresh(pilot):
+    pilot.app.refresh_model()
+    await pilot.pause()
+
+
+def test_operator_view(snap_compare):
+    h, app = _app()
+
+    async def before(pilot):
+        _mid_run(h)
+        await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_participant_view(snap_compare):
+    h, app = _app(participant_view=True)
+
+    async def before(pilot):
+        _mid_run(h)
+        await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_verdict_modal(snap_compare):
+    h, app = _app(blinded=False)
+
+    async def before(pilot):
+        _mid_run(h)
+        h.publish("trial-stop", index=3, attempt=0, status="done", success=None, outcome="", metrics={},
+                  notes="", data={})
+        h.event("verdict-needed", "verdict for trial 3?", index=3, data={"index": 3, "id": "verdict-3"})
+        await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_questionnaire_modal(snap_compare):
+    h, app = _app(participant_view=True)
+
+    async def before(pilot):
+        _mid_run(h)
+        h.event("questionnaire", "comfort", data={"id": "questionnaire-comfort:P01:", "questionnaire": "comfort",
+                                                  "participant": "P01", "items": QUESTIONNAIRE})
+        await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
