@@ -118,6 +118,13 @@ def _failed_hint(pm, hint: str | None) -> str | None:
     return (hint or "") + extra
 
 
+def _registered(pm, kind: str, name: str) -> bool:
+    try:
+        return name in pm.registry(kind)
+    except Exception:
+        return False
+
+
 class _Checker:
     """Collects problems across the protocol's Source and the rig's Source."""
 
@@ -345,8 +352,10 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         _, world_options = chk.plugin(src, "world", data.get("world"), ("world",))
     criterion_options = None
     success = data.get("success")
-    if isinstance(success, dict) and success.get("plugin") != "operator":
-        _, criterion_options = chk.plugin(src, "criterion", success, ("success",))
+    if isinstance(success, dict):
+        # "operator" needs no plugin: accepted even when no criterion plugin registers it
+        if success.get("plugin") != "operator" or _registered(pm, "criterion", "operator"):
+            _, criterion_options = chk.plugin(src, "criterion", success, ("success",))
     metric_options: list[BaseModel] = []
     if isinstance(data.get("metrics"), list):
         for i, ref in enumerate(data["metrics"]):

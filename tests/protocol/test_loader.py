@@ -205,3 +205,21 @@ def test_bundled_protocols_and_rigs_validate_when_their_plugins_load():
                         "unknown metric", "plugins could not be loaded")
         real = [p for p in probs if not (pm.failed and any(s in p.message for s in plugin_level))]
         assert not real, "\n".join(str(p) for p in real)
+
+
+def test_bundled_rig_files_validate():
+    from softlab.plugins import PluginManager
+    from softlab.protocol.loader import check_rig_text
+
+    root = Path(__file__).resolve().parents[2]
+    pm = PluginManager()
+    for path in sorted((root / "devices" / "rigs").glob("*.yaml")):
+        _, probs = check_rig_text(path.read_text(encoding="utf-8"), path=path, pm=pm)
+        real = [p for p in probs if not (pm.failed and "unknown device" in p.message)]
+        assert not real, "\n".join(str(p) for p in real)
+
+
+def test_operator_criterion_needs_no_plugin(pm):
+    lp = load_protocol("p.yaml", pm=pm, text=GOOD.replace("success: {plugin: held, options: {seconds: 6}}",
+                                                          "success: {plugin: operator}"))
+    assert lp.criterion_options is None and lp.protocol.success.plugin == "operator"
