@@ -80,3 +80,20 @@ def test_rigid_model_of_a_single_complete_constraint_is_the_point_jacobian():
     J = grasp.selection_matrix(["cc"]) @ grasp.hand_jacobian_full([Jp], [slice(0, 4)], 4)
     A = grasp.rigid_velocity_matrix(G, J)
     np.testing.assert_allclose(A, Jp[:3] @ Jp[:3].T, atol=1e-12)
+
+
+def test_translation_only_g_discards_the_complete_constraint_rotation_rows():
+    """With G 3×12 the CC's moment columns of G are zero, so an HF index contact gives the same J_eq (docs)."""
+    q = posture.COMFORT_Q
+    frames = posture.fingerpen_frames(q)
+    c = posture.fingerpen_contacts(frames)
+    tip = frames["index"][4, :3, 3]
+    jacs = [kinematics.point_jacobian(frames[f], c[i], 4) for i, f in enumerate(posture.FP_FINGERS)]
+    Jfull = grasp.hand_jacobian_full(jacs, [slice(0, 4), slice(4, 8), slice(8, 12)], 12)
+    out = []
+    for models in (["hf", "cc", "hf"], ["hf", "hf", "hf"]):
+        H = grasp.selection_matrix(models)
+        G = (grasp.grasp_matrix_full(c, tip) @ H.T)[:3]
+        out.append(grasp.equivalent_jacobian(G, H @ Jfull))
+    np.testing.assert_allclose(out[0], out[1], atol=1e-15)
+    np.testing.assert_allclose(out[0], posture.fingerpen_jacobian(q), atol=1e-15)

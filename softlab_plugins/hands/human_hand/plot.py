@@ -23,13 +23,22 @@ def _ellipsoid_mesh(center, semi, V, n=24):
     return pts[..., 0], pts[..., 1], pts[..., 2]
 
 
+def _palm(ax, scale: float):
+    from softlab_plugins.hands.human_hand.kinematics import BASE_POSITION
+
+    b = BASE_POSITION
+    pts = np.array([b["thumb"], b["index"], b["middle"], b["ring"], b["little"], [0.024, 0, 0], [-0.024, 0, 0], b["thumb"]])
+    pts = pts * 1e3 * scale
+    ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-", color="0.6", lw=1)
+
+
 def _bones(ax, frames: dict, color="0.3"):
     for f, fr in frames.items():
         o = fr[..., :3, 3] * 1e3
         ax.plot(o[:, 0], o[:, 1], o[:, 2], "-o", color=color, ms=2, lw=1.5)
 
 
-def manipulability_figure(reports: dict[str, dict], out: str | Path, display_scale: float = 1.0) -> Path:
+def manipulability_figure(reports: dict[str, dict], out: str | Path, display_scale: float = 0.5) -> Path:
     """Write Fig. 5.3 (a: FingerPen, b: FreeFinger, c: writing-plane ellipses) to ``out`` (PNG/PDF/SVG)."""
     import matplotlib
 
@@ -58,6 +67,7 @@ def manipulability_figure(reports: dict[str, dict], out: str | Path, display_sca
         else:
             frames = {"index": kinematics.finger_frames("index", q, scale)}
             tip = frames["index"][4, :3, 3]
+        _palm(ax, scale)
         _bones(ax, frames)
         semi = np.asarray(rep["ellipsoid"]["semi_axes"]) * 1e3 * display_scale
         V = np.asarray(rep["ellipsoid"]["directions"]).T
