@@ -17,7 +17,7 @@ then the current directory, then softlab's bundled ``devices/``.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,8 +47,7 @@ class LoadedProtocol:
     criterion_options: BaseModel | None
     metric_options: list[BaseModel]
     participant_model: BaseModel | dict
-    rig_text: str | None = None
-    problems: list[Problem] = field(default_factory=list)  # always empty on success; kept for symmetry
+    rig_text: str | None = None  # the rig file's text (stored with the run), None for an inline rig
 
     @property
     def name(self) -> str:
@@ -374,9 +373,8 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         roles = getattr(method_cls, "roles", {}) or {}
         missing = [r for r in roles if r not in rig.devices]
         if missing:
-            where = ("rig",) if rig_path is None else ("rig",)
             chk.problems.append(src.problem(
-                where, f"method '{data['method']['plugin']}' needs rig role(s) {missing}, which the rig lacks",
+                ("rig",), f"method '{data['method']['plugin']}' needs rig role(s) {missing}, which the rig lacks",
                 f"the rig has: {', '.join(rig.devices) or '(no devices)'}; needed: "
                 + ", ".join(f"{r} ({k})" for r, k in roles.items())))
 

@@ -73,12 +73,29 @@ class Rig(Strict):
     devices: dict[str, DeviceSpec] = Field(description="role -> device, e.g. arm, ft, hand")
 
 
+def _check_levels(v: Any) -> Any:
+    """Levels are text or finite numbers; YAML true/false would silently become 1/0."""
+    if isinstance(v, list):
+        for x in v:
+            if isinstance(x, bool):
+                raise ValueError(f"level {str(x).lower()} is a boolean; quote it ('{str(x).lower()}') "
+                                 "or use words such as on/off")
+            if isinstance(x, float) and x != x or x in (float("inf"), float("-inf")):
+                raise ValueError("levels must be finite numbers or text")
+    return v
+
+
 class Variable(Strict):
     """An independent variable and its levels. Levels of within-subject variables are crossed."""
 
     levels: list[str | int | float] = Field(min_length=1)
     between: bool = Field(False, description="between-subject: each participant gets one level")
     description: str = ""
+
+    @field_validator("levels", mode="before")
+    @classmethod
+    def _plain(cls, v: Any) -> Any:
+        return _check_levels(v)
 
     @field_validator("levels")
     @classmethod
@@ -174,6 +191,15 @@ class Phase(Strict):
         default_factory=dict, description="restrict variables to these levels in this phase"
     )
     gate: Gate | None = None
+
+    @field_validator("levels", mode="before")
+    @classmethod
+    def _plain(cls, v: Any) -> Any:
+        if isinstance(v, dict):
+            for lv in v.values():
+                _check_levels(lv)
+        return v
+
     practice: bool = Field(False, description="a cut-off attempt still counts as practice")
     instructions: str = ""
 
