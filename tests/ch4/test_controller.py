@@ -248,3 +248,16 @@ def test_sensitivity_following_needs_force_gain():
     assert slow["t_band"] == fast["t_band"] == 0.0
     sp = simulate(ControllerOptions(), "sp", seconds=3.0)
     assert sp["v_peak"] <= ControllerOptions().max_linear_velocity
+
+
+def test_ruckig_synchronisation_failure_is_survived():
+    """A state on which ruckig 0.19's time synchronisation fails with the direction-scaled limits (seen in a
+    sweep): the step retries with unscaled limits instead of raising, and stays within the velocity bound."""
+    c = make()
+    v = [1.673164659999555e-05, 0.1575904584704397, 0, 0.07063280152549749, -4.59461231137091e-05, 0.003390267460900283]
+    a = [-0.005576092470608602, -0.09974459532368371, 0, -2.909671403927601, 0.001188801084612588, -0.1396598190868419]
+    c._v, c._a = list(v), list(a)
+    c._inp.current_velocity, c._inp.current_acceleration = v, a
+    tw = c._smooth((-0.0004446085718129991, 0.1526836397072764, 0, 0, 0, 0))
+    assert np.all(np.isfinite(tw)) and np.linalg.norm(tw[:3]) <= c.options.max_linear_velocity
+    assert abs(tw[1] - v[1]) <= c.options.max_linear_acceleration * 1e-3 * 1.01

@@ -186,7 +186,7 @@ class ForceController:
     """
 
     def __init__(self, options: ControllerOptions | None = None, method: Method = "ep", rate_hz: float | None = None):
-        from ruckig import ControlInterface, InputParameter, OutputParameter, Ruckig
+        from ruckig import ControlInterface, InputParameter, OutputParameter, Ruckig, RuckigError
 
         opts = options or ControllerOptions()
         if method not in ("sp", "ep"):
@@ -217,6 +217,7 @@ class ForceController:
         self.filter_gains = {"force": kf, "torque": km}
         self._bias = [0.0] * 6
         # ruckig: 6 axes, velocity interface, one cycle per step
+        self._ruckig_error = RuckigError
         self._otg = Ruckig(6, self.dt)
         self._inp = InputParameter(6)
         self._out = OutputParameter(6)
@@ -235,7 +236,7 @@ class ForceController:
         self._faulted = False
         self._last_stamp: float | None = None
         self._same = 0
-        self.fallback_count = 0  # cycles where ruckig failed and a plain acceleration bound was used
+        self.fallback_count = 0  # cycles where ruckig failed with the direction-scaled limits
         self.clip_count = 0  # cycles where the smoothed twist was clipped back onto a norm bound
         inp = self._inp
         inp.current_position = [0.0] * 6
@@ -361,41 +362,47 @@ class ForceController:
         inp.max_jerk = jmax
         try:
             result = int(self._otg.update(inp, out))
-        except RuntimeError:  # ruckig.RuckigError derives from it
-            result = -1
+        except self._ruckig_error:
+            # a rare synchronisation failure with very unequal axis limits: retry once with the
+            # unscaled per-axis limits (the norm bound is then only approximate for this cycle)
             self.fallback_count += 1
-        if result < 0:  # ruckig error: fall back to an acceleration-bounded step
-            new = []
+            inp.max_acceleration = [self._amax] * 3 + [self._aamax] * 3
+            inp.max_jerk = [self._jmax] * 3 + [self._jjmax] * 3
+            try:
+                result = int(self._otg.update(inp, out))
+            except self._ruckig_error:
+                result = -1
+        if result < 0:  # ruckig failed twice: an acceleration-bounded step towards the target
+            nv = []
             for i in range(6):
                 lim = amax[i] * self.dt
                 d = target[i] - v[i]
-                new.append(v[i] + (lim if d > lim else -lim if d < -lim else d))
-            self._a = [(new[i] - v[i]) / self.dt for i in range(6)]
-            self._v = new
-            inp.current_velocity = new
-            inp.current_acceleration = self._a
+                nv.append(v[i] + (lim if d > lim else -lim if d < -lim else d))
+            acc = [(nv[i] - v[i]) / self.dt for i in range(6)]
+            inp.current_velocity = nv
+            inp.current_acceleration = acc
         else:
             out.pass_to_input(inp)
             nv = out.new_velocity
-            self._a = list(out.new_acceleration)
-            # a change of target mid-transition curves the path in velocity space, which can
-            # poke out of the norm ball by a fraction of a percent: clip it back on the norm
-            # and drop the outward part of the acceleration so the next cycle does not push out again
-            clipped = False
-            acc = self._a
-            for lo, lim in ((0, self._vmax), (3, self._wmax)):
-                s = math.sqrt(nv[lo] ** 2 + nv[lo + 1] ** 2 + nv[lo + 2] ** 2)
-                if s > lim:
-                    k = lim / s
-                    nv[lo], nv[lo + 1], nv[lo + 2] = nv[lo] * k, nv[lo + 1] * k, nv[lo + 2] * k
-                    radial = (acc[lo] * nv[lo] + acc[lo + 1] * nv[lo + 1] + acc[lo + 2] * nv[lo + 2]) / (lim * lim)
-                    if radial > 0.0:
-                        for i in (lo, lo + 1, lo + 2):
-                            acc[i] -= radial * nv[i]
-                    clipped = True
-            if clipped:
-                self.clip_count += 1
-                inp.current_velocity = nv
-                inp.current_acceleration = acc
-            self._v = nv
+            acc = list(out.new_acceleration)
+        # a change of target mid-transition curves the path in velocity space, which can
+        # poke out of the norm ball by a fraction of a percent: clip it back on the norm
+        # and drop the outward part of the acceleration so the next cycle does not push out again
+        clipped = False
+        for lo, lim in ((0, self._vmax), (3, self._wmax)):
+            s = math.sqrt(nv[lo] ** 2 + nv[lo + 1] ** 2 + nv[lo + 2] ** 2)
+            if s > lim:
+                k = lim / s
+                nv[lo], nv[lo + 1], nv[lo + 2] = nv[lo] * k, nv[lo + 1] * k, nv[lo + 2] * k
+                radial = (acc[lo] * nv[lo] + acc[lo + 1] * nv[lo + 1] + acc[lo + 2] * nv[lo + 2]) / (lim * lim)
+                if radial > 0.0:
+                    for i in (lo, lo + 1, lo + 2):
+                        acc[i] -= radial * nv[i]
+                clipped = True
+        if clipped:
+            self.clip_count += 1
+            inp.current_velocity = nv
+            inp.current_acceleration = acc
+        self._v = nv
+        self._a = acc
         return np.array(self._v)
