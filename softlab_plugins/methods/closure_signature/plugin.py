@@ -1,4 +1,4 @@
-"""Closure Signature plugin: registers the soft hands (SoftHand, RBO Hand 2) and the free-space hand world.
+"""Closure Signature plugin: registers the soft hands (SoftHand, RBO Hand 2), the free-space hand world and the method.
 
 Kept light: the hook implementations import their classes when called (the
 registries load once), and those modules import no heavy library at top level.
@@ -23,3 +23,10 @@ def register_worlds(register):
     from .simhand import FreeSpaceWorld
 
     register(FreeSpaceWorld)
+
+
+@hookimpl
+def register_methods(register):
+    from .method import ClosureSignatureMethod
+
+    register(ClosureSignatureMethod)

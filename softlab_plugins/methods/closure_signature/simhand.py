@@ -34,6 +34,7 @@ class MujocoHand:
 
         self._mj = mujoco
         self.hand = hand
+        self.side = side or "right"
         self.model = load_model(hand, side)
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
@@ -75,6 +76,14 @@ class MujocoHand:
         self.closed = True
 
     # -- simulation ---------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the open hand at rest (a new trial)."""
+        self._mj.mj_resetData(self.model, self.data)
+        self._mj.mj_forward(self.model, self.data)
+        self._pending.clear()
+        self._carry = 0.0
+        self.t = 0.0
+
     def step(self, dt: float) -> None:
         """Advance the physics by dt (s), applying delayed inputs when their time comes."""
         h = self.model.opt.timestep
@@ -120,7 +129,10 @@ class FreeSpaceWorld(World):
 
     def reset(self, trial: Any, participant: Any) -> None:
         for d in self.devices:
-            d.safe_state()
+            if callable(getattr(d, "reset", None)):
+                d.reset()
+            else:
+                d.safe_state()
 
     def step(self, dt: float) -> None:
         for d in self.devices:
