@@ -8,12 +8,13 @@ description: Write CIAO in a box with FingerPen and FreeFinger; bounding box of 
 rig: ch5_touchscreen
 method:
   plugin: fingerpen_study
-  options:
-    figure: ciao
 variables:
   posture:
     levels: [fingerpen, freefinger]
     description: hand posture (FingerPen, or the free index finger)
+  figure:
+    levels: [ciao]
+    description: the stimulus (one level; recorded so runs combine with the pen group's)
 participants:
   kind: virtual
   count: 25
@@ -29,7 +30,7 @@ counterbalance:
   scheme: alternating
 phases:
   - name: workspace
-    cross: [posture]
+    cross: [posture, figure]
     repetitions: 1
     instructions: Write CIAO in capital letters inside the box.
 streams:

@@ -135,3 +135,17 @@ def summarize_answers(answers: Iterable[Mapping[str, Any]], items: Iterable[Any]
                 counts[str(v)] += 1
         out[iid] = {k: (100.0 * c / n if n else float("nan")) for k, c in counts.items()}
     return out
+
+
+def answers_from_events(events: Iterable[Mapping[str, Any]], questionnaire: str | None = None) -> list[dict]:
+    """The answers recorded in a run's events (kind "questionnaire-answer"), one dict per participant."""
+    out = []
+    for e in events:
+        if e.get("kind") != "questionnaire-answer":
+            continue
+        data = e.get("data") or {}
+        if questionnaire is not None and data.get("questionnaire") != questionnaire:
+            continue
+        if data.get("answers"):
+            out.append({"participant": data.get("participant"), **data["answers"]})
+    return out

@@ -1,0 +1,116 @@
+"""The fingerpen_study method and the touchscreen sensor driven by a fake TrialContext (no engine)."""
+
+import numpy as np
+import pytest
+
+from softlab.engine.api import TrialSpec
+from softlab_plugins.methods.fingerpen.method import FingerPenStudy
+from softlab_plugins.methods.fingerpen.writer import WriterModel, simulate_trial, writer_params
+from softlab_plugins.sensors.touchscreen.plugin import Touchscreen
+from test_study_fakes import FakeContext, make_participant, make_trial
+
+
+@pytest.fixture
+def screen():
+    return Touchscreen.build(Touchscreen.Options(), "sim", None, "screen")
+
+
+def run(trial, participant, screen):
+    ctx = FakeContext(trial, participant, {"screen": screen})
+    return FingerPenStudy().run_trial(ctx), ctx
+
+
+def test_trace_trial_records_touches_at_about_50_hz(screen):
+    """Thesis §5.4: touch points at ~50 Hz; the stream carries t, x, y, stroke, pointer (CSS px, s)."""
+    r, ctx = run(make_trial("triangle"), make_participant(), screen)
+    assert r.success and r.outcome == "traced"
+    touch = ctx.stream("touch")
+    assert set(touch) == {"t", "x", "y", "stroke", "pointer"}
+    rate = 1.0 / np.median(np.diff(touch["t"]))
+    assert 45 < rate < 55
+    assert set(r.metrics) >= {"mean_err", "max_err", "std_err", "time"}
+    assert r.metrics["max_err"] >= r.metrics["mean_err"] > 0
+    assert r.metrics["time"] == pytest.approx(touch["t"][-1] - touch["t"][0])
+    # the touches are in the lower (displaced) part of the canvas; the metrics removed the offset
+    assert touch["y"].min() > 380
+    assert r.data["screen"]["device_pixel_ratio"] == 3.0
+
+
+def test_word_trial_metrics_and_strokes(screen):
+    r, ctx = run(make_trial("ciao"), make_participant(), screen)
+    touch = ctx.stream("touch")
+    assert r.outcome == "written"
+    assert sorted(set(touch["stroke"].astype(int))) == [0, 1, 2, 3, 4]  # C, I, A, A's bar, O
+    assert r.metrics["width"] == pytest.approx(touch["x"].max() - touch["x"].min())
+    assert r.metrics["height"] == pytest.approx(touch["y"].max() - touch["y"].min())
+
+
+def test_same_seeds_same_trace_and_matches_pure_simulation(screen):
+    """A participant's writing is a pure function of their seed, practice and the trial's seed:
+    the device path (method + touchscreen) and the pure path (simulate_trial) agree exactly."""
+    p = make_participant(seed=42)
+    r1, _ = run(make_trial("ellipse", seed=9), p, screen)
+    r2, _ = run(make_trial("ellipse", seed=9), p, screen)
+    assert r1.metrics == r2.metrics
+    pure = simulate_trial(WriterModel(), 42, "fingerpen", "ellipse", trial_seed=9)
+    for k in ("mean_err", "max_err", "std_err", "time"):
+        assert r1.metrics[k] == pytest.approx(pure[k], rel=1e-12)
+    r3, _ = run(make_trial("ellipse", seed=10), p, screen)
+    assert r3.metrics != r1.metrics
+
+
+def test_practice_reduces_noise_of_an_unfamiliar_posture():
+    """ParticipantState.completed drives learning: noise multiplier 1 + u·exp(−n/τ)."""
+    model = WriterModel.model_validate({"postures": {"fingerpen": {"unfamiliar": 0.5}}})
+    p0 = writer_params(model, 5, "fingerpen", 0)
+    p9 = writer_params(model, 5, "fingerpen", 9)
+    ff = writer_params(model, 5, "freefinger", 9)
+    assert p9.noise < p0.noise
+    assert writer_params(model, 5, "freefinger", 0).noise == ff.noise  # no practice effect without `unfamiliar`
+    done = tuple(TrialSpec(index=i, phase="training", participant="P01", levels={"posture": "fingerpen"},
+                           codes={}, seed=i) for i in range(9))
+    from softlab_plugins.methods.fingerpen.writer import model_of
+
+    st = make_participant(seed=5, model={"postures": {"fingerpen": {"unfamiliar": 0.5}}}, completed=done)
+    assert st.practice(posture="fingerpen") == 9
+    assert model_of(st).postures["fingerpen"].unfamiliar == 0.5
+
+
+def test_participants_differ_and_null_postures_are_exchangeable():
+    """Different seeds give different writers; with the null model a participant's two postures
+    draw from the same distribution (the multipliers are equal, only the individual factor differs)."""
+    m = WriterModel()
+    speeds = [writer_params(m, s, "fingerpen").speed for s in range(200)]
+    assert np.std(np.log(speeds)) == pytest.approx(np.hypot(m.speed_sd, m.posture_sd), rel=0.2)
+    ratio = [np.log(writer_params(m, s, "fingerpen").speed / writer_params(m, s, "freefinger").speed)
+             for s in range(400)]
+    assert abs(np.mean(ratio)) < 3 * np.std(ratio) / np.sqrt(len(ratio))
+
+
+def test_questionnaire_answers_are_valid_and_seeded():
+    from softlab.protocol.schema import Questionnaire
+    from softlab_plugins.methods.fingerpen.questionnaire import C_ITEMS, FP_ITEMS, summarize_answers
+
+    q = Questionnaire.model_validate({"name": "ux", "items": FP_ITEMS + C_ITEMS})
+    m = FingerPenStudy()
+    answers = [m.answer_questionnaire(q, make_participant(f"P{i:02d}", seed=i)) for i in range(40)]
+    assert answers[3] == m.answer_questionnaire(q, make_participant("P03", seed=3))
+    for a in answers:
+        for it in q.items:
+            if it.type == "categorical":
+                assert a[it.id] in it.choices
+            else:
+                assert 1 <= a[it.id] <= 5 and isinstance(a[it.id], int)
+    summary = summarize_answers(answers, q.items)
+    for iid, pct in summary.items():
+        assert sum(pct.values()) == pytest.approx(100.0)
+    # null writer: the comparison items are not systematically one-sided
+    c1 = [a["C1"] for a in answers]
+    assert 2.0 < np.mean(c1) < 4.0
+
+
+def test_unknown_backend_is_a_clear_error():
+    from softlab.errors import SoftlabError
+
+    with pytest.raises(SoftlabError, match="no 'real' backend"):
+        Touchscreen.build(Touchscreen.Options(), "real", None, "screen")
