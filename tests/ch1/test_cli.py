@@ -133,3 +133,22 @@ def test_subprocess_bad_file_exits_2_without_traceback(tmp_path):
                        env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert r.returncode == 2
     assert "not a TRC file" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_align_prints_both_alignments_and_honours_no_tilt(capsys):
+    argv = ["cs", "align", "--hand", "rbo_hand2", "--closure", "heavy_wrap", "--grasp", "500,0,40", "--angle", "30", "--json"]
+    code, out, _ = run(argv, capsys)
+    d = json.loads(out)
+    assert code == 0 and d["s_alignment"]["theta_deg"] == pytest.approx(30.0)
+    R = np.array(d["cs_alignment"]["T"])[:3, :3]
+    v_nn = [np.cos(np.radians(30)), np.sin(np.radians(30)), 0]
+    assert line_angle(R @ np.array(d["v_cs"]), v_nn) < 1e-6
+    code, out, _ = run(argv + ["--no-tilt"], capsys)
+    assert json.loads(out)["cs_alignment"]["alpha_dropped"]
+    assert run(argv[:6] + ["--grasp", "5,0", "--angle", "0"], capsys)[0] == 2
+
+
+def test_simulate_start_tracks_the_whole_precision_closure(capsys):
+    code, out, _ = run(["cs", "simulate", "--hand", "pisa_iit_softhand", "--closure", "precision", "--start", "0", "--json"], capsys)
+    assert code == 0 and json.loads(out)["cs"]["n_points"] == 4
+    assert run(["cs", "simulate", "--hand", "pisa_iit_softhand", "--closure", "precision", "--start", "1.0"], capsys)[0] == 2

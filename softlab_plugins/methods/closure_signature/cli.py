@@ -102,11 +102,12 @@ def simulate(
     as_json: bool = typer.Option(False, "--json", help="print JSON (lengths in mm)"),
     plot: Optional[Path] = typer.Option(None, "--plot", help="write the Fig. 1.3-style plot to this PNG"),
     trc: Optional[Path] = typer.Option(None, "--save-trc", help="also write the tracked points as a TRC file (mm)"),
+    start: Optional[float] = typer.Option(None, "--start", help="starting input in [0, 1) instead of the closure's pre-shape"),
 ) -> None:
     """Close a hand model in free space in MuJoCo, track its reference points and compute the CS."""
     from .simulate import simulate_closure
 
-    r = simulate_closure(hand, closure, side)
+    r = simulate_closure(hand, closure, side, start=start)
     if plot:
         from .plot import plot_cs
 
@@ -161,6 +162,50 @@ def select(
     for w in warnings:
         typer.echo(f"  warning: {w}", err=True)
     typer.echo(f"{hand}: {chosen.name} for an object of {size * 1000:.0f} mm (rule: {rule})")
+
+
+@app.command("align")
+def align(
+    hand: str = typer.Option(..., "--hand", help="pisa_iit_softhand or rbo_hand2"),
+    closure: str = typer.Option(..., "--closure", help="the closure whose CS is aligned"),
+    side: Optional[str] = typer.Option(None, "--side", help="right or left"),
+    grasp: str = typer.Option(..., "--grasp", help="grasp centre o_NN as X,Y,Z in the world frame (mm; z up from the table)"),
+    angle: float = typer.Option(..., "--angle", help="grasp direction v_NN: angle about z from the world x axis (deg)"),
+    no_tilt: bool = typer.Option(False, "--no-tilt", help="the arm cannot tilt the hand: give up alpha, keep theta (§1.4.2)"),
+    as_json: bool = typer.Option(False, "--json"),
+) -> None:
+    """CS-alignment (and the S-alignment baseline) of a hand over a planned grasp; the hand starts palm down."""
+    import numpy as np
+
+    from softlab.errors import SoftlabError
+
+    from .alignment import cs_alignment, s_alignment
+    from .simulate import simulate_closure
+
+    try:
+        o_nn = np.array([float(x) for x in grasp.split(",")]) / 1000.0
+        assert o_nn.shape == (3,)
+    except (ValueError, AssertionError):
+        raise SoftlabError(f"--grasp must be X,Y,Z in mm, got '{grasp}'", hint="e.g. --grasp 500,0,40") from None
+    r = simulate_closure(hand, closure, side)
+    # palm down over the table: the wrist frame's z (back of the hand) is the world's up, so the
+    # CS's coordinates are the world's until the alignment moves the hand
+    a = np.radians(angle)
+    v_nn = np.array([np.cos(a), np.sin(a), 0.0])
+    feasible = (lambda T: abs(T[2, 2] - 1.0) < 1e-9) if no_tilt else None
+    cs_al = cs_alignment(r.cs.v_cs, r.cs.o_h, v_nn, o_nn, feasible=feasible)
+    s_al = s_alignment(np.array([1.0, 0, 0]), r.cs.o_h, v_nn, o_nn)
+    if as_json:
+        typer.echo(json.dumps({"v_cs": r.cs.v_cs.tolist(), "o_h_mm": (r.cs.o_h * 1000).tolist(),
+                               "cs_alignment": cs_al.to_dict(), "s_alignment": s_al.to_dict(),
+                               "translation_unit": "m"}, indent=2))
+        return
+    for al in (cs_al, s_al):
+        name = "CS-alignment" if al.method == "cs" else "S-alignment "
+        note = " (alpha given up)" if al.alpha_dropped else ""
+        typer.echo(f"{name}: alpha {np.degrees(al.alpha):7.2f} deg about {_vec(al.axis, '{:.3f}')}{note}, "
+                   f"theta {np.degrees(al.theta):7.2f} deg about z{' (theta + 180)' if al.flipped else ''}, "
+                   f"translation {_vec(al.T[:3, 3] * 1000, '{:.1f}')} mm")
 
 
 @app.command("models")

@@ -161,14 +161,23 @@ def simulate_closure(
     max_time: float = 4.0,
     settle_speed: float = 0.05,
     window: tuple[int, int] | None = None,
+    start: float | None = None,
 ) -> SimulatedClosure:
-    """Close ``hand`` with ``closure`` in free space and compute its CS (see the module docstring)."""
+    """Close ``hand`` with ``closure`` in free space and compute its CS (see the module docstring).
+
+    ``start`` overrides the closure's starting input (e.g. 0 to track a
+    precision closure from the open hand, motion i + ii of §1.1.2).
+    """
     import mujoco
 
     specs = closures(hand)
     if closure not in specs:
         raise SoftlabError(f"{hand} has no closure '{closure}'", hint=did_you_mean(closure, specs))
-    spec = specs[closure]
+    spec = dict(specs[closure])
+    if start is not None:
+        if not 0.0 <= start < float(spec["to"]):
+            raise SoftlabError(f"start input {start} must be in [0, {spec['to']})")
+        spec["from"] = float(start)
     side = side or HANDS[hand]["sides"][0]
     model = load_model(hand, side)
     data = mujoco.MjData(model)
