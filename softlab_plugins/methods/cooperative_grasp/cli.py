@@ -1,8 +1,10 @@
-"""Contact models and SP/EP corrections of cooperative grasping from the terminal (SI units).
+"""Contact models, SP/EP corrections and gain sweeps of cooperative grasping from the terminal (SI units).
 
 ``softlab contact pressure`` evaluates the Extended Patch pressure law at the
 plate's corners (Eqs. 4.4-4.9); ``softlab contact correction`` evaluates
-Algorithm 1 (sp) or 2 (ep) for one contact wrench. Wrenches are
+Algorithm 1 (sp) or 2 (ep) for one contact wrench; ``softlab contact sweep``
+runs the force controller against a lumped elastic contact for a gain
+sensitivity table (sensitivity.py). Wrenches are
 ``FX,FY,FZ,MX,MY,MZ`` in N and N·m, the wrench the plate applies to the
 object, in the patch frame (origin at the patch centre, z along the plate's
 outward normal, x along side L1); ``--load-on-plate`` takes an F/T sensor's
