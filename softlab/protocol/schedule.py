@@ -29,6 +29,7 @@ from softlab.engine.api import TrialSpec
 from softlab.errors import ProtocolError
 from softlab.protocol.checks import design_problems, phase_levels
 from softlab.protocol.schema import Gate, Protocol
+from softlab.protocol.seeds import trial_seed, trial_seeds  # noqa: F401  (trial_seed: re-exported)
 
 # Stream tags that keep the seeded draws of different purposes independent.
 _TAG_BETWEEN = 0x6265
@@ -42,14 +43,6 @@ def _rng(*words: int):
     import numpy as np
 
     return np.random.default_rng(np.random.SeedSequence([int(w) for w in words]))
-
-
-def trial_seed(run_seed: int, participant_index: int, trial_index: int) -> int:
-    """The seed of one trial: SeedSequence((run seed, participant index, trial index)), 63 bits."""
-    import numpy as np
-
-    hi, lo = np.random.SeedSequence([run_seed, participant_index, trial_index]).generate_state(2, np.uint32)
-    return ((int(hi) << 32) | int(lo)) & ((1 << 63) - 1)
 
 
 def williams_rows(n: int) -> list[list[int]]:
@@ -274,7 +267,7 @@ def expand(protocol: Protocol, seed: int | None = None) -> Schedule:
             else:
                 codes[v] = {str(lv): protocol.blinding.codes[str(lv)] for lv in levels}
     var_order = list(protocol.variables)
-    trials: list[TrialSpec] = []
+    rows: list[tuple] = []
     for a in assignments:
         for i, phase in enumerate(protocol.phases):
             crossed, used = phase_levels(protocol, i)
@@ -283,10 +276,11 @@ def expand(protocol: Protocol, seed: int | None = None) -> Schedule:
                 merged = {**a.between, **fixed, **cell}
                 levels = {v: merged[v] for v in var_order if v in merged}
                 tcodes = {v: codes[v][str(levels[v])] for v in codes if v in levels}
-                idx = len(trials)
-                trials.append(TrialSpec(
-                    index=idx, phase=phase.name, participant=a.participant, levels=levels, codes=tcodes,
-                    seed=trial_seed(seed, a.index, idx), repetition=rep, optional=optional,
-                    participant_index=a.index,
-                ))
+                rows.append((phase.name, a, levels, tcodes, rep, optional))
+    seeds = trial_seeds(seed, [r[1].index for r in rows], range(len(rows)))
+    trials = [
+        TrialSpec(index=idx, phase=name, participant=a.participant, levels=levels, codes=tcodes, seed=sd,
+                  repetition=rep, optional=optional, participant_index=a.index)
+        for idx, ((name, a, levels, tcodes, rep, optional), sd) in enumerate(zip(rows, seeds))
+    ]
     return Schedule(trials, [a.participant for a in assignments], codes, seed, assignments)

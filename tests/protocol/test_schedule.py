@@ -251,3 +251,18 @@ def test_expand_refuses_a_bad_design():
     with pytest.raises(ProtocolError) as exc:
         expand(make(phases=[{"name": "t", "cross": ["nope"]}]))
     assert exc.value.problems[0].where.path == ("phases", 0, "cross", 0)
+
+
+@pytest.mark.parametrize("run_seed", [0, 1, 2**32 - 1, 2**32, 2**47 + 3, 2**63 - 1])
+def test_batch_seeds_equal_numpy_seed_sequence(run_seed):
+    """Reference: numpy.random.SeedSequence, one call per trial."""
+    from softlab.protocol.seeds import trial_seeds
+
+    rng = np.random.default_rng(run_seed % 1000)
+    p = list(rng.integers(0, 10_000, 200)) + [0, 2**32 - 1]
+    t = list(rng.integers(0, 10**7, 200)) + [0, 2**32 - 1]
+    expected = []
+    for a, b in zip(p, t):
+        hi, lo = np.random.SeedSequence([run_seed, int(a), int(b)]).generate_state(2, np.uint32)
+        expected.append(((int(hi) << 32) | int(lo)) & (2**63 - 1))
+    assert trial_seeds(run_seed, p, t) == expected
