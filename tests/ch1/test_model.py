@@ -146,3 +146,26 @@ def test_evolution_matches_per_window_fits():
         assert line_angle(ev["v_cs"][k - 1], cs.v_cs) < 1e-8
         assert np.allclose(ev["eigenvalues"][k - 1], cs.eigenvalues)
         assert np.allclose(ev["o_h"][k - 1], cs.o_h)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(rotvec=st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+       shift=st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+       seed=st.integers(0, 2**16))
+def test_property_frame_and_order_invariance(rotvec, shift, seed):
+    """For any rigid change of frame and any order of points, v_CS rotates with the frame and
+    the eigenvalues do not change (the CS is a property of the motion, §1.1)."""
+    rng = np.random.default_rng(seed)
+    traj = rng.normal(scale=0.05, size=(6, 5, 3)).cumsum(axis=0)
+    Q = Rotation.from_rotvec(rotvec).as_matrix()
+    perm = rng.permutation(5)
+    a = closure_signature(traj)
+    b = closure_signature((traj @ Q.T + shift)[:, perm])
+    assert np.allclose(a.eigenvalues, b.eigenvalues, rtol=1e-7, atol=1e-9)
+    gap = a.eigenvalues[1] - a.eigenvalues[0]
+    if gap > 1e-6:  # the eigenvector is defined only when the smallest eigenvalue is simple
+        assert line_angle(b.v_cs, Q @ a.v_cs) < 1e-5 / gap
+    assert np.allclose(b.o_h, Q @ a.o_h + shift)

@@ -31,10 +31,13 @@ def _parse_frames(text: str):
 
     try:
         a, b = text.split(":")
-        return int(a), int(b)
+        a, b = int(a), int(b)
     except ValueError:
         raise SoftlabError(f"--frames must be FIRST:LAST (frame numbers of the file), got '{text}'",
                            hint="e.g. --frames 1:240") from None
+    if a >= b:
+        raise SoftlabError(f"--frames {text}: the first frame must come before the last", hint="e.g. --frames 1:240")
+    return a, b
 
 
 def _report(cs, header: str, extra: list[str] | None = None) -> None:
@@ -142,16 +145,12 @@ def select(
     """Choose the closure of a hand for an object (§1.2.2), from the hand's simulated closures."""
     from softlab.errors import SoftlabError
 
-    from .library import Closure, object_size, select_closure
-    from .simulate import closures, simulate_closure
+    from .library import build_library, object_size, select_closure
 
     if (obj is None) == (size_mm is None):
         raise SoftlabError("give either --object NAME or --size MM", hint="e.g. --object small_cube")
     size = object_size(obj) if obj else size_mm / 1000.0
-    lib = []
-    for name, spec in closures(hand).items():
-        r = simulate_closure(hand, name)
-        lib.append(Closure.from_trajectories(hand, name, spec["kind"], r.cs, r.trajectories))
+    lib = build_library(hand)
     chosen, warnings = select_closure(lib, size, rule=rule)
     if as_json:
         typer.echo(json.dumps({"chosen": chosen.name, "size_mm": size * 1000, "rule": rule,

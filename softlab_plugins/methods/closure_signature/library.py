@@ -87,6 +87,17 @@ class Closure:
         }
 
 
+def build_library(hand: str, side: str | None = None) -> list[Closure]:
+    """The closures of a hand model with their CS and sizes, from simulated free-space closures."""
+    from .simulate import closures, simulate_closure
+
+    out = []
+    for name, spec in closures(hand).items():
+        r = simulate_closure(hand, name, side)
+        out.append(Closure.from_trajectories(hand, name, spec["kind"], r.cs, r.trajectories))
+    return out
+
+
 def object_size(name: str) -> float:
     """Largest dimension (m) of an object of Table 1.1 (names as in :data:`OBJECTS`)."""
     try:
