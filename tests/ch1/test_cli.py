@@ -152,3 +152,12 @@ def test_simulate_start_tracks_the_whole_precision_closure(capsys):
     code, out, _ = run(["cs", "simulate", "--hand", "pisa_iit_softhand", "--closure", "precision", "--start", "0", "--json"], capsys)
     assert code == 0 and json.loads(out)["cs"]["n_points"] == 4
     assert run(["cs", "simulate", "--hand", "pisa_iit_softhand", "--closure", "precision", "--start", "1.0"], capsys)[0] == 2
+
+
+def test_cli_and_plugin_modules_import_no_heavy_library():
+    """`softlab --help` and the registries must stay fast: no numpy/scipy/mujoco/matplotlib at import."""
+    code = ("import sys, softlab_plugins.methods.closure_signature.cli, softlab_plugins.methods.closure_signature.plugin, "
+            "softlab_plugins.hands.pisa_iit_softhand.device, softlab_plugins.hands.rbo_hand2.device; "
+            "print(','.join(m for m in ('numpy', 'scipy', 'mujoco', 'matplotlib', 'torch', 'pandas') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "", r.stdout + r.stderr
