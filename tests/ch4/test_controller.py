@@ -52,6 +52,10 @@ def test_options_error_names_the_field():
     with pytest.raises(ValidationError) as info:
         ControllerOptions(c_s=1.5)
     assert info.value.errors()[0]["loc"] == ("c_s",)
+    # every problem at once, each at its key, so `softlab validate` can point at the line
+    with pytest.raises(ValidationError) as info:
+        ControllerOptions(f_min=30, patch=(0.1, -0.1), mu_s=0)
+    assert {e["loc"] for e in info.value.errors()} == {("f_max",), ("patch",), ("mu_s",)}
 
 
 def test_effective_values():

@@ -28,7 +28,7 @@ from functools import lru_cache
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab_plugins.methods.cooperative_grasp.algorithms import _ep_kernel, patch_kernel_data
@@ -54,7 +54,7 @@ class ControllerOptions(BaseModel):
 
     rate_hz: float = Field(1000.0, gt=0, description="control rate (Hz)")
     f_min: float = Field(5.0, gt=0, description="lower bound of the normal force f_n (N)")
-    f_max: float = Field(25.0, gt=0, description="upper bound of the normal force f_n (N)")
+    f_max: float = Field(25.0, gt=0, validate_default=True, description="upper bound of the normal force f_n (N)")
     mu_s: float = Field(0.8, gt=0, description="estimated static friction coefficient mu'_s (plate rubber on the object)")
     c_s: float = Field(0.7, gt=0, le=1, description="safety coefficient on mu_s, in (0, 1]: mu_s = c_s mu'_s")
     mu_t: float | None = Field(
@@ -84,18 +84,31 @@ class ControllerOptions(BaseModel):
         "load_on_plate", description="what the raw wrench is: the sensor's load on the plate, or the plate's wrench on the object"
     )
 
-    @model_validator(mode="after")
-    def _consistent(self) -> "ControllerOptions":
-        if self.f_min >= self.f_max:
-            raise ValueError(f"f_min ({self.f_min:g} N) must be below f_max ({self.f_max:g} N)")
-        if any(not (math.isfinite(s) and s > 0) for s in self.patch):
-            raise ValueError(f"patch sides must be positive lengths (m), got {list(self.patch)}")
-        if self.polygon is not None:
+    # field validators (not one model validator) so that `softlab validate` points at the key
+    @field_validator("f_max")
+    @classmethod
+    def _band(cls, v: float, info: ValidationInfo) -> float:
+        f_min = info.data.get("f_min")
+        if f_min is not None and not f_min < v:
+            raise ValueError(f"f_min ({f_min:g} N) must be below f_max ({v:g} N)")
+        return v
+
+    @field_validator("patch")
+    @classmethod
+    def _sides(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if any(not (math.isfinite(s) and s > 0) for s in v):
+            raise ValueError(f"patch sides must be positive lengths (m), got {list(v)}")
+        return v
+
+    @field_validator("polygon")
+    @classmethod
+    def _convex(cls, v):
+        if v is not None:
             try:
-                polygon_patch(self.polygon)
+                polygon_patch(v)
             except SoftlabError as exc:
                 raise ValueError(exc.message) from None
-        return self
+        return v
 
     def contact_patch(self):
         """The contact.Patch these options describe."""
