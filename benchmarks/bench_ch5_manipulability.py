@@ -5,6 +5,7 @@ Measures, side by side in one run, postures per second of
 
 - the per-posture loop (single-configuration numpy: full G̃, H, J̃, Eq. 5.1,
   section ellipse) — the baseline;
+- the same loop over the lean algorithm of the fast batch, one posture per call;
 - the vectorised numpy batch (lean FK, translation-only identity) — the default;
 - the generic numpy batch (full matrices, broadcast);
 - the pytorch-kinematics batch (URDF, batched Jacobians; after one warm-up call);
@@ -61,6 +62,18 @@ def main() -> None:
 
     t_loop = _best(loop, repeat=1)
     rates = {"per-posture loop (numpy, single)": nl / t_loop}
+
+    lean_out = np.empty((nl, 2))
+
+    def lean_loop():
+        # the same lean algorithm as the fast batch, one posture at a time: separates
+        # what vectorisation gains from what the lean FK gains
+        for i in range(nl):
+            lean_out[i] = batch.fingerpen_batch(q[i : i + 1], s[i : i + 1])["section_semi_axes"][0]
+
+    t_lean = _best(lean_loop, repeat=1)
+    rates["per-posture loop (lean FK)"] = nl / t_lean
+    np.testing.assert_allclose(lean_out, loop_out, rtol=1e-9)
 
     res = {}
     res["fast"] = batch.fingerpen_batch(q, s)  # warm-up, and the results to check

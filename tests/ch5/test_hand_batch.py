@@ -63,3 +63,18 @@ def test_chunked_fast_path_equals_one_block(sample, monkeypatch):
     parts = batch.fingerpen_batch(q, s)
     for key in whole:
         np.testing.assert_array_equal(parts[key], whole[key], err_msg=key)
+
+
+def test_torch_point_jacobians_every_finger():
+    """pytorch-kinematics Jacobians through the plugin's batch API equal the numpy geometric Jacobians."""
+    pytest.importorskip("pytorch_kinematics")
+    from softlab_plugins.hands.human_hand import kinematics
+
+    q = np.random.default_rng(9).uniform(-0.5, 1.4, (8, 4))
+    for finger in kinematics.FINGERS:
+        Jt = batch.point_jacobians_torch(finger, q, 0.75).numpy()
+        frames = kinematics.finger_frames(finger, q)
+        Jn = kinematics.point_jacobian(frames, kinematics.link_point(frames, 4, 0.75), 4)
+        np.testing.assert_allclose(Jt, Jn, atol=1e-8)
+    golden = batch.point_jacobians_torch("index", [0.1, 0.5, 0.5, 0.5]).numpy()[0, :3] * 1e3
+    np.testing.assert_allclose(np.linalg.svd(golden, compute_uv=False), [88.1892, 49.7407, 13.9388], atol=5e-4)

@@ -145,26 +145,37 @@ def _chains(dtype_name: str = "float64"):
     text = path.read_text(encoding="utf-8") if path.exists() else kinematics.urdf_text()
     chain = pk.build_chain_from_urdf(text)  # float32 first: SerialChain of a float64 chain fails
     dtype = getattr(torch, dtype_name)
-    return {f: pk.SerialChain(chain, f"{f}_l4", "palm").to(dtype=dtype) for f in ("thumb", "index", "middle")}
+    return {f: pk.SerialChain(chain, f"{f}_l4", "palm").to(dtype=dtype) for f in kinematics.FINGERS}
+
+
+def point_jacobians_torch(finger: str, q, fraction: float = 1.0, dtype_name: str = "float64"):
+    """Geometric Jacobians (n, 6, 4) [v; ω] of the point at ``fraction`` of a finger's distal phalanx.
+
+    Batched through pytorch-kinematics on the URDF; ``fraction=1`` is the
+    fingertip. Returns a torch tensor.
+    """
+    import torch
+
+    from softlab_plugins.hands.human_hand import kinematics
+
+    kinematics._check_finger(finger)
+    chain = _chains(dtype_name)[finger]
+    dtype = getattr(torch, dtype_name)
+    qt = torch.as_tensor(np.asarray(q, dtype=float), dtype=dtype).reshape(-1, 4)
+    a4 = float(kinematics.DH[finger][3, 1])
+    loc = torch.tensor([[float(fraction) * a4, 0.0, 0.0]], dtype=dtype)
+    return chain.jacobian(qt, locations=loc.expand(qt.shape[0], 3))
 
 
 def contact_jacobians_torch(q, dtype_name: str = "float64"):
     """Linear Jacobians (n, 3, 4) at the FingerPen contact points, per finger, via pytorch-kinematics."""
-    import torch
-
-    from softlab_plugins.hands.human_hand import kinematics
     from softlab_plugins.hands.human_hand.posture import FP_CONTACTS, FP_FINGERS
 
-    chains = _chains(dtype_name)
-    dtype = getattr(torch, dtype_name)
-    qt = torch.as_tensor(np.asarray(q), dtype=dtype)
-    out = {}
-    for i, f in enumerate(FP_FINGERS):
-        a4 = float(kinematics.DH[f][3, 1])
-        loc = torch.tensor([[FP_CONTACTS[f][1] * a4, 0.0, 0.0]], dtype=dtype)
-        J = chains[f].jacobian(qt[:, 4 * i : 4 * i + 4], locations=loc.expand(qt.shape[0], 3))
-        out[f] = J[:, :3, :]
-    return out
+    q = np.asarray(q, dtype=float)
+    return {
+        f: point_jacobians_torch(f, q[:, 4 * i : 4 * i + 4], FP_CONTACTS[f][1], dtype_name)[:, :3, :]
+        for i, f in enumerate(FP_FINGERS)
+    }
 
 
 def fingerpen_batch_torch(q, scale=1.0, tilt: float = 0.0) -> dict[str, np.ndarray]:
