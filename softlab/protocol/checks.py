@@ -98,7 +98,8 @@ def design_problems(protocol: Protocol) -> list[Problem]:
                 ok = False
             elif variables[v].between:
                 out.append(_p(("phases", i, "cross", j),
-                              f"'{v}' is a between-subject variable: each participant has one level, it cannot be crossed",
+                              f"'{v}' is a between-subject variable: each participant has one level, "
+                              "it cannot be crossed",
                               "remove it from cross"))
                 ok = False
             elif ph.cross.index(v) != j:
@@ -240,7 +241,8 @@ def design_problems(protocol: Protocol) -> list[Problem]:
                 out.append(_p(("questionnaires", i, "phase"), f"unknown phase '{q.phase}'",
                               did_you_mean(q.phase, phase_names)))
         elif q.phase is not None:
-            out.append(_p(("questionnaires", i, "phase"), f"'phase' applies only to when: end_of_phase (here: {q.when})",
+            out.append(_p(("questionnaires", i, "phase"),
+                          f"'phase' applies only to when: end_of_phase (here: {q.when})",
                           "remove phase, or set when: end_of_phase"))
         ids: set[str] = set()
         for j, item in enumerate(q.items):

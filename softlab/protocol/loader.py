@@ -146,10 +146,17 @@ class _Checker:
 
     def options(self, src: Source, cls: type, options: Any, path: tuple, attr: str = "Options") -> BaseModel | None:
         model = getattr(cls, attr, None)
-        if model is None:
-            return None
         if not isinstance(model, type) or not issubclass(model, BaseModel):
-            return None
+            if attr != "Options":
+                return None
+            # a class without an Options model takes no options
+            from softlab.engine.api import NoOptions
+
+            if options:
+                name = getattr(cls, "name", cls.__name__)
+                self.problems.append(src.problem(path, f"plugin '{name}' takes no options", "remove options"))
+                return None
+            return NoOptions()
         try:
             return model.model_validate(options if options is not None else {})
         except ValidationError as exc:
@@ -261,11 +268,16 @@ def _hook_problems(pm, protocol: Protocol, src: Source) -> list[Problem]:
             out.append(Problem(f"plugin '{impl.plugin_name}' failed while validating: {type(exc).__name__}: {exc}",
                                Location(src.file)))
             continue
-        for p in result or []:
+        if isinstance(result, (Problem, str)):
+            result = [result]
+        try:
+            items = list(result or [])
+        except TypeError:
+            items = [f"plugin '{impl.plugin_name}' returned {type(result).__name__} from validate_protocol"]
+        for p in items:
             if isinstance(p, Problem):
-                path = tuple(p.where.path)
-                loc = src.locate(path, key=False)
-                out.append(Problem(p.message, loc, p.hint))
+                path = tuple(getattr(p.where, "path", ()) or ())
+                out.append(Problem(str(p.message), src.locate(path), p.hint))
             else:
                 out.append(Problem(str(p), Location(src.file)))
     return out

@@ -9,7 +9,7 @@ plugin's own ``Options`` model by the loader, which knows the plugins.
 from __future__ import annotations
 
 import re
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 

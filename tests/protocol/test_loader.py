@@ -1,7 +1,6 @@
 """The loader: locations of every key, rig resolution, plugin options, backend choice, hooks."""
 
 import hashlib
-import textwrap
 from pathlib import Path
 
 import pytest
