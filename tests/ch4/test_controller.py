@@ -229,6 +229,18 @@ def test_stale_data_faults_then_zero_twist():
     assert np.linalg.norm(run_const(c, w, n=50)) > 0
 
 
+def test_non_finite_sample_is_a_fault_not_a_nan_command():
+    c = make()
+    for i in range(10):
+        c.step([0, 0, -2, 0, 0, 0], Z, stamp=i * 1e-3)
+    with pytest.raises(DeviceFault):
+        c.step([0, 0, float("nan"), 0, 0, 0], Z, stamp=0.02)
+    assert np.all(c.step([0, 0, -2, 0, 0, 0], Z, stamp=0.03) == 0)
+    assert np.all(c.last.twist == 0)
+    c.reset()
+    assert np.all(np.isfinite(run_const(c, [0, 0, -2, 0, 0, 0], n=20)))
+
+
 def test_zero_normal_is_a_fault():
     c = make()
     with pytest.raises(DeviceFault):

@@ -292,17 +292,24 @@ class ForceController:
                 self._same = 0
                 self._last_stamp = stamp
         sign, bias = self._sign, self._bias
+        z = [sign * (float(raw_wrench[i]) - bias[i]) for i in range(6)]
+        for v in z:
+            if not math.isfinite(v):  # a corrupt sample must not poison the filter state
+                self._faulted = True
+                self._halt()
+                self.last.fault = "wrench"
+                raise DeviceFault(f"F/T sample is not finite: {z}", device="ft", kind="fault")
         x, xd = self._x, self._xd
         if not self._started:
             for i in range(6):
-                x[i] = sign * (float(raw_wrench[i]) - bias[i])
+                x[i] = z[i]
                 xd[i] = 0.0
             self._started = True
         else:
             dt, gp, gr = self.dt, self._gain_pos, self._gain_rate
             for i in range(6):
                 pred = x[i] + dt * xd[i]
-                r = sign * (float(raw_wrench[i]) - bias[i]) - pred
+                r = z[i] - pred
                 x[i] = pred + gp[i] * r
                 xd[i] += gr[i] * r
         nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
@@ -332,6 +339,7 @@ class ForceController:
 
     # -- limits and smoothing ------------------------------------------------
     def _halt(self) -> None:
+        self.last.twist = np.zeros(6)
         self._v = [0.0] * 6
         self._a = [0.0] * 6
         self._inp.current_velocity = [0.0] * 6
