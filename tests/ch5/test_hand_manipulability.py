@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from softlab.errors import SoftlabError
 from softlab_plugins.hands.human_hand import manipulability as m
@@ -106,3 +108,17 @@ def test_unknown_posture_and_model():
         m.analyze("fingerpn")
     with pytest.raises(SoftlabError, match="unknown FingerPen model"):
         m.analyze("fingerpen", model="soft")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(1e-6, 1.0), st.floats(1e-6, 1.0), st.floats(-np.pi, np.pi))
+def test_closed_form_ellipse_recovers_axes_and_angle(a, b, theta):
+    """Build M = R diag(a², b²) Rᵀ and read back the semi-axes and the major axis (up to sign)."""
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    M = R @ np.diag([a * a, b * b]) @ R.T
+    e = m.ellipse(M)
+    assert e["semi_axes"][0] == pytest.approx(max(a, b), rel=1e-6, abs=1e-12)
+    assert e["semi_axes"][1] == pytest.approx(min(a, b), rel=1e-5, abs=1e-9)
+    if abs(a - b) > 1e-3 * max(a, b):
+        major = R[:, 0] if a > b else R[:, 1]
+        assert abs(major @ e["directions"][:, 0]) == pytest.approx(1.0, abs=1e-6)

@@ -39,5 +39,6 @@ def test_options_and_backends_are_checked():
     with pytest.raises(SoftlabError, match="backend"):
         cls.build(cls.Options(), "real", None, "hand")
     dev = cls.build(cls.Options(), "sim", None, "hand")
-    with pytest.raises(SoftlabError):
-        dev.set_closure(float("nan"))
+    for bad in (float("nan"), [], "open"):
+        with pytest.raises(SoftlabError):
+            dev.set_closure(bad)

@@ -38,7 +38,11 @@ class SimHumanHand:
 
     # -- Hand protocol ------------------------------------------------------------------------------
     def set_closure(self, closure) -> None:
-        c = float(np.asarray(closure, dtype=float).reshape(-1)[0])
+        try:
+            arr = np.asarray(closure, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            arr = np.array([np.nan])
+        c = float(arr[0]) if arr.size else float("nan")
         if not np.isfinite(c):
             raise SoftlabError(f"closure must be a finite number in [0, 1], got {closure!r}")
         self._closure = min(max(c, 0.0), 1.0)
