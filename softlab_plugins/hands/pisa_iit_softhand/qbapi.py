@@ -126,6 +126,7 @@ class SoftHandEmulator:
         self._srv.listen(1)
         self.port = self._srv.getsockname()[1]
         self._stop = threading.Event()
+        self.disconnected = threading.Event()  # set when a client has closed its connection
         self._thread = threading.Thread(target=self._serve, name="qb-softhand-emulator", daemon=True)
         self._thread.start()
 
@@ -166,6 +167,7 @@ class SoftHandEmulator:
                         if dev != self.device_id or not payload:
                             continue
                         self._handle(conn, payload)
+            self.disconnected.set()
 
     def _handle(self, conn: socket.socket, payload: bytes) -> None:
         cmd = payload[0]
