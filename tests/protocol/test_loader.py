@@ -222,3 +222,45 @@ def test_operator_criterion_needs_no_plugin(pm):
     lp = load_protocol("p.yaml", pm=pm, text=GOOD.replace("success: {plugin: held, options: {seconds: 6}}",
                                                           "success: {plugin: operator}"))
     assert lp.criterion_options is None and lp.protocol.success.plugin == "operator"
+
+
+def test_odd_hook_results_are_reported_not_raised():
+    from softlab.errors import Location, Problem
+    from softlab.hookspecs import hookimpl
+
+    class Single:
+        @hookimpl
+        def validate_protocol(self, protocol):
+            return Problem("one problem", Location(path=("method", "plugin")))
+
+    class Weird:
+        @hookimpl
+        def validate_protocol(self, protocol):
+            return 42
+
+    pm = fake_plugin_manager()
+    pm.add(Single(), name="single")
+    pm.add(Weird(), name="weird")
+    probs = problems_of(GOOD, pm)
+    assert any(p.message == "one problem" and p.where.line == 9 for p in probs)
+    assert any("weird" in p.message for p in probs)
+
+
+def test_a_method_without_options_model_takes_no_options():
+    from softlab.hookspecs import hookimpl
+
+    class Bare:
+        name = "bare"
+        roles = {}
+
+    class Plugin:
+        @hookimpl
+        def register_methods(self, register):
+            register(Bare)
+
+    pm = fake_plugin_manager()
+    pm.add(Plugin(), name="bare")
+    text = GOOD.replace("method: {plugin: fake_push, options: {f_min: 2, f_max: 8}}", "method: {plugin: bare}")
+    assert load_protocol("p.yaml", pm=pm, text=text).method_options.model_dump() == {}
+    (p,) = problems_of(text.replace("{plugin: bare}", "{plugin: bare, options: {x: 1}}"), pm)
+    assert p.where.key_path == "method.options" and "takes no options" in p.message

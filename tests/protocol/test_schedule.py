@@ -266,3 +266,37 @@ def test_batch_seeds_equal_numpy_seed_sequence(run_seed):
         hi, lo = np.random.SeedSequence([run_seed, int(a), int(b)]).generate_state(2, np.uint32)
         expected.append(((int(hi) << 32) | int(lo)) & (2**63 - 1))
     assert trial_seeds(run_seed, p, t) == expected
+
+
+def test_thesis_pick_and_place_design():
+    """The thesis §4.4: 10 participants; training 2 EP + 2 SP trials alternately, then one test
+    trial per method; half of the participants started with EP."""
+    s = expand(make(variables={"controller": {"levels": ["ep", "sp"]}}, participants={"count": 10},
+                    counterbalance={"variable": "controller", "scheme": "alternating"},
+                    phases=[{"name": "training", "repetitions": 2, "order": "alternating"},
+                            {"name": "test", "repetitions": 1, "order": "alternating"}]))
+    assert len(s.trials) == 10 * 6
+    firsts = []
+    for pid in s.participants:
+        train = seq(s, pid, "training", "controller")
+        test = seq(s, pid, "test", "controller")
+        assert train[0] != train[1] and train[:2] == train[2:]  # alternately
+        assert sorted(test) == ["ep", "sp"]
+        firsts.append(train[0])
+    assert Counter(firsts) == {"ep": 5, "sp": 5}
+
+
+def test_thesis_fingerpen_pre_training_alternates_postures():
+    """The thesis §5.4.2: the triangle and the ellipse are drawn with FingerPen and FreeFinger,
+    alternately, three instances per figure and posture."""
+    s = expand(make(variables={"posture": {"levels": ["fingerpen", "freefinger"]},
+                               "figure": {"levels": ["triangle", "ellipse"]}},
+                    participants={"count": 2}, counterbalance={"variable": "posture", "scheme": "alternating"},
+                    phases=[{"name": "pre", "cross": ["figure", "posture"], "repetitions": 3,
+                             "order": "alternating"}]))
+    for pid in s.participants:
+        postures = seq(s, pid, "pre", "posture")
+        assert all(a != b for a, b in zip(postures, postures[1:]))
+        cells_seen = Counter((t.levels["figure"], t.levels["posture"]) for t in s.trials if t.participant == pid)
+        assert set(cells_seen.values()) == {3} and len(cells_seen) == 4
+    assert seq(s, "P01", "pre", "posture")[0] != seq(s, "P02", "pre", "posture")[0]
