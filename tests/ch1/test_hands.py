@@ -119,3 +119,12 @@ def test_simulated_closures_settle_and_give_a_cs():
     assert set(r.comparison) >= {"angle_deg", "o_h_distance_mm"}
     p = simulate_closure("pisa_iit_softhand", "precision", "left")
     assert p.cs.points == ("thumb_tip", "thumb_proximal", "index_tip", "index_middle")
+
+
+def test_repeating_a_command_does_not_restart_the_valve_delay():
+    h = MujocoHand("rbo_hand2", delays=rbo.DELAYS)
+    for _ in range(25):  # a 100 Hz loop repeating the same command for 0.25 s
+        h.set_closure(1.0)
+        h.step(0.01)
+    assert dict(zip(h.actuators, h.data.ctrl))["little"] == 1.0
+    assert len(h._pending) == 0

@@ -42,6 +42,7 @@ class MujocoHand:
         self.delays = np.array([(delays or {}).get(a, 0.0) for a in self.actuators])
         self.t = 0.0
         self._pending: list[tuple[float, int, float]] = []  # (apply at, actuator, value)
+        self._commanded = np.zeros(self.model.nu)
         self._carry = 0.0
         self.closed = False
         self.sites = {mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_SITE, i): i for i in range(self.model.nsite)}
@@ -55,6 +56,9 @@ class MujocoHand:
             raise ValueError("closure inputs must be finite")
         u = np.clip(u, 0.0, 1.0)
         for i, v in enumerate(u):
+            if v == self._commanded[i]:
+                continue  # repeating a command (a control loop does, every tick) must not restart a valve's delay
+            self._commanded[i] = v
             if self.delays[i] > 0:
                 self._pending.append((self.t + self.delays[i], i, float(v)))
             else:
@@ -68,6 +72,7 @@ class MujocoHand:
         try:
             self._pending.clear()
             self.data.ctrl[:] = 0.0
+            self._commanded[:] = 0.0
         except Exception:  # must never raise
             pass
 
@@ -81,6 +86,7 @@ class MujocoHand:
         self._mj.mj_resetData(self.model, self.data)
         self._mj.mj_forward(self.model, self.data)
         self._pending.clear()
+        self._commanded[:] = 0.0
         self._carry = 0.0
         self.t = 0.0
 
