@@ -152,6 +152,9 @@ class FakeMethod(Method):
         checkpoints: int = Field(0, description="extra checkpoints (with 1 ms virtual waits)")
         record_rows: int = Field(1, description="rows per record() call")
 
+    #: tests set this to ``fn(ctx, i)``: called before each extra checkpoint (to block, pause, abort ...)
+    on_checkpoint = None
+
     def setup(self, run):
         self.setups = getattr(self, "setups", 0) + 1
 
@@ -164,7 +167,9 @@ class FakeMethod(Method):
         if o.sleep_s:
             time.sleep(o.sleep_s / 2)
         answer = ctx.ask("ready?", ["yes", "no"], default="yes") if o.ask else None
-        for _ in range(o.checkpoints):
+        for i in range(o.checkpoints):
+            if FakeMethod.on_checkpoint is not None:
+                FakeMethod.on_checkpoint(ctx, i)
             ctx.checkpoint()
             ctx.clock.sleep(1e-3)
 
@@ -238,15 +243,14 @@ world: {{plugin: fake_world}}
 method:
   plugin: fake_method
   options: {method_options}
-participants: {{count: {participants}, model: {{skill: 0.5}}}}
+participants: {{kind: {kind}, count: {participants}, model: {{skill: 0.5}}}}
 variables:
   speed: {{levels: [slow, fast]}}
 phases:
-  - name: train
-    repetitions: {reps}
+{phases}
 streams:
   pose: {{rate_hz: 100}}
-success: {{plugin: result}}
+success: {{plugin: {success}}}
 metrics:
   - plugin: duration
 safety:
@@ -257,6 +261,8 @@ seed: 7
 
 
 def protocol_text(method_options: str = "{}", participants: int = 2, reps: int = 2, policy: str = "retry",
-                  retries: int = 2, extra: str = "") -> str:
-    return PROTOCOL.format(method_options=method_options, participants=participants, reps=reps, policy=policy,
-                           retries=retries, extra=extra)
+                  retries: int = 2, extra: str = "", success: str = "result", phases: str | None = None,
+                  kind: str = "virtual") -> str:
+    phases = phases or f"  - name: train\n    repetitions: {reps}"
+    return PROTOCOL.format(method_options=method_options, participants=participants, policy=policy,
+                           retries=retries, extra=extra, success=success, phases=phases, kind=kind)

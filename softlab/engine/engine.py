@@ -110,6 +110,7 @@ class Engine(EngineControl):
         self._verdicts: dict[int, bool | None] = {}
         self._ready: set[tuple[str, str]] = set()
         self._current: TrialSpec | None = None
+        self._last_spec: TrialSpec | None = None
         self._current_attempt: int | None = None
         self._prompt_n = 0
         self._done = threading.Event()
@@ -334,8 +335,9 @@ class Engine(EngineControl):
             self._cv.notify_all()
 
     def ready(self) -> None:
+        """The operator says the current participant is ready to leave the current (gated) phase."""
         with self._cv:
-            cur = self._current
+            cur = self._current or self._last_spec
             if cur is not None:
                 self._ready.add((cur.participant, cur.phase))
         if cur is not None:
@@ -590,6 +592,7 @@ class Engine(EngineControl):
         with self._cv:
             self._abort = False
             self._current, self._current_attempt = spec, attempt
+            self._last_spec = spec
             self._flags()
         self.rig.reset_guards()
         t0 = self.clock.now()

@@ -9,7 +9,9 @@ command against the merged limits before it reaches the device:
   change of the linear part is clamped on its norm to
   ``max_linear_acceleration × Δt`` (Δt from the run's clock since the last
   command, so a step from rest becomes a ramp); finally, at or beyond a face of
-  the workspace box, the velocity components that would leave it are zeroed.
+  the workspace box, the velocity components that would leave it are zeroed
+  (the workspace wins over the acceleration limit: stopping an axis at a
+  face is always allowed).
 - ``set_current`` / ``set_pressure``: every element is clipped to the
   magnitude ``max_current`` (A) / ``max_pressure`` (Pa), sign kept.
 - ``read`` of a force/torque sensor: a force (torque) norm beyond

@@ -33,3 +33,31 @@ def write_protocol(tmp_path):
         return p
 
     return make
+
+
+@pytest.fixture(autouse=True)
+def _reset_hooks():
+    yield
+    fakes_engine.FakeMethod.on_checkpoint = None
+
+
+@pytest.fixture
+def start(pm, write_protocol, tmp_path):
+    """start(**protocol_kw, headless=True, observers=(), seed=None) -> handle (engine running)."""
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+
+    def go(*, headless=True, observers=(), seed=None, store=None, **kw):
+        path = write_protocol(**kw)
+        loaded = load_protocol(path, pm=pm)
+        return start_run(loaded, store=store or tmp_path / "store.sqlite", seed=seed, pm=pm, headless=headless,
+                         observers=observers)
+
+    return go
+
+
+def final_rows(store_path, run_id):
+    from softlab.store.read import read_store
+
+    with read_store(store_path) as r:
+        return [x for x in r.trial_rows(run_id) if x["final"]]

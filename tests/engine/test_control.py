@@ -1,0 +1,151 @@
+"""Operator actions through EngineControl: pause, resume, abort trial, stop, emergency stop, notes."""
+
+import threading
+
+import fakes_engine
+from softlab.store.read import read_store
+
+from conftest import final_rows
+
+OPTS = "{checkpoints: 3}"
+
+
+def _in_trial(index, action):
+    """A checkpoint hook that calls action(ctx) once, in trial `index`, before its first checkpoint."""
+    done = threading.Event()
+
+    def hook(ctx, i):
+        if ctx.trial.index == index and i == 0 and not done.is_set():
+            done.set()
+            action(ctx)
+
+    return hook
+
+
+def test_pause_blocks_at_the_next_checkpoint_and_resume_continues(start, tmp_path):
+    box = {}
+    states = []
+
+    def pause_then_resume_later(ctx):
+        box["h"].pause()
+        states.append(box["h"].state)
+        # resume from another thread once the engine is blocked in the checkpoint
+        threading.Thread(target=lambda: (box["h"].resume())).start()
+
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(2, pause_then_resume_later)
+    h = start(method_options=OPTS)
+    box["h"] = h
+    assert h.wait(30) == "done"
+    assert states == ["paused"]
+    with read_store(tmp_path / "store.sqlite") as r:
+        kinds = [e["kind"] for e in r.events(h.run_id) if e["kind"] in ("pause", "resume")]
+        assert kinds == ["pause", "resume"]
+        assert len(r.trials(h.run_id)) == 8
+
+
+def test_abort_trial_ends_it_aborted_and_the_run_goes_on(start, tmp_path):
+    box = {}
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(3, lambda ctx: box["h"].abort_trial())
+    h = start(method_options=OPTS)
+    box["h"] = h
+    assert h.wait(30) == "done"
+    rows = final_rows(tmp_path / "store.sqlite", h.run_id)
+    assert [r["status"] for r in rows] == ["done"] * 3 + ["aborted"] + ["done"] * 4
+    assert rows[3]["success"] is None
+
+
+def test_stop_cuts_the_trial_off_and_resume_reruns_it(pm, start, tmp_path):
+    from softlab.engine.runner import resume_run
+
+    box = {}
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(2, lambda ctx: box["h"].stop())
+    h = start(method_options=OPTS)
+    box["h"] = h
+    assert h.wait(30) == "stopped"
+    with read_store(tmp_path / "store.sqlite") as r:
+        rows = r.trial_rows(h.run_id)
+        assert r.run(h.run_id)["status"] == "stopped"
+    assert [(x["index"], x["status"], x["cutoff"]) for x in rows] == [(0, "done", False), (1, "done", False),
+                                                                      (2, "cutoff", True)]
+    fakes_engine.FakeMethod.on_checkpoint = None
+    h2 = resume_run(h.run_id, store=tmp_path / "store.sqlite", pm=pm)
+    assert h2.wait(30) == "done"
+    with read_store(tmp_path / "store.sqlite") as r:
+        rows = r.trial_rows(h.run_id)
+    assert [(x["index"], x["attempt"], x["status"]) for x in rows if x["index"] == 2] == [(2, 0, "cutoff"),
+                                                                                          (2, 1, "done")]
+    assert sorted(x["index"] for x in rows if x["final"]) == list(range(8))
+
+
+def test_emergency_stop_goes_safe_on_the_callers_thread_aborts_and_pauses(start, tmp_path):
+    box = {"threads": []}
+
+    def estop(ctx):
+        arm = fakes_engine.FakeArm.instances[-1]
+        orig = arm.safe_state
+
+        def spy():
+            box["threads"].append(threading.current_thread().name)
+            orig()
+
+        arm.safe_state = spy
+        t = threading.Thread(target=box["h"].emergency_stop, name="operator")
+        t.start()
+        t.join()
+        arm.safe_state = orig
+        # the guards are latched: a command now raises EmergencyStop and never reaches the arm
+        n = len(arm.commands)
+        try:
+            ctx.devices["arm"].command_twist([0.1, 0, 0, 0, 0, 0])
+        except Exception as exc:
+            box["exc"] = type(exc).__name__
+        assert len(arm.commands) == n
+        box["state_after"] = None
+
+    def resume_when_paused(d):
+        if d["type"] == "event" and d["kind"] == "pause":
+            box["paused_state"] = box["h"].state
+            threading.Thread(target=box["h"].resume).start()
+
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(1, estop)
+    h = start(method_options=OPTS, observers=[resume_when_paused])
+    box["h"] = h
+    assert h.wait(30) == "done"
+    assert box["threads"] and box["threads"][0] == "operator"
+    assert box["exc"] == "EmergencyStop"
+    assert box["paused_state"] == "paused"
+    rows = final_rows(tmp_path / "store.sqlite", h.run_id)
+    assert rows[1]["status"] == "aborted" and all(r["status"] == "done" for r in rows if r["index"] != 1)
+    with read_store(tmp_path / "store.sqlite") as r:
+        kinds = [e["kind"] for e in r.events(h.run_id)]
+    assert "estop" in kinds and kinds.index("estop") < kinds.index("pause")
+
+
+def test_note_is_recorded_with_the_current_trial(start, tmp_path):
+    box = {}
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(4, lambda ctx: box["h"].note("cable loose"))
+    h = start(method_options=OPTS)
+    box["h"] = h
+    h.wait(30)
+    notes = read_store(tmp_path / "store.sqlite").events(h.run_id, kind="note")
+    assert [(n["index"], n["message"]) for n in notes] == [(4, "cable loose")]
+
+
+def test_operator_events_are_published_on_the_engine_thread(start):
+    """Subscribers (a TUI) must never be called on the thread that made the operator call."""
+    box = {"threads": set()}
+
+    def obs(d):
+        if d["type"] == "event" and d["kind"] == "note":
+            box["threads"].add(threading.current_thread().name)
+
+    def note_from_operator(ctx):
+        t = threading.Thread(target=lambda: box["h"].note("x"), name="operator")
+        t.start()
+        t.join()
+
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(0, note_from_operator)
+    h = start(method_options=OPTS, observers=[obs])
+    box["h"] = h
+    h.wait(30)
+    assert box["threads"] and "operator" not in box["threads"]
