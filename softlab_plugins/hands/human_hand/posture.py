@@ -158,8 +158,9 @@ def _pinch_residuals(q12, scale: float, n_plane: np.ndarray) -> tuple[np.ndarray
     frames = fingerpen_frames(q12, scale)
     idx = frames["index"]
     c_obj = kinematics.link_point(idx, 4, OBJECT_CONTACT_FRACTION)
-    side = idx[1, :3, 2]  # index flexion axis: +x-ish points to the thumb (radial) side at q = 0 ... see below
-    # z of DH frame 1 is −x of the hand at zero abduction, i.e. towards the thumb
+    # the index's flexion axis (z of DH frame 1) is the hand's −x at zero abduction: it points
+    # to the radial (thumb) side, so the thumb sits along +side and the middle along −side
+    side = idx[1, :3, 2]
     c = fingerpen_contacts(frames)
     r_t = scale * (SKIN_RADIUS["thumb"] + SKIN_RADIUS["index"])
     r_m = scale * (SKIN_RADIUS["middle"] + SKIN_RADIUS["index"])
