@@ -28,13 +28,17 @@ def plan_document(loaded, schedule) -> dict:
     }
 
 
-def plan_text(loaded, schedule) -> str:
-    """A readable table of every trial (fits 100 columns), the assignments, then counts."""
-    trials = schedule.trials
+def plan_text(loaded, schedule, participant: str | None = None) -> str:
+    """A readable table of every trial (fits 100 columns), the assignments, then counts.
+
+    ``participant`` shows only that participant's rows; assignments and counts stay whole.
+    """
+    trials = [t for t in schedule.trials if participant is None or t.participant == participant]
     lines: list[str] = []
     p = loaded.protocol
     lines.append(f"plan: {p.name}  seed {schedule.seed}  backend {loaded.backend}  "
-                 f"{len(trials)} trials, {len(schedule.participants)} participants")
+                 f"{len(schedule.trials)} trials, {len(schedule.participants)} participants"
+                 + (f"  (showing {participant})" if participant else ""))
     w_idx = max(3, len(str(len(trials) - 1)) if trials else 3)
     w_pid = max([len("participant")] + [len(t.participant) for t in trials])
     w_phase = min(16, max([5] + [len(t.phase) for t in trials]))
@@ -94,6 +98,7 @@ def plan(
     as_json: bool = typer.Option(False, "--json", help="Print the plan as one JSON document."),
     seed: int = typer.Option(None, "--seed", help="Run seed (default: the protocol's seed)."),
     backend: str = typer.Option(None, "--backend", help="sim or real (default: protocol, then rig)."),
+    participant: str = typer.Option(None, "--participant", help="Show only this participant's trials."),
 ) -> None:
     """Print every trial (index, phase, participant, levels, code, seed, optional) and counts per cell."""
     from softlab.errors import Location, Problem, ProtocolError
@@ -104,7 +109,12 @@ def plan(
         raise ProtocolError([Problem(f"--seed {seed} is out of range", Location(), "use 0 <= seed < 2**63")])
     loaded = load_protocol(file, backend=backend)
     schedule = expand(loaded.protocol, seed=seed)
+    if participant is not None and participant not in schedule.participants:
+        from softlab.errors import did_you_mean
+
+        raise ProtocolError([Problem(f"no participant '{participant}' in this plan", Location(str(file)),
+                                     did_you_mean(participant, schedule.participants))])
     if as_json:
         typer.echo(json.dumps(plan_document(loaded, schedule), indent=2, sort_keys=True))
     else:
-        typer.echo(plan_text(loaded, schedule))
+        typer.echo(plan_text(loaded, schedule, participant))

@@ -70,3 +70,13 @@ def test_schema_is_the_protocol_model(run_cli):
     assert doc["additionalProperties"] is False
     code, out, _ = run_cli("schema", "--rig")
     assert "devices" in json.loads(out)["properties"]
+
+
+def test_plan_for_one_participant(run_cli, tmp_path):
+    path = write(tmp_path)
+    code, out, _ = run_cli("plan", "--participant", "P03", path)
+    assert code == 0
+    rows = [line for line in out.splitlines() if line[:4].strip().isdigit()]
+    assert len(rows) == 8 and all(" P03 " in r for r in rows)
+    code, _, err = run_cli("plan", "--participant", "P3", path)
+    assert code == 2 and "no participant 'P3'" in err
