@@ -161,3 +161,16 @@ def test_cli_and_plugin_modules_import_no_heavy_library():
             "print(','.join(m for m in ('numpy', 'scipy', 'mujoco', 'matplotlib', 'torch', 'pandas') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.strip() == "", r.stdout + r.stderr
+
+
+def test_compute_on_a_simulated_closure_saved_as_trc_gives_the_simulated_cs(tmp_path, capsys):
+    """Round trip: simulate --save-trc, then compute on the file (mm, 5 decimals) — same CS."""
+    trc = tmp_path / "pinch.trc"
+    code, out, _ = run(["cs", "simulate", "--hand", "rbo_hand2", "--closure", "lateral_pinch", "--json",
+                        "--save-trc", str(trc)], capsys)
+    sim = json.loads(out)["cs"]
+    code, out, _ = run(["cs", "compute", str(trc), "--json"], capsys)
+    got = json.loads(out)
+    assert code == 0 and got["points"] == sim["points"]
+    assert np.degrees(line_angle(got["v_cs"], sim["v_cs"])) < 0.01
+    assert np.allclose(got["o_h"], sim["o_h"], atol=1e-3)
