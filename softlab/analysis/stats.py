@@ -401,6 +401,12 @@ def compare_trials(
     for key, cell in groups:
         key = key if isinstance(key, tuple) else (key,)
         label = {c.removeprefix("level."): (v.item() if hasattr(v, "item") else v) for c, v in zip(cells, key)}
+        missing = [x for x in lv if x not in set(cell[vcol])]
+        if missing:
+            rows.append({"cell": label, "metric": metric, "variable": var, "a": lv[0], "b": lv[1],
+                         **TestResult("none", f"no '{missing[0]}' trials in this cell", float("nan"), float("nan"),
+                                      float("nan"), 0, float("nan"), float("nan")).to_dict()})
+            continue
         if within:
             xa, xb = paired_table(cell, mcol, "_subject", vcol, lv[1], lv[0])
             r = paired_comparison(xa.to_numpy(), xb.to_numpy(), alpha=alpha, nonparametric=nonparametric)

@@ -116,7 +116,11 @@ class FingerPenStudy(Method):
             TRACE_METRICS, WORD_METRICS, descriptives, posture_comparisons, workspace_reduction,
         )
 
-        o = self.options
+        # `softlab show` calls this on an instance made without __init__: read the options from the protocol
+        o = getattr(self, "options", None)
+        if not isinstance(o, FingerPenOptions):
+            raw = getattr(getattr(protocol, "method", None), "options", None) or {}
+            o = FingerPenOptions.model_validate(raw)
         out: dict[str, Any] = {}
         comps = posture_comparisons(trials, posture_var=o.posture_variable, postures=o.postures,
                                     figure_var=o.figure_variable)

@@ -6,9 +6,22 @@ Item wordings are the thesis's. FP1–FP4 are categorical; C1–C4 are bipolar
 
 Virtual participants answer from what they experienced: their own writer
 parameters (``writer.writer_params``) in each posture, before and after the
-practice they actually had, plus a seeded perception noise. So the null
-writer answers the comparison items symmetrically, and nothing here builds
-in the thesis's percentages.
+practice they actually had, plus a seeded perception noise (sd 0.12 in log
+units). So the null writer answers the comparison items symmetrically, and
+nothing here builds in the thesis's percentages. The mapping (assumptions):
+
+- precision advantage P = ln(noise_FF / noise_FP) at the end of the session;
+  practice relief R = ln(noise_FP before practice / noise_FP at the end);
+- FP1: "at the beginning" if R > 0.15, else "during all the experiments" if
+  FingerPen stayed > 25 % noisier, else "no";
+- FP2: "not relevant" without a difficulty; otherwise physical / mental /
+  both with probabilities 0.75 / 0.10 / 0.15 (the posture is a physical
+  arrangement of the hand; the split is an assumption);
+- FP3: very / quite / a little / not useful for R > 0.3 / > 0.1 / > 0 / else;
+- FP4: natural if P > 0.05, artificial if P < −0.05, else neutral;
+- C1, C2: 5-point score 3 − P/0.1 (1 = FingerPen), clipped; C3 uses
+  (P + ln(speed_FP / speed_FF))/2 (precise and fast is pleasing); C4 uses −P
+  (the posture with *more* errors).
 """
 
 from __future__ import annotations
@@ -98,7 +111,7 @@ def virtual_answers(items: Iterable[Any], state: Any, postures: tuple[str, str],
         elif iid in ("C1", "C2"):
             choice = _bipolar(precision + e, int(it.get("points") or 5))
         elif iid == "C3":
-            pleasing = 0.5 * precision + 0.5 * math.log(pa.speed / pb.speed) - 0.5 * relief
+            pleasing = 0.5 * precision + 0.5 * math.log(pa.speed / pb.speed)
             choice = _bipolar(pleasing + e, int(it.get("points") or 5))
         elif iid == "C4":
             choice = _bipolar(-(precision + e), int(it.get("points") or 5))

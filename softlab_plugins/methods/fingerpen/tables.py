@@ -16,6 +16,13 @@ WORD_METRICS = ("height", "width", "time")
 TRACE_METRICS = ("mean_err", "max_err", "std_err", "time")
 
 
+def _r(v: Any) -> Any:
+    """Four significant digits for the tables (the store keeps full precision)."""
+    import math
+
+    return float(f"{v:.4g}") if isinstance(v, float) and math.isfinite(v) else v
+
+
 def usable(trials: Any) -> Any:  # kept for callers; same rule as softlab.analysis.stats.usable_trials
     """Final, completed attempts only (cut-off and failed attempts are kept in the store, not analysed)."""
     df = trials
@@ -55,9 +62,9 @@ def posture_comparisons(trials: Any, *, posture_var: str = "posture", postures: 
             r = paired_comparison(xa.to_numpy(), xb.to_numpy())
             rows.append({
                 "phase": key[0], "figure": key[1] if len(key) > 1 else "", "metric": m,
-                f"mean_{b}": r.mean_b, f"mean_{a}": r.mean_a, "diff": r.mean_diff, "sd_diff": r.spread,
-                "test": r.test, "statistic": r.statistic, "p": r.p, "d": r.d, "n": r.n, "sig": stars(r.p),
-                "why": r.reason,
+                f"mean_{b}": _r(r.mean_b), f"mean_{a}": _r(r.mean_a), "diff": _r(r.mean_diff),
+                "sd_diff": _r(r.spread), "test": r.test, "statistic": _r(r.statistic), "p": _r(r.p), "d": _r(r.d),
+                "n": r.n, "sig": stars(r.p), "why": r.reason,
             })
     return rows
 

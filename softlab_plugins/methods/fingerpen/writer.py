@@ -19,8 +19,9 @@ not a model):
   exchangeable: this is the *null writer* the analysis is tested on.
 - **Practice.** A posture marked ``unfamiliar: u`` starts with its noise
   multiplied by ``1 + u`` and relaxes as ``1 + u·exp(−n/τ)`` after ``n``
-  completed trials in that posture (the participant's own ``τ`` is
-  log-normal around ``practice_tau``).
+  completed trials in that posture (the participant's own ``u`` and ``τ``
+  are log-normal around ``unfamiliar`` and ``practice_tau``: some find a
+  new posture hard, some do not).
 - **Movement.** The pen-tip speed along the path follows the two-thirds
   power law of human drawing (Lacquaniti, Terzuolo & Viviani 1983),
   v = v_max·(1 + κ/κ0)^(−1/3), so it is ``v_max`` on straight lines and
@@ -31,6 +32,8 @@ not a model):
   process (time constant ``tau_err_s``) whose stationary sd grows with the
   square root of the local speed, σ·√(v/v_ref): the speed–accuracy
   trade-off that the thesis's §5.3 argument relies on.
+- **Trial to trial.** The speed varies by a log-normal factor
+  (``trial_speed_sd``) from one trial to the next.
 - **Sampling.** ~50 Hz (thesis §5.4) with a small jitter of the intervals,
   as a browser's pointer events arrive.
 
@@ -77,8 +80,10 @@ class WriterModel(BaseModel):
     ramp_px: float = Field(12.0, ge=0, description="arc length of the speed ramp at stroke ends (px)")
     lift_s: float = Field(0.18, ge=0, description="pause of a pen-up move between strokes (s)")
     start_error_px: float = Field(2.0, ge=0, description="sd of where the first touch lands around the start (px)")
+    unfamiliar_sd: float = Field(1.0, ge=0, description="log-sd across participants of a posture's unfamiliarity")
     practice_tau: float = Field(6.0, gt=0, description="median practice time constant (trials)")
     practice_sd: float = Field(0.3, ge=0, description="log-sd of the practice time constant")
+    trial_speed_sd: float = Field(0.08, ge=0, description="log-sd of the speed from one trial to the next")
     rate_hz: float = Field(50.0, gt=0, description="touch sampling rate (Hz)")
     rate_jitter: float = Field(0.08, ge=0, description="relative sd of the sampling interval")
     posture_variable: str = Field("posture", description="the protocol variable that names the posture")
@@ -100,7 +105,7 @@ class WriterParams:
 
 def _participant_draws(seed: int) -> np.ndarray:
     """Standard-normal draws fixed by the participant's seed (base traits and practice rate)."""
-    return np.random.default_rng([int(seed), 0x5EED_F1]).standard_normal(4)
+    return np.random.default_rng([int(seed), 0x5EED_F1]).standard_normal(5)
 
 
 def _posture_draws(seed: int, posture: str) -> np.ndarray:
@@ -121,7 +126,8 @@ def writer_params(model: WriterModel, seed: int, posture: str, practice: int = 0
     sy = size * pp.size_y * math.exp(model.posture_sd * zp[3])
     if pp.unfamiliar > 0:
         tau = model.practice_tau * math.exp(model.practice_sd * z[3])
-        noise *= 1.0 + pp.unfamiliar * math.exp(-practice / tau)
+        u = pp.unfamiliar * math.exp(model.unfamiliar_sd * z[4])
+        noise *= 1.0 + u * math.exp(-practice / tau)
     return WriterParams(speed=speed, noise=noise, size_x=sx, size_y=sy, pointer=pp.pointer)
 
 
@@ -166,6 +172,8 @@ def write_strokes(strokes, params: WriterParams, model: WriterModel, rng: np.ran
     from softlab_plugins.methods.fingerpen.figures import resample
 
     ts, xs, ys, ks = [], [], [], []
+    # nobody draws twice at the same pace: a trial-to-trial speed factor
+    vmax = params.speed * math.exp(model.trial_speed_sd * rng.standard_normal())
     t_now = 0.0
     dt_nom = 1.0 / model.rate_hz
     next_sample = 0.0
@@ -179,10 +187,10 @@ def write_strokes(strokes, params: WriterParams, model: WriterModel, rng: np.ran
         path = resample(pts, 1.0)
         if prev_end is not None:
             gap = float(np.linalg.norm(path[0] - prev_end))
-            t_now += model.lift_s + gap / (2.0 * params.speed)
+            t_now += model.lift_s + gap / (2.0 * vmax)
             next_sample = max(next_sample, t_now)
             err = rng.normal(0.0, model.start_error_px, 2)
-        v = _speed_profile(path, params.speed, model.kappa0, model.ramp_px)
+        v = _speed_profile(path, vmax, model.kappa0, model.ramp_px)
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         t_path = t_now + np.concatenate([[0.0], np.cumsum(seg / (0.5 * (v[1:] + v[:-1])))])
         t_end = t_path[-1]
