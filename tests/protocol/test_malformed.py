@@ -96,15 +96,19 @@ def test_generated_hostile_inputs(run_cli, tmp_path):
         assert all(p["line"] is not None for p in problems), problems
 
 
-def test_corpus_through_a_real_subprocess(tmp_path):
-    """The installed console entry, no plugins loaded: still exit 2, messages, no traceback."""
+def test_corpus_through_a_real_subprocess():
+    """The whole corpus through `python -m softlab validate --json`, no plugins loaded: every file
+    fails with a located problem, exit 2, no traceback."""
     env = dict(os.environ, SOFTLAB_PLUGINS="")
-    files = [str(CORPUS / n) for n in ("empty.yaml", "binary_garbage.yaml", "alias_bomb.yaml",
-                                       "unknown_method.yaml", "deep_nesting.yaml")]
-    proc = subprocess.run([sys.executable, "-m", "softlab", "validate", *files],
-                          capture_output=True, text=True, env=env, timeout=120)
+    proc = subprocess.run([sys.executable, "-m", "softlab", "validate", "--json", *map(str, FILES)],
+                          capture_output=True, text=True, env=env, timeout=240)
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr
-    for f in files:
-        assert f in proc.stderr
-    assert "unknown method 'fake_psh'" in proc.stderr
+    doc = json.loads(proc.stdout)
+    assert [f["file"] for f in doc["files"]] == [str(f) for f in FILES]
+    for f in doc["files"]:
+        assert not f["ok"] and f["problems"], f["file"]
+        assert any(p["line"] is not None for p in f["problems"]), f
+    human = subprocess.run([sys.executable, "-m", "softlab", "validate", str(CORPUS / "unknown_method.yaml")],
+                           capture_output=True, text=True, env=env, timeout=120)
+    assert human.returncode == 2 and "unknown method 'fake_psh'" in human.stderr
