@@ -318,6 +318,7 @@ class CooperativeTransport(Method):
 
     # -- tables ----------------------------------------------------------------------
     def summarize(self, trials: Any, protocol: Any) -> dict:
+        # called on an instance without options (softlab show): everything comes from the protocol
         from .tables import summarize
 
-        return summarize(trials, protocol, self.options)
+        return summarize(trials, protocol)

@@ -90,7 +90,7 @@ def transport_metrics(streams: Mapping[str, Mapping[str, np.ndarray]], fs_min: f
         m = np.column_stack([wrench["mx"], wrench["my"], wrench["mz"]])
         out["mean_force"] = float(np.mean(np.linalg.norm(f, axis=1)))
         out["mean_torque"] = float(np.mean(np.linalg.norm(m, axis=1)))
-    box = streams.get("box") or {}
+    box = _moving(streams, "box")
     if box and len(box.get("t", ())):
         dx = np.abs(np.asarray(box["detach_x"], float))
         dy = np.abs(np.asarray(box["detach_y"], float))

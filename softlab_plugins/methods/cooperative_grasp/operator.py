@@ -11,8 +11,9 @@ robot's patch) and acts on it through an arm impedance:
   D its damping (damping ratio on the moved mass);
 - x_ref follows a minimum-jerk path (10s^3 - 15s^4 + 6s^5) from the start to
   the task's target pose; the path's phase advances at 1/T and slows down when
-  the box lags behind the reference or when the operator sees the box tilt
-  away from the patch (the instruction "do not lose the contact");
+  the box lags behind the reference, when the operator sees it slide on the
+  patch (the robot is not keeping up) or tilt away from the patch (the
+  instruction "do not lose the contact");
 - comfort versus precision (§4.4.1's instruction): deviations perpendicular to
   the path are corrected only beyond a tolerance (a dead band), because
   correcting them costs effort; a skilled operator's band is narrower;
@@ -92,6 +93,7 @@ class OperatorParams:
     tolerance: float  # m, comfort dead band on deviations off the path
     lag_scale: float  # m, lag at which the operator's progress halves
     tilt_scale: float  # rad, seen patch/box angle at which progress halves
+    slide_scale: float  # m/s, sliding speed of the box on the patch at which progress halves
     tilt_gain: float  # co-contraction: rotational stiffness grows by this per tilt_scale
     noise_force: float  # N, std of the motor noise force
     noise_tau: float  # s, correlation time of the noise
@@ -109,15 +111,15 @@ _POPULATION: dict[str, dict[str, tuple[float, float]]] = {
     "skilled": {
         "k_lat": (300.0, 0.10), "k_vert": (400.0, 0.10), "k_fore": (600.0, 0.10),
         "yaw": (0.0, 0.10), "zeta": (0.6, 0.05), "k_rot": (20.0, 0.10),
-        "push": (6.0, 0.10), "grip": (0.8, 0.10), "share": (0.5, 0.10), "speed": (0.032, 0.08),
-        "tol": (0.006, 0.15), "lag": (0.02, 0.10), "tilt": (0.06, 0.10),
+        "push": (6.0, 0.10), "grip": (0.3, 0.10), "share": (0.5, 0.10), "speed": (0.032, 0.08),
+        "tol": (0.006, 0.15), "lag": (0.03, 0.10), "tilt": (0.06, 0.10), "slide": (0.01, 0.10),
         "noise": (0.15, 0.15), "react": (0.3, 0.10),
     },
     "naive": {
         "k_lat": (300.0, 0.25), "k_vert": (400.0, 0.25), "k_fore": (600.0, 0.25),
         "yaw": (0.0, 0.25), "zeta": (0.5, 0.15), "k_rot": (15.0, 0.25),
-        "push": (6.0, 0.25), "grip": (0.8, 0.25), "share": (0.4, 0.25), "speed": (0.022, 0.20),
-        "tol": (0.015, 0.30), "lag": (0.015, 0.25), "tilt": (0.05, 0.25),
+        "push": (6.0, 0.25), "grip": (0.3, 0.25), "share": (0.4, 0.25), "speed": (0.022, 0.20),
+        "tol": (0.015, 0.30), "lag": (0.025, 0.25), "tilt": (0.05, 0.25), "slide": (0.008, 0.25),
         "noise": (0.35, 0.30), "react": (0.6, 0.20),
     },
 }
@@ -170,6 +172,7 @@ def operator_params(participant: Any, box_mass: float = 0.5) -> OperatorParams:
         tolerance=draw["tol"],
         lag_scale=draw["lag"],
         tilt_scale=draw["tilt"],
+        slide_scale=draw["slide"],
         tilt_gain=1.0,
         noise_force=draw["noise"],
         noise_tau=0.15,
@@ -181,7 +184,16 @@ def operator_params(participant: Any, box_mass: float = 0.5) -> OperatorParams:
 
 
 class Operator:
-    """The operator's state during one trial: path phase, noise, start and end."""
+    """The operator's state during one trial: path phase, noise, start and end.
+
+    Two rates, as in human motor control: the hand's impedance acts on every
+    physics step (it is mechanics: muscle and tendon stiffness), while the
+    operator's planning (the path's phase, what they see, grip force, noise
+    and the decision that the box is placed) updates at ``plan_rate_hz``;
+    between planning instants the reference moves on at its planned velocity.
+    """
+
+    plan_rate_hz = 100.0
 
     def __init__(self, params: OperatorParams, task: TaskPath, sim: Any, seed: int = 0):
         self.p = params
@@ -193,14 +205,18 @@ class Operator:
         k = np.asarray(params.stiffness, float)
         self.K = V @ np.diag(k) @ V.T
         self.D = V @ np.diag(2.0 * params.damping_ratio * np.sqrt(k * m_move)) @ V.T
+        self._K = tuple(float(x) for x in self.K.ravel())
+        self._D = tuple(float(x) for x in self.D.ravel())
         I_mean = float(np.mean(sim.I_body))
         self.D_r = 2.0 * params.rot_damping_ratio * math.sqrt(params.rot_stiffness * I_mean)
         self.weight = sim.m_box * sim.o.gravity
-        self.grasp = np.array([0.0, 0.0, sim.half[2]])  # centre of the far face, box frame
+        self.hz = sim.half[2]
+        self.grasp = np.array([0.0, 0.0, self.hz])  # centre of the far face, box frame
         self.x0 = np.asarray(task.start, float)
         self.delta = np.asarray(task.displacement, float)
         L = task.length
         self.u = self.delta / L if L > 1e-9 else None
+        self._u = tuple(float(x) for x in self.u) if self.u is not None else None
         self.axis = np.asarray(task.rotation_axis, float) / np.linalg.norm(task.rotation_axis)
         self.R0 = sim.R_b.copy()
         self.xp0 = sim.x_p.copy()
@@ -216,86 +232,145 @@ class Operator:
         self.t_path_end: float | None = None
         self.t_done: float | None = None
         self.hold = 0.0
-        self.x_ref = self.x0.copy()
-        self.R_ref = self.R0.copy()
+        self._next_plan = 0.0
+        self._since_plan = 0.0
+        self._plan_dt = 1.0 / self.plan_rate_hz
+        self.push_factor = 1.0
+        self.k_rot = params.rot_stiffness
+        self._plan(sim)
 
     @property
     def done(self) -> bool:
         return self.t_done is not None
 
     def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Box-centre reference pose and its velocity at the current phase."""
         s, ds = min_jerk(self.phase)
         x = self.x0 + s * self.delta
-        R = axis_angle_matrix(self.axis, s * self.task.rotation) @ self.R0
+        R = axis_angle_matrix(self.axis, s * self.task.rotation) @ self.R0 if self.task.rotation else self.R0
         v = ds * self.phase_rate * self.delta
         w = ds * self.phase_rate * self.task.rotation * self.axis
         return x, R, v, w
 
-    def wrench(self, sim: Any, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Hand force and moment on the box (world) and the grasp point relative to the box centre."""
+    # -- planning (plan_rate_hz) -------------------------------------------------------
+    def _plan(self, sim: Any) -> None:
         p = self.p
-        t = sim.t
-        if not self.started:
-            if sim.in_contact.any():
-                self.contact_time += h
-                if self.contact_time >= p.reaction:
-                    self.started = True
-                    self.t_start = t
         x_ref, R_ref, v_ref, w_ref = self.reference()
         self.x_ref, self.R_ref = x_ref, R_ref
-        R = sim.R_b
-        r = R @ self.grasp
-        x_G = sim.x_b + r
-        w_b = sim.w_b
-        v_G = sim.v_b + np.array([w_b[1] * r[2] - w_b[2] * r[1], w_b[2] * r[0] - w_b[0] * r[2], w_b[0] * r[1] - w_b[1] * r[0]])
-        x_Gref = x_ref + R_ref @ self.grasp
-        e = x_Gref - x_G
-        # comfort: deviations off the path are only corrected beyond the tolerance
-        if self.u is not None:
-            along = float(e @ self.u) * self.u
-            perp = e - along
-        else:
-            along = np.zeros(3)
-            perp = e
-        n_perp = math.sqrt(float(perp @ perp))
-        perp = perp * (max(n_perp - p.tolerance, 0.0) / n_perp) if n_perp > 1e-12 else perp
-        # what the operator sees: the gap angle between patch and box
+        g = (R_ref[:, 2] * self.hz).tolist()
+        xr, vr, wr = x_ref.tolist(), v_ref.tolist(), w_ref.tolist()
+        self._xG = (xr[0] + g[0], xr[1] + g[1], xr[2] + g[2])
+        self._vG = (vr[0] + wr[1] * g[2] - wr[2] * g[1], vr[1] + wr[2] * g[0] - wr[0] * g[2],
+                    vr[2] + wr[0] * g[1] - wr[1] * g[0])
+        self._Rref = tuple(R_ref.ravel().tolist())
+        self._wref = tuple(wr)
+        # what the operator sees: the gap angle between patch and box; it makes them press harder
         ax, ay = sim.detachment()
-        seen = math.hypot(ax, ay)
-        F = self.K @ (along + perp) + self.D @ (v_ref - v_G)
-        # grip-load coupling: the operator presses harder the more load they put along the patch
-        n_box = R[:, 2]
-        F_t = F - float(F @ n_box) * n_box
-        push = (p.push + p.grip_load * math.sqrt(float(F_t @ F_t))) * (1.0 + min(seen / p.tilt_scale, 2.0))
-        F = F - push * R[:, 2] + np.array([0.0, p.weight_share * self.weight, 0.0])
-        rot_err = _rotvec(R_ref @ R.T)
-        tilt = math.sqrt(float(rot_err @ rot_err))
-        k_r = p.rot_stiffness * (1.0 + p.tilt_gain * tilt / p.tilt_scale)
-        M = k_r * rot_err + self.D_r * (w_ref - w_b)
-        # band-limited motor noise (Ornstein-Uhlenbeck)
-        a = h / p.noise_tau
+        self.seen = math.hypot(ax, ay)
+        self.push_factor = 1.0 + min(self.seen / p.tilt_scale, 2.0)
+        rot_err = _rotvec(R_ref @ sim.R_b.T)
+        tilt = float(np.linalg.norm(rot_err))
+        # co-contraction: the arm stiffens against a tilt
+        self.k_rot = p.rot_stiffness * (1.0 + p.tilt_gain * tilt / p.tilt_scale)
+        # band-limited motor noise (Ornstein-Uhlenbeck), held between planning instants
+        a = self._plan_dt / p.noise_tau
         sig = np.array([1.0, 1.0, 1.0, 0.05, 0.05, 0.05]) * p.noise_force
         self.noise = self.noise * (1.0 - a) + sig * math.sqrt(2.0 * a) * self.rng.standard_normal(6)
-        F = F + self.noise[:3]
-        M = M + self.noise[3:]
-        # progress along the path: slower when the box lags or the contact is seen to open
+        self._noise = tuple(self.noise.tolist())
+        self._since_plan = 0.0
+
+    def after_step(self, sim: Any, dt: float) -> None:
+        """Advance the operator's decisions after a world step of dt."""
+        p = self.p
+        if not self.started:
+            if sim.normal_force > 0.0:
+                self.contact_time += dt
+                if self.contact_time >= p.reaction:
+                    self.started = True
+                    self.t_start = sim.t
+        self._since_plan += dt
+        if self._since_plan + 1e-12 < self._plan_dt:
+            return
+        step = self._since_plan
         if self.started and self.phase < 1.0:
-            # the operator waits for the box and for the robot (the patch's progress along the path)
+            # progress along the path: slower when the box lags the reference, when it is seen
+            # sliding on the patch (the robot is not keeping up) or the contact opening
             lag = 0.0
             if self.u is not None:
-                progress = float((x_ref - self.x0) @ self.u)
-                lag = max(progress - float((sim.x_b - self.x0) @ self.u),
-                          progress - float((sim.x_p - self.xp0) @ self.u), 0.0)
-            lag += p.rot_radius * _angle_lag(R_ref, R, self.axis, self.task.rotation)
-            g = 1.0 / (1.0 + (lag / p.lag_scale) ** 2) / (1.0 + (seen / p.tilt_scale) ** 2)
+                progress = float((self.x_ref - self.x0) @ self.u)
+                lag = max(progress - float((sim.x_b - self.x0) @ self.u), 0.0)
+            lag += p.rot_radius * _angle_lag(self.R_ref, sim.R_b, self.axis, self.task.rotation)
+            rel = (sim.R_p.T @ (sim.v_b - sim.v_p))[:2]
+            slide = math.hypot(float(rel[0]), float(rel[1]))
+            g = 1.0 / ((1.0 + (lag / p.lag_scale) ** 2) * (1.0 + (self.seen / p.tilt_scale) ** 2)
+                       * (1.0 + (slide / p.slide_scale) ** 2))
             self.phase_rate = g / self.duration
-            self.phase = min(self.phase + self.phase_rate * h, 1.0)
+            self.phase = min(self.phase + self.phase_rate * step, 1.0)
             if self.phase >= 1.0:
                 self.phase_rate = 0.0
-                self.t_path_end = t
+                self.t_path_end = sim.t
         elif self.phase >= 1.0 and not self.done:
-            self._check_placed(sim, h)
-        return F, M, r
+            self._check_placed(sim, step)
+        self._plan(sim)
+
+    # -- impedance (every physics step) ---------------------------------------------------
+    def impedance(self, sim: Any) -> tuple[tuple, tuple]:
+        """Hand force and moment on the box (world frame; the force acts at the grasp point)."""
+        p = self.p
+        Rb = sim._Rb
+        hz = self.hz
+        # grasp point r = R_b (0, 0, c/2) and its velocity
+        rx, ry, rz = Rb[2] * hz, Rb[5] * hz, Rb[8] * hz
+        xb, vb, wb = sim._xb, sim._vb, sim._wb
+        tau = self._since_plan
+        xG, vG = self._xG, self._vG
+        ex = xG[0] + vG[0] * tau - (xb[0] + rx)
+        ey = xG[1] + vG[1] * tau - (xb[1] + ry)
+        ez = xG[2] + vG[2] * tau - (xb[2] + rz)
+        dvx = vG[0] - (vb[0] + wb[1] * rz - wb[2] * ry)
+        dvy = vG[1] - (vb[1] + wb[2] * rx - wb[0] * rz)
+        dvz = vG[2] - (vb[2] + wb[0] * ry - wb[1] * rx)
+        # comfort: deviations off the path are only corrected beyond the tolerance
+        u = self._u
+        if u is not None:
+            s = ex * u[0] + ey * u[1] + ez * u[2]
+            ax_, ay_, az_ = s * u[0], s * u[1], s * u[2]
+        else:
+            ax_ = ay_ = az_ = 0.0
+        px, py, pz = ex - ax_, ey - ay_, ez - az_
+        n_perp = math.sqrt(px * px + py * py + pz * pz)
+        k = max(n_perp - p.tolerance, 0.0) / n_perp if n_perp > 1e-12 else 0.0
+        ex, ey, ez = ax_ + k * px, ay_ + k * py, az_ + k * pz
+        K, D = self._K, self._D
+        Fx = K[0] * ex + K[1] * ey + K[2] * ez + D[0] * dvx + D[1] * dvy + D[2] * dvz
+        Fy = K[3] * ex + K[4] * ey + K[5] * ez + D[3] * dvx + D[4] * dvy + D[5] * dvz
+        Fz = K[6] * ex + K[7] * ey + K[8] * ez + D[6] * dvx + D[7] * dvy + D[8] * dvz
+        # grip-load coupling: the operator presses harder the more load they put along the patch
+        nx, ny, nz = Rb[2], Rb[5], Rb[8]
+        fn = Fx * nx + Fy * ny + Fz * nz
+        tx, ty, tz = Fx - fn * nx, Fy - fn * ny, Fz - fn * nz
+        push = (p.push + p.grip_load * math.sqrt(tx * tx + ty * ty + tz * tz)) * self.push_factor
+        nse = self._noise
+        Fx += -push * nx + nse[0]
+        Fy += -push * ny + p.weight_share * self.weight + nse[1]
+        Fz += -push * nz + nse[2]
+        # rotational impedance: rotvec(R_ref R_b^T), small-angle (vee of the skew part) form
+        Rr = self._Rref
+        # only the off-diagonal entries of E = R_ref R_b^T are needed: E_ij = row i of R_ref . row j of R_b
+        e21 = Rr[6] * Rb[3] + Rr[7] * Rb[4] + Rr[8] * Rb[5]
+        e12 = Rr[3] * Rb[6] + Rr[4] * Rb[7] + Rr[5] * Rb[8]
+        e02 = Rr[0] * Rb[6] + Rr[1] * Rb[7] + Rr[2] * Rb[8]
+        e20 = Rr[6] * Rb[0] + Rr[7] * Rb[1] + Rr[8] * Rb[2]
+        e10 = Rr[3] * Rb[0] + Rr[4] * Rb[1] + Rr[5] * Rb[2]
+        e01 = Rr[0] * Rb[3] + Rr[1] * Rb[4] + Rr[2] * Rb[5]
+        kr, dr, wr = 0.5 * self.k_rot, self.D_r, self._wref
+        Mx = kr * (e21 - e12) + dr * (wr[0] - wb[0]) + nse[3]
+        My = kr * (e02 - e20) + dr * (wr[1] - wb[1]) + nse[4]
+        Mz = kr * (e10 - e01) + dr * (wr[2] - wb[2]) + nse[5]
+        F = (Fx, Fy, Fz)
+        M = (Mx, My, Mz)
+        sim.hand_wrench = (F, M)
+        return F, M
 
     def _check_placed(self, sim: Any, h: float) -> None:
         p = self.p
