@@ -80,3 +80,35 @@ def test_plan_for_one_participant(run_cli, tmp_path):
     assert len(rows) == 8 and all(" P03 " in r for r in rows)
     code, _, err = run_cli("plan", "--participant", "P3", path)
     assert code == 2 and "no participant 'P3'" in err
+
+
+def _yaml_data(text):
+    from softlab.protocol.yamlsrc import parse
+
+    src, problems = parse(text)
+    assert not problems
+    return src.data
+
+
+def test_json_schema_accepts_good_and_rejects_bad_protocols(run_cli):
+    """The printed schema, checked by an independent validator (jsonschema), agrees with softlab."""
+    jsonschema = __import__("pytest").importorskip("jsonschema")
+    code, out, _ = run_cli("schema")
+    plain = json.loads(out)
+    code, out, _ = run_cli("schema", "--with-plugins")
+    narrowed = json.loads(out)
+    good = _yaml_data(GOOD)
+    for schema in (plain, narrowed):
+        jsonschema.Draft202012Validator.check_schema(schema)
+        jsonschema.validate(good, schema)
+    v_plain = jsonschema.Draft202012Validator(plain)
+    v_narrow = jsonschema.Draft202012Validator(narrowed)
+    typo = _yaml_data(GOOD.replace("phases:", "phasez:"))
+    assert not v_plain.is_valid(typo) and not v_narrow.is_valid(typo)
+    # only the plugin-aware schema knows the method's options and the installed names
+    bad_option = _yaml_data(GOOD.replace("f_min: 2", "f_mn: 2"))
+    assert v_plain.is_valid(bad_option) and not v_narrow.is_valid(bad_option)
+    unknown = _yaml_data(GOOD.replace("plugin: fake_arm", "plugin: fake_arn"))
+    assert v_plain.is_valid(unknown) and not v_narrow.is_valid(unknown)
+    names = [v["properties"]["plugin"]["const"] for v in narrowed["properties"]["method"]["anyOf"]]
+    assert names == ["fake_push"]
