@@ -61,7 +61,17 @@ class StoreReader:
             return pref[0]
         if len(pref) > 1:
             raise SoftlabError(f"run id '{run_id}' is ambiguous in {self.path}", hint="matches: " + ", ".join(pref[:10]))
-        raise SoftlabError(f"no run '{run_id}' in {self.path}", hint=did_you_mean(run_id, ids))
+        if not ids:
+            raise SoftlabError(f"no run '{run_id}' in {self.path}: the store has no runs")
+        import difflib
+
+        # run ids are long: compare with the same-length beginning of each id as well as the whole id
+        def score(i: str) -> float:
+            return max(difflib.SequenceMatcher(None, run_id, i).ratio(),
+                       difflib.SequenceMatcher(None, run_id, i[: len(run_id)]).ratio())
+
+        best = max(reversed(ids), key=score)
+        raise SoftlabError(f"no run '{run_id}' in {self.path}", hint=f"did you mean '{best}'? (softlab runs lists them)")
 
     def runs(self) -> list[dict]:
         rows = self._q(

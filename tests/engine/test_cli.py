@@ -1,0 +1,70 @@
+"""`softlab run/resume/runs/show/export` in-process: exit codes 0 / 1 / 2, run id on stdout, no tracebacks."""
+
+import json
+
+import pytest
+
+import fakes_engine
+from softlab.cli.app import main
+
+
+def cli(capsys, *args):
+    with pytest.raises(SystemExit) as e:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return e.value.code, out.out, out.err
+
+
+def test_run_prints_the_run_id_and_progress_then_show_and_export(pm, write_protocol, tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    code, out, err = cli(capsys, "run", write_protocol(), "--store", store, "--headless")
+    assert code == 0, err
+    run_id = out.strip()
+    assert run_id.startswith("fake-run-") and "[8/8] done" in err and f"run {run_id} done" in err
+    code, out, _ = cli(capsys, "runs", "--store", store, "--json")
+    assert code == 0 and json.loads(out)[0]["id"] == run_id
+    code, out, _ = cli(capsys, "show", run_id[:12], "--store", store, "--json")
+    s = json.loads(out)
+    assert code == 0 and s["counts"]["final"] == 8
+    assert {r["cell"] for r in s["success"]} == {"speed=slow", "speed=fast"}
+    assert sum(r["judged"] for r in s["success"]) == 8
+    assert {m["metric"] for m in s["metrics"]} >= {"duration", "draw"}
+    assert "mean_draw" in s["method"]
+    code, out, _ = cli(capsys, "show", run_id, "--store", store)
+    assert code == 0 and "success (final done trials" in out
+    code, out, _ = cli(capsys, "export", run_id, "--store", store, "--format", "csv", "--out", tmp_path / "x")
+    assert code == 0 and (tmp_path / "x" / "trials.csv").exists() and (tmp_path / "x" / "stream-pose.csv").exists()
+
+
+def test_bad_input_exits_2_with_a_located_message(pm, tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(fakes_engine.protocol_text().replace("plugin: fake_method", "plugin: fake_methd"))
+    code, out, err = cli(capsys, "run", bad, "--store", tmp_path / "s.sqlite", "--headless")
+    assert code == 2 and "fake_method" in err and "bad.yaml" in err and "Traceback" not in err
+    code, _, err = cli(capsys, "run", bad, "--backend", "mars", "--headless")
+    assert code == 2 and "backend" in err
+    code, _, err = cli(capsys, "show", "nope", "--store", tmp_path / "missing.sqlite")
+    assert code == 2 and "no store" in err
+
+
+def test_rig_that_lacks_a_role_is_bad_input(pm, tmp_path, capsys):
+    p = tmp_path / "norole.yaml"
+    p.write_text(fakes_engine.protocol_text().replace("    ft: {plugin: fake_ft}\n", ""))
+    code, _, err = cli(capsys, "run", p, "--store", tmp_path / "s.sqlite", "--headless")
+    assert code == 2 and "'ft'" in err and "norole.yaml" in err and "Traceback" not in err
+
+
+def test_failed_runs_exit_1_and_stopped_runs_resume(pm, write_protocol, tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    code, out, err = cli(capsys, "run", write_protocol(method_options="{fail_trials: [1]}", policy="abort"),
+                         "--store", store, "--headless")
+    assert code == 1 and "aborted" in err
+    # a pause policy with no operator: the headless run stops (resumable) instead of waiting for ever
+    code, out, err = cli(capsys, "run", write_protocol(name="p.yaml", method_options="{fail_trials: [1]}",
+                                                       policy="pause"), "--store", store, "--headless")
+    assert code == 1 and "softlab resume" in err
+    run_id = out.strip()
+    code, out, err = cli(capsys, "resume", run_id, "--store", store, "--headless")
+    assert code == 0, err
+    code, out, err = cli(capsys, "resume", run_id, "--store", store, "--headless")
+    assert code == 2 and "nothing to resume" in err
