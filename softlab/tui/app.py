@@ -3,7 +3,8 @@
 Threading: the engine runs in its own thread; its documents reach this app
 only through the feed, which posts :class:`EngineActivity` (thread-safe in
 Textual) at most once per drain. Redraws are coalesced to at most
-``MAX_REDRAW_HZ``; a slow 2 Hz poll catches anything a wake-up missed and
+``MAX_REDRAW_HZ`` and paced to keep the UI thread's CPU share under
+``UI_CPU_BUDGET`` (see ``_redraw_due_in``); a slow 2 Hz poll catches anything a wake-up missed and
 drives the store source in ``softlab monitor``.
 
 Keys: ``!``/F12 emergency stop (F12 is a priority binding, so it works even
@@ -26,7 +27,8 @@ from softlab.tui.messages import EngineActivity
 from softlab.tui.model import RunModel
 from softlab.tui.screens import NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, VerdictScreen
 
-MAX_REDRAW_HZ = 15.0
+MAX_REDRAW_HZ = 10.0
+UI_CPU_BUDGET = 0.04  # share of wall time the UI thread may spend between redraws
 POLL_S = 0.5
 CONTROL_ACTIONS = {"pause", "resume", "abort_trial", "stop_run", "emergency_stop", "note", "verdict", "ready"}
 
@@ -51,8 +53,10 @@ class SoftlabApp(App):
         Binding("q", "quit_app", "Quit"),
     ]
 
-    def __init__(self, source: Any, participant_view: bool | None = None, poll_s: float = POLL_S):
+    def __init__(self, source: Any, participant_view: bool | None = None, poll_s: float = POLL_S,
+                 exit_on_finish: bool = False):
         super().__init__()
+        self.exit_on_finish = exit_on_finish  # leave as soon as the run is over (benchmarks, scripts)
         self.source = source
         self.control = source.control
         self.model = RunModel()
@@ -63,6 +67,8 @@ class SoftlabApp(App):
             participant_view = bool(self.model.blinded)
         self.run_screen = RunScreen(participant_view=participant_view, read_only=self.control is None)
         self._last_redraw = 0.0
+        self._cpu_at_redraw = 0.0
+        self.redraws = 0  # model refreshes done (the benchmark reports the rate)
         self._timer = None
         self._modal_request: str | None = None
         self._stop_requested = False
@@ -73,19 +79,36 @@ class SoftlabApp(App):
     def on_mount(self) -> None:
         self.push_screen(self.run_screen)
         self.source.set_wake(lambda: self.post_message(EngineActivity()))
-        self.set_interval(self.poll_s, self.refresh_model)
+        self.set_interval(self.poll_s, self._paced_refresh)
         self.call_after_refresh(self.refresh_model)
 
     def on_unmount(self) -> None:
         self.source.close()
 
     def on_engine_activity(self, message: EngineActivity) -> None:
-        now = time.monotonic()  # wall time only paces redraws; nothing shown depends on it
-        wait = 1.0 / MAX_REDRAW_HZ - (now - self._last_redraw)
+        self._paced_refresh()
+
+    def _paced_refresh(self) -> None:
+        """Redraw now, or set one timer for when the pacing allows it (never more than one pending)."""
+        wait = self._redraw_due_in()
         if wait <= 0:
             self.refresh_model()
         elif self._timer is None:
             self._timer = self.set_timer(wait, self._timed_refresh)
+
+    def _redraw_due_in(self) -> float:
+        """Seconds until the next redraw may start.
+
+        At most MAX_REDRAW_HZ, and no sooner than keeps this thread's CPU time
+        (everything the UI did since the last redraw: documents, widgets,
+        Textual's compositor) under UI_CPU_BUDGET of the wall time: the engine
+        shares the interpreter with the UI, so a slow terminal or a busy
+        machine lowers the frame rate, not the engine's rate. Wall and CPU
+        time only pace drawing here; nothing shown depends on them.
+        """
+        elapsed = time.monotonic() - self._last_redraw
+        used = time.thread_time() - self._cpu_at_redraw
+        return max(1.0 / MAX_REDRAW_HZ, used / UI_CPU_BUDGET) - elapsed
 
     def _timed_refresh(self) -> None:
         self._timer = None
@@ -96,6 +119,8 @@ class SoftlabApp(App):
         if not self.run_screen.is_mounted:
             return  # documents wait in the source until the screen can show them
         self._last_redraw = time.monotonic()
+        self._cpu_at_redraw = time.thread_time()
+        self.redraws += 1
         docs = self.source.drain()
         before = self.model.version
         self.model.apply_all(docs)
@@ -105,7 +130,7 @@ class SoftlabApp(App):
         if any(d.get("type") == "event" and d.get("kind") == "estop" for d in docs):
             self._estop_shown()
         self._open_next_request()
-        if self._stop_requested and (self.model.run_over or self.source.run_over()):
+        if (self._stop_requested or self.exit_on_finish) and (self.model.run_over or self.source.run_over()):
             self.exit()
 
     # -- requests (prompts, questionnaires, verdicts) -----------------------------------

@@ -16,7 +16,6 @@ covering the last ``window_s`` of run-clock time.
 
 from __future__ import annotations
 
-import threading
 from collections import deque
 from typing import Callable
 
@@ -24,14 +23,24 @@ import numpy as np
 
 
 class StreamTap:
-    """Decimated recent rows of one stream: every ``stride``-th row, stride set from the stream's rate."""
+    """Decimated recent rows of one stream: every ``stride``-th row, the stride set from the stream's rate.
+
+    The rate is measured from the first rows (streams are often recorded one
+    row per control tick, so a single chunk says nothing about it); until
+    then every row is kept. Written by the engine's thread only; the UI reads
+    a copy of the chunk deque (``deque.copy`` runs under the GIL in one step).
+    """
+
+    CALIBRATION_ROWS = 32
 
     def __init__(self, name: str, window_s: float = 5.0, max_points: int = 320):
         self.name = name
         self.window_s = float(window_s)
         self.max_points = int(max_points)
         self.columns: list[str] = []
-        self.stride: int | None = None
+        self.stride = 1
+        self._calibrated = False
+        self._t_first: float | None = None
         self._skip = 0  # rows still to skip before the next kept row (keeps spacing across chunks)
         # each kept chunk is a 2-D array whose first column is t; bounded so memory stays flat
         self._chunks: deque[np.ndarray] = deque(maxlen=4 * self.max_points)
@@ -44,44 +53,53 @@ class StreamTap:
         self.index = index
 
     def add(self, columns: list[str], data, index=None) -> None:
-        arr = data if isinstance(data, np.ndarray) else np.asarray(data, dtype=float)
-        if arr.ndim != 2 or arr.shape[0] == 0:
-            return
         if index != self.index:
             self.reset(index)
-        if columns != self.columns:
-            self.columns = list(columns)
-            self._chunks.clear()
-        n = arr.shape[0]
+        n = len(data)
+        if n == 0:
+            return
         self.rows_seen += n
-        if self.stride is None:
-            self.stride = self._stride_for(arr)
-        start = self._skip
-        if start >= n:
+        if self._skip >= n and self._calibrated:
+            # the common case at 1 kHz, one row per document: skipped without touching the array
             self._skip -= n
             return
+        arr = data if isinstance(data, np.ndarray) else np.asarray(data, dtype=float)
+        if arr.ndim != 2:
+            return
+        columns = list(columns)
+        if columns != self.columns:
+            self.columns = columns
+            self._chunks.clear()
+        if not self._calibrated:
+            self._calibrate(arr)
+        start = self._skip
         kept = arr[start :: self.stride]
         # a view, not a copy: the engine hands over chunks it no longer writes to
         self._chunks.append(kept)
         last = start + (kept.shape[0] - 1) * self.stride
         self._skip = last + self.stride - n
 
-    def _stride_for(self, arr: np.ndarray) -> int:
-        if arr.shape[0] >= 2:
-            span = float(arr[-1, 0] - arr[0, 0])
-            if span > 0:
-                rate = (arr.shape[0] - 1) / span
-                return max(1, int(rate * self.window_s / self.max_points))
-        return 1
+    def _calibrate(self, arr: np.ndarray) -> None:
+        if self._t_first is None:
+            self._t_first = float(arr[0, 0])
+        span = float(arr[-1, 0]) - self._t_first
+        if self.rows_seen >= self.CALIBRATION_ROWS and span > 0:
+            rate = (self.rows_seen - 1) / span
+            self.stride = max(1, int(rate * self.window_s / self.max_points))
+            self._calibrated = True
 
     def window(self) -> tuple[list[str], np.ndarray]:
         """Columns and the decimated rows of the last ``window_s`` (run clock)."""
-        if not self._chunks:
-            return self.columns, np.empty((0, len(self.columns) or 1))
-        rows = np.concatenate(list(self._chunks), axis=0)
+        chunks = self._chunks.copy()
+        columns = self.columns
+        width = len(columns) or 1
+        chunks = [c for c in chunks if c.ndim == 2 and c.shape[1] == width]
+        if not chunks:
+            return columns, np.empty((0, width))
+        rows = np.concatenate(chunks, axis=0)
         t_end = rows[-1, 0]
         rows = rows[rows[:, 0] >= t_end - self.window_s]
-        return self.columns, rows[-self.max_points :]
+        return columns, rows[-self.max_points :]
 
 
 class LiveFeed:
@@ -93,21 +111,19 @@ class LiveFeed:
         self.max_points = max_points
         self._docs: deque[dict] = deque()
         self.taps: dict[str, StreamTap] = {}
-        self._lock = threading.Lock()  # guards taps against a drain that copies them mid-add
         self._woken = False
         self.streams_changed = False
         self.received = 0
 
-    def __call__(self, doc: dict) -> None:  # engine thread
+    def __call__(self, doc: dict) -> None:  # engine thread: keep it to a few attribute lookups
         self.received += 1
         if doc.get("type") == "samples":
-            name = str(doc.get("stream"))
-            with self._lock:
-                tap = self.taps.get(name)
-                if tap is None:
-                    tap = self.taps[name] = StreamTap(name, self.window_s, self.max_points)
-                tap.add(list(doc.get("columns") or []), doc.get("data"), doc.get("index"))
-                self.streams_changed = True
+            name = doc.get("stream")
+            tap = self.taps.get(name)
+            if tap is None:
+                tap = self.taps[name] = StreamTap(str(name), self.window_s, self.max_points)
+            tap.add(doc.get("columns") or (), doc.get("data"), doc.get("index"))
+            self.streams_changed = True
         else:
             self._docs.append(doc)
         if not self._woken:
@@ -126,6 +142,5 @@ class LiveFeed:
                 return out
 
     def windows(self) -> dict[str, tuple[list[str], np.ndarray]]:
-        with self._lock:
-            self.streams_changed = False
-            return {name: tap.window() for name, tap in self.taps.items()}
+        self.streams_changed = False
+        return {name: tap.window() for name, tap in list(self.taps.items())}

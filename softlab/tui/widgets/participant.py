@@ -33,4 +33,7 @@ class ParticipantPanel(Static):
             lines.append("\nThe session is over. Thank you!")
         elif model.gate_waiting:
             lines.append("\nPlease wait for the experimenter.")
-        self.update("\n".join(lines))
+        text = "\n".join(lines)
+        if getattr(self, "_last", None) != text:
+            self._last = text
+            self.update(text, layout=False)

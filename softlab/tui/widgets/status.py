@@ -23,7 +23,10 @@ class TitleBar(Horizontal):
         yield EStopBanner(id="estop")
 
     def show(self, text: str) -> None:
-        self.query_one("#title", Static).update(text)
+        w = self.query_one("#title", Static)
+        if getattr(w, "_last", None) != text:
+            w._last = text
+            w.update(text, layout=False)
 
 
 class RunStatus(Vertical):
@@ -31,28 +34,35 @@ class RunStatus(Vertical):
 
     DEFAULT_CSS = """
     RunStatus { height: auto; padding: 0 1; }
-    RunStatus > Static { height: auto; }
+    RunStatus > Static { height: 1; text-wrap: nowrap; text-overflow: ellipsis; }
     RunStatus > ProgressBar { height: 1; }
     """
 
     def compose(self) -> ComposeResult:
         yield Static("", id="where")
+        yield Static("", id="trial")
+        yield Static("", id="cond")
         yield ProgressBar(total=1, show_eta=False, show_percentage=True, id="progress")
         yield Static("", id="eta")
         yield Static("", id="state")
 
+    def _set(self, wid: str, text: str) -> None:
+        # fixed one-line statics: no relayout, and nothing at all when the text is the same
+        w = self.query_one(f"#{wid}", Static)
+        if getattr(w, "_last", None) != text:
+            w._last = text
+            w.update(text, layout=False)
+
     def show(self, model, participant_view: bool = False) -> None:
         total = model.total
         cond = model.participant_condition() if participant_view else model.operator_condition()
-        self.query_one("#where", Static).update(
-            f"phase [b]{escape(model.phase or '-')}[/b]  participant [b]{escape(model.participant or '-')}[/b]\n"
-            f"trial [b]{model.current_number}[/b] of [b]{total}[/b]  {escape(cond)}"
-        )
+        self._set("where", f"phase [b]{escape(model.phase or '-')}[/b]  participant [b]{escape(model.participant or '-')}[/b]")
+        self._set("trial", f"trial [b]{model.current_number}[/b] of [b]{total}[/b]")
+        self._set("cond", escape(cond))
         bar = self.query_one("#progress", ProgressBar)
-        bar.update(total=max(total, 1), progress=model.finished)
-        self.query_one("#eta", Static).update(
-            f"elapsed {model.elapsed_text()}  ETA {model.eta_text()} (run clock)"
-        )
+        if (bar.total, bar.progress) != (max(total, 1), model.finished):
+            bar.update(total=max(total, 1), progress=model.finished)
+        self._set("eta", f"elapsed {model.elapsed_text()}  ETA {model.eta_text()} (run clock)")
         state = model.method_state or "-"
-        gate = "  [reverse] waiting for ready: g [/reverse]" if model.gate_waiting else ""
-        self.query_one("#state", Static).update(f"state [b]{escape(state)}[/b]{gate}")
+        gate = "  [reverse] ready? press g [/reverse]" if model.gate_waiting else ""
+        self._set("state", f"state [b]{escape(state)}[/b]{gate}")
