@@ -77,14 +77,19 @@ def rig_search_dirs(base: Path | None) -> list[Path]:
 
 
 def resolve_rig(ref: str, base: Path | None) -> Path | None:
-    """The rig file a reference names, or None."""
+    """The rig file a reference names, or None (also for names no file system accepts)."""
+    try:
+        return _resolve_rig(ref, base)
+    except (OSError, ValueError):  # a name too long, a NUL byte: it names no file
+        return None
+
+
+def _resolve_rig(ref: str, base: Path | None) -> Path | None:
     p = Path(ref)
     if p.is_absolute():
         return p if p.is_file() else None
     if base is not None and (base / p).is_file():
         return base / p
-    if p.suffix in (".yaml", ".yml") and len(p.parts) > 1 and Path(ref).is_file():
-        return Path(ref)
     name = p.name if p.suffix in (".yaml", ".yml") else p.name + ".yaml"
     if len(p.parts) == 1:
         for d in rig_search_dirs(base):

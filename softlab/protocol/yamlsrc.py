@@ -142,8 +142,9 @@ def read_text(path: Path, file: str | None = None) -> str:
             raw = fh.read(MAX_BYTES + 1)
     except ProtocolError:
         raise
-    except OSError as exc:
-        raise ProtocolError([Problem(f"cannot read the file: {exc.strerror or exc}", Location(file))]) from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
+        what = getattr(exc, "strerror", None) or str(exc)
+        raise ProtocolError([Problem(f"cannot read the file: {what}", Location(file))]) from None
     return decode(raw, file)
 
 

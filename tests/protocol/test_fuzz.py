@@ -1,5 +1,7 @@
 """Property-based fuzzing of the loader: whatever the input, the only exception is ProtocolError."""
 
+import json
+
 import yaml
 from fakes_protocol import GOOD, fake_plugin_manager
 from hypothesis import HealthCheck, given, settings
@@ -72,3 +74,19 @@ def test_random_structures_inside_a_valid_protocol(sub, key):
 @given(st.integers(0, len(GOOD) - 1), st.integers(0, 20), st.text(max_size=6))
 def test_random_edits_of_a_valid_protocol(pos, cut, insert):
     load(GOOD[:pos] + insert + GOOD[pos + cut:])
+
+
+@SETTINGS
+@given(st.text(max_size=300) | st.builds(lambda n, w: w * n, st.integers(100, 3000), st.sampled_from(["x", "d/", "../"])))
+def test_random_rig_references(ref):
+    start, end = GOOD.index("rig:\n"), GOOD.index("world:")
+    load(GOOD[:start] + "rig: " + json.dumps(ref) + "\n" + GOOD[end:])
+
+
+@SETTINGS
+@given(st.text(max_size=200))
+def test_random_file_paths(name):
+    try:
+        load_protocol(name or ".", pm=PM)
+    except ProtocolError:
+        pass
