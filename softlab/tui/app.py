@@ -51,6 +51,7 @@ class SoftlabApp(App):
         Binding("g", "ready", "Ready"),
         Binding("b", "toggle_view", "View"),
         Binding("q", "quit_app", "Quit"),
+        Binding("ctrl+q", "quit_app", "Quit", priority=True, show=False),  # Textual's own quit would not ask
     ]
 
     def __init__(self, source: Any, participant_view: bool | None = None, poll_s: float = POLL_S,

@@ -171,9 +171,6 @@ class StoreSource:
             self._final = True
             docs.append({"type": "run-stop", "run": self.run_id, "t": self._t_last(trials), "status": status,
                          "reason": run.get("reason") or ""})
-        elif status == "paused":
-            docs.append({"type": "event", "run": self.run_id, "t": self._t_last(trials), "index": None,
-                         "kind": "pause", "message": "paused", "data": {}})
 
     def _stream_names(self, run: dict) -> list[str]:
         names = list(run.get("streams") or [])

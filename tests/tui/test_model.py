@@ -145,3 +145,24 @@ def test_feed_wakes_once_per_drain_and_strands_nothing():
     for i in range(100):
         feed({"type": "event", "i": i})
     assert len(wakes) == before + 1
+
+
+def test_redraw_pacing_keeps_the_ui_cpu_share_under_budget(monkeypatch):
+    """Due time = max(1/MAX_REDRAW_HZ, UI CPU since the last redraw / budget) − wall time since it.
+
+    With the clocks replaced, this checks the arithmetic (no timing): 8 ms of UI CPU at a 4 % budget
+    means 200 ms between redraws; a cheap UI is held to the 10 Hz cap instead.
+    """
+    import softlab.tui.app as appmod
+
+    app = appmod.SoftlabApp(LiveSource(FakeHandle()))
+    clock = {"wall": 100.0, "cpu": 5.0}
+    monkeypatch.setattr(appmod.time, "monotonic", lambda: clock["wall"])
+    monkeypatch.setattr(appmod.time, "thread_time", lambda: clock["cpu"])
+    app._last_redraw, app._cpu_at_redraw = 100.0, 5.0
+    clock.update(wall=100.05, cpu=5.008)
+    assert abs(app._redraw_due_in() - (0.008 / appmod.UI_CPU_BUDGET - 0.05)) < 1e-9
+    clock.update(wall=100.05, cpu=5.0001)
+    assert abs(app._redraw_due_in() - (1 / appmod.MAX_REDRAW_HZ - 0.05)) < 1e-9
+    clock.update(wall=101.0)
+    assert app._redraw_due_in() < 0
