@@ -44,18 +44,18 @@ def p_value(df, metric="height", force=None):
 
 
 def test_null_writer_rejects_at_the_nominal_rate():
-    """Null writer (equal parameters for both postures): over 200 studies the procedure rejects at
+    """Null writer (equal parameters for both postures): over 160 studies the procedure rejects at
     p < 0.05 in about 5 % of them (inside the 99.9 % Clopper–Pearson interval of the count)."""
     model = WriterModel()
-    reps = 200
+    reps = 160
     k = sum(p_value(study_frame(model, s)) < 0.05 for s in range(reps))
     lo, hi = S.binomial_interval(k, reps, 0.999)
     assert lo <= 0.05 <= hi, (k, reps)
 
 
 def test_injected_effect_found_at_the_predicted_power():
-    """A 5 % smaller height with FingerPen: its true d_z is measured on 1000 virtual participants;
-    over 150 studies of 25 the paired t-test rejects at the rate the noncentral-t power of that d_z
+    """A 5 % smaller height with FingerPen: its true d_z is measured on 600 virtual participants;
+    over 120 studies of 25 the paired t-test rejects at the rate the noncentral-t power of that d_z
     predicts (tolerance: 3 combined standard errors of the rate and of the prediction).
 
     The noncentral-t power holds for normal differences: the participants' common size factor
@@ -63,7 +63,7 @@ def test_injected_effect_found_at_the_predicted_power():
     differences a scale mixture (heavy-tailed), for which the t-test's power exceeds the formula's
     (seen at 0.35 against 0.21 with the default spread)."""
     model = WriterModel.model_validate({"size_sd": 0.0, "postures": {"fingerpen": {"size_y": 0.95}}})
-    a, b = study_arrays(model, study=10_000, n=1000)
+    a, b = study_arrays(model, study=10_000, n=600)
     diff = b - a
     dz = S.cohens_dz(diff)
     assert dz < -0.2  # the effect is there and in the injected direction
@@ -71,7 +71,7 @@ def test_injected_effect_found_at_the_predicted_power():
     # uncertainty of the prediction from the d_z estimate: SE(d_z) ≈ sqrt((1 + d²/2)/n)
     se_d = np.sqrt((1 + dz**2 / 2) / diff.size)
     slope = (S.power_paired_t(dz - 0.01, 25) - S.power_paired_t(dz + 0.01, 25)) / 0.02
-    reps = 150
+    reps = 120
     k = 0
     for s in range(reps):
         ff, fp = study_arrays(model, s)

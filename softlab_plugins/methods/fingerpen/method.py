@@ -37,7 +37,7 @@ class FingerPenOptions(BaseModel):
     displacement_px: list[float] = Field([0.0, 380.0], min_length=2, max_length=2,
                                          description="start circle below the figure's start (CSS px)")
     timeout_s: float = Field(120.0, gt=0, description="a trial with no lift by then is cut off (s)")
-    rate_hz: float = Field(50.0, gt=0, description="polling rate of the screen (Hz)")
+    rate_hz: float = Field(10.0, gt=0, description="how often the screen is polled (Hz); the touches keep their own ~50 Hz times")
 
 
 class FingerPenStudy(Method):
