@@ -237,7 +237,7 @@ def power(
     if as_json:
         typer.echo(json.dumps(result, indent=2, default=lambda o: None))
         return
-    eff = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "none (null model)"
+    eff = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "none (the protocol as written)"
     typer.echo(f"power of {metric} ({'within' if within else 'between'} {within or between}), effect: {eff}, "
                f"alpha {alpha}, {seeds} simulated studies per n")
     head = f"{'n':>4}  {'cell':<28} {'power':>6}  {'95% CI':<13} {'mean d':>7}  {'noncentral t':>12}"
