@@ -349,7 +349,7 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         rig, rig_path, device_options, rig_text = _load_rig_file(rig_data, base, chk, src.locate(("rig",)), eff_cli)
     elif "rig" in data:
         chk.problems.append(src.problem(("rig",), "expected a rig name, a path or an inline rig mapping",
-                                        "e.g. rig: sim_ur5 (devices/rigs/sim_ur5.yaml)"))
+                                        "rig: NAME (devices/rigs/NAME.yaml), a path to a rig file, or a mapping with devices"))
     schema_data = dict(data)
     if "rig" in data:
         schema_data["rig"] = rig if rig is not None else Rig(devices={})

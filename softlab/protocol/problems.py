@@ -171,8 +171,29 @@ def pydantic_problems(
             out.append(src.problem(full, msg))
             continue
         for e in errs:
+            if e["type"] == "model_type":
+                model = model_at(root, path)
+                keys = ", ".join(_field_names(model))
+                out.append(src.problem(full, f"expected a mapping ({keys}), got {_describe_input(value)}",
+                                       _shape_hint(model, path, value)))
+                continue
             out.append(src.problem(full, _message(e), _hint(e)))
     return out
+
+
+def _shape_hint(model: type[BaseModel] | None, path: tuple, value: Any) -> str | None:
+    """An example of the mapping a scalar or list should have been, for the common slips."""
+    name = str(path[-1]) if path else "key"
+    fields = _field_names(model)
+    if isinstance(value, list) and "levels" in fields:
+        return f"write {name}: {{levels: [{', '.join(str(v) for v in value[:4])}]}}"
+    if isinstance(value, int) and not isinstance(value, bool) and "count" in fields:
+        return f"write {name}: {{count: {value}}}"
+    if isinstance(value, str) and "plugin" in fields:
+        return f"write {name}: {{plugin: {value}}}"
+    if isinstance(value, str) and "until" in fields:
+        return f"write {name}: {{until: {value}, max_trials: N}}"
+    return None
 
 
 def _relocated(src: Source, parent: tuple, full: tuple):
