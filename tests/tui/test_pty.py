@@ -97,6 +97,8 @@ def test_softlab_run_shows_the_monitor_and_the_stop_key_ends_it(tmp_path):
         assert term.read_until(r"tui-demo", 90), term.text[-2000:]
         assert term.read_until(r"trial\s+\d+\s+of\s+40", 60), term.text[-2000:]
         assert term.read_until(r"state\s+(approach|contact|close|lift)", 60), term.text[-2000:]
+        # the progress moves on: a later trial number appears (the first one has finished)
+        assert term.read_until(r"trial\s+([2-9]|[1-3]\d)\s+of\s+40", 90), term.text[-2000:]
         term.send("s")
         term.read_until(r"(?!x)x", 60)  # drain until the child exits (pattern never matches)
         code = term.proc.wait(timeout=60)
