@@ -114,3 +114,28 @@ def test_unknown_backend_is_a_clear_error():
 
     with pytest.raises(SoftlabError, match="no 'real' backend"):
         Touchscreen.build(Touchscreen.Options(), "real", None, "screen")
+
+
+def test_trial_without_final_lift_is_reported_not_hidden(screen):
+    """A trace that does not end within timeout_s keeps its touches and says so (success False)."""
+    m = FingerPenStudy(FingerPenStudy.Options(timeout_s=1.0))
+    ctx = FakeContext(make_trial("boat"), make_participant(), {"screen": screen})
+    r = m.run_trial(ctx)
+    assert r.success is False and r.outcome == "timeout" and "no final lift" in r.notes
+    assert len(ctx.stream("touch")["t"]) > 0 and r.metrics["samples"] > 0
+
+
+def test_metric_plugins_evaluate_recorded_streams(screen):
+    """The registered metric plugins compute the same numbers from the streams as the method."""
+    from softlab.engine.api import TrialResult
+    from softlab.plugins import PluginManager
+
+    pm = PluginManager()
+    names = pm.registry("metric").names()
+    assert {"text_bbox", "tracing_error", "completion_time"} <= set(names)
+    r, ctx = run(make_trial("ellipse"), make_participant(), screen)
+    streams = {"touch": ctx.stream("touch")}
+    m = pm.get("metric", "tracing_error").cls().evaluate(TrialResult(data=r.data), streams, ctx.trial)
+    assert m == {k: r.metrics[k] for k in ("mean_err", "max_err", "std_err")}
+    t = pm.get("metric", "completion_time").cls().evaluate(TrialResult(data=r.data), streams, ctx.trial)
+    assert t["time"] == pytest.approx(r.metrics["time"])

@@ -136,3 +136,18 @@ def test_power_command_runs_the_protocol(tmp_path, capsys):
     code, _, err = cli(capsys, "power", str(ROOT / "protocols" / "ch5_exp1_workspace.yaml"), "--metric", "height",
                        "--within", "posture", "--participants", "9:3")
     assert code == 2 and "start:stop" in err
+
+
+def test_unknown_figure_and_writer_option_are_located_errors(tmp_path):
+    from softlab.errors import ProtocolError
+
+    path = ROOT / "protocols" / "ch5_exp2_precision.yaml"
+    text = path.read_text().replace("ellipse", "elipse")  # consistent design, unknown stimulus
+    with pytest.raises(ProtocolError) as exc:
+        load_protocol(path, text=text)
+    (p,) = [p for p in exc.value.problems if "elipse" in p.message]
+    assert p.where.line is not None and "did you mean 'ellipse'" in p.hint
+    text = path.read_text().replace("speed: 0.85", "sped: 0.85", 1)
+    with pytest.raises(ProtocolError) as exc:
+        load_protocol(path, text=text)
+    assert any("sped" in p.message and p.where.line for p in exc.value.problems)
