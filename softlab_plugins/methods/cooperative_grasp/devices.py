@@ -124,7 +124,9 @@ class RosbridgeVelocityArm:
 
         self.o = options
         try:
-            self.ws = connect(options.url, open_timeout=options.connect_timeout_s)
+            # entered by hand: the connection lives as long as the device, not a with-block
+            self._connect = connect(options.url, open_timeout=options.connect_timeout_s)
+            self.ws = self._connect.__enter__()
         except Exception as exc:  # connection refused, bad URL, timeout
             raise DeviceFault(f"cannot reach rosbridge at {options.url}: {exc}", device="velocity_arm",
                               kind="connection") from exc

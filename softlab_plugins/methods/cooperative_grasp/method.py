@@ -228,7 +228,7 @@ class CooperativeTransport(Method):
                 st["fault_kind"] = exc.kind
                 st["fault_cycle"] = tick.index
                 st["zero_cycle"] = tick.index
-                ctx.event("fault", str(exc), kind=exc.kind, device=exc.device, cycle=tick.index,
+                ctx.event("fault", str(exc), fault_kind=exc.kind, device=exc.device, cycle=tick.index,
                           zero_twist_cycle=tick.index, state=st["state"])
                 wrench, cmd = np.zeros(6), zero
                 st["done"] = True

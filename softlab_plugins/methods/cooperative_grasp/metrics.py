@@ -83,7 +83,8 @@ def transport_metrics(streams: Mapping[str, Mapping[str, np.ndarray]], fs_min: f
             out["mean_angular_speed"] = float(np.mean(w))
         if fs >= fs_min and v.shape[0] >= 8:
             for i, a in enumerate(AXES):
-                out[f"sparc_{a}"] = float(sparc(v[:, i], fs)[0])
+                if np.any(v[:, i] != 0.0):  # SPARC is undefined for a motionless axis
+                    out[f"sparc_{a}"] = float(sparc(v[:, i], fs)[0])
     wrench = _moving(streams, "wrench")
     if wrench and len(wrench["t"]):
         f = np.column_stack([wrench["fx"], wrench["fy"], wrench["fz"]])

@@ -123,8 +123,12 @@ _POPULATION: dict[str, dict[str, tuple[float, float]]] = {
         "noise": (0.35, 0.30), "react": (0.6, 0.20),
     },
 }
-# what practice changes, as (asymptote relative to the start value, trials constant)
-_LEARNING = {"speed": (1.5, 2.0), "tol": (0.6, 2.0), "noise": (0.6, 2.0), "lag": (1.4, 2.0)}
+# what practice changes, as (asymptote relative to the start value, trials constant): a skilled
+# operator has already learned the task (a few per cent left), a naive one improves a lot
+_LEARNING = {
+    "skilled": {"speed": (1.05, 2.0), "tol": (0.95, 2.0), "noise": (0.95, 2.0), "lag": (1.05, 2.0)},
+    "naive": {"speed": (1.5, 2.0), "tol": (0.6, 2.0), "noise": (0.6, 2.0), "lag": (1.4, 2.0)},
+}
 
 
 def _participant_rng(seed: int) -> np.random.Generator:
@@ -154,7 +158,7 @@ def operator_params(participant: Any, box_mass: float = 0.5) -> OperatorParams:
         z = float(np.clip(rng.standard_normal(), -2.5, 2.5))
         draw[key] = mean + spread * z if key == "yaw" else mean * math.exp(spread * z)
     k = participant.practice() if hasattr(participant, "practice") else 0
-    for key, (asym, const) in _LEARNING.items():
+    for key, (asym, const) in _LEARNING[skill].items():
         factor = asym + (1.0 - asym) * math.exp(-k / const)
         draw[key] *= factor
     return OperatorParams(

@@ -1,0 +1,309 @@
+"""ch. 4 devices: Net F/T RDT over loopback UDP, MoveIt Servo over a loopback rosbridge, and the sim backends.
+
+The loopback simulators speak the real bytes: RDT requests ``!HHI`` and
+records ``!3I6i`` (ATI Net F/T manual, facts.md), rosbridge v2 JSON ops.
+No assertion depends on timing: waits poll for a condition with a generous cap.
+"""
+
+from __future__ import annotations
+
+import http.server
+import json
+import socket
+import struct
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from softlab.errors import DeviceFault
+from softlab_plugins.methods.cooperative_grasp.devices import (
+    NetFT,
+    NetFTReal,
+    NetFTRealOptions,
+    RosbridgeArmOptions,
+    RosbridgeVelocityArm,
+    SimFTOptions,
+    SimNetFT,
+    VelocityArm,
+    fetch_counts,
+    pose_from_message,
+    seq_diff,
+    shift_wrench,
+    twist_message,
+)
+from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
+
+
+def wait_for(cond, cap=5.0):
+    end = time.monotonic() + cap
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.002)
+    return cond()
+
+
+class RdtSimulator:
+    """A loopback Net F/T: answers a stream request with records, optionally skipping sequence numbers."""
+
+    def __init__(self, counts, skip=(), cpf=1e6, cpt=1e6):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.port = self.sock.getsockname()[1]
+        self.counts = counts
+        self.skip = set(skip)
+        self.requests: list[bytes] = []
+        self.sent = 0
+        self.streaming = False
+        self.peer = None
+        self.stop = threading.Event()
+        self.pause = threading.Event()
+        self.thread = threading.Thread(target=self.run, daemon=True)
+        self.thread.start()
+
+    def run(self):
+        seq = 0
+        while not self.stop.is_set():
+            try:
+                data, peer = self.sock.recvfrom(64)
+                self.requests.append(data)
+                header, cmd, count = struct.unpack("!HHI", data)
+                if header == 0x1234:
+                    self.streaming = cmd == 2
+                    self.peer = peer
+            except socket.timeout:
+                pass
+            while self.streaming and not self.pause.is_set() and self.sent < 200:
+                seq += 1
+                if seq in self.skip:
+                    continue
+                self.sock.sendto(struct.pack("!3I6i", seq, seq * 3, 0, *self.counts), self.peer)
+                self.sent += 1
+                time.sleep(0.0005)
+
+    def close(self):
+        self.stop.set()
+        self.thread.join(2)
+        self.sock.close()
+
+
+def test_seq_diff_is_signed_and_wraps():
+    """Signed 32-bit difference: 0xFFFFFFFF -> 1 is +2, 7 -> 5 is -2."""
+    assert seq_diff(1, 0xFFFFFFFF) == 2
+    assert seq_diff(5, 7) == -2
+    assert seq_diff(10, 10) == 0
+
+
+def test_rdt_stream_over_loopback_counts_scale_loss_and_stop():
+    counts = [1000000, -2000000, 3500000, 100000, -50000, 25000]  # 1 N, -2 N, 3.5 N; 0.1, -0.05, 0.025 N·m
+    sim = RdtSimulator(counts, skip={5, 6, 9})
+    ft = NetFTReal(NetFTRealOptions(host="127.0.0.1", port=sim.port, counts_per_force=1e6, counts_per_torque=1e6,
+                                    stale_timeout_s=1.0))
+    try:
+        assert wait_for(lambda: ft.received >= 50)
+        # the start request is the real 8 bytes: 0x1234, command 2, count 0
+        assert sim.requests[0] == bytes.fromhex("12340002") + b"\x00\x00\x00\x00"
+        w, stamp = ft.read()
+        np.testing.assert_allclose(w, [1.0, -2.0, 3.5, 0.1, -0.05, 0.025])
+        assert wait_for(lambda: sim.sent >= 200)
+        assert wait_for(lambda: ft.received + ft.lost >= 200 + 3 - 0)
+        assert ft.lost == 3
+        ft.tare()
+        w, _ = ft.read()
+        np.testing.assert_allclose(w, np.zeros(6), atol=1e-12)
+        ft.safe_state()
+        assert wait_for(lambda: sim.requests[-1] == struct.pack("!HHI", 0x1234, 0, 0))
+    finally:
+        ft.close()
+        sim.close()
+
+
+def test_rdt_silence_is_a_stale_fault():
+    sim = RdtSimulator([0] * 6)
+    sim.pause.set()
+    ft = NetFTReal(NetFTRealOptions(host="127.0.0.1", port=sim.port, stale_timeout_s=0.02))
+    try:
+        with pytest.raises(DeviceFault) as err:
+            ft.read()
+        assert err.value.kind == "stale"
+    finally:
+        ft.close()
+        sim.close()
+
+
+def test_calibration_is_read_from_netftapi2_xml():
+    """cfgcpf / cfgcpt from a loopback http://host/netftapi2.xml."""
+    body = b"<netft><cfgcpf>1000000</cfgcpf><cfgcpt>1000</cfgcpt></netft>"
+
+    class H(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            if self.path != "/netftapi2.xml":
+                self.send_error(404)
+                return
+            self.send_response(200)
+            self.send_header("Content-Type", "text/xml")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, *a):
+            pass
+
+    srv = http.server.HTTPServer(("127.0.0.1", 0), H)
+    th = threading.Thread(target=srv.serve_forever, daemon=True)
+    th.start()
+    try:
+        assert fetch_counts("127.0.0.1", srv.server_address[1]) == (1e6, 1e3)
+    finally:
+        srv.shutdown()
+        srv.server_close()
+    with pytest.raises(DeviceFault):
+        fetch_counts("127.0.0.1", srv.server_address[1], timeout=0.5)
+
+
+def test_wrench_moves_from_sensor_to_patch_centre():
+    """m_C = m_S - r × f with r = (0, 0, d): a 2 N force along x adds -2 d about y."""
+    w = np.array([2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    out = shift_wrench(w, 0.02)
+    np.testing.assert_allclose(out, [2.0, 0, 0, 0, -0.04, 0])
+
+
+class RosbridgeServer:
+    """A loopback rosbridge v2: records every JSON op, can publish a PoseStamped to subscribers."""
+
+    def __init__(self):
+        from websockets.sync.server import serve
+
+        self.ops: list[dict] = []
+        self.clients = []
+        self.server = serve(self.handler, "127.0.0.1", 0)
+        self.port = self.server.socket.getsockname()[1]
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+        self.thread.start()
+
+    def handler(self, ws):
+        self.clients.append(ws)
+        try:
+            for raw in ws:
+                self.ops.append(json.loads(raw))
+        except Exception:
+            pass
+
+    def publish(self, topic, msg):
+        for ws in self.clients:
+            ws.send(json.dumps({"op": "publish", "topic": topic, "msg": msg}))
+
+    def publishes(self):
+        return [o for o in self.ops if o.get("op") == "publish"]
+
+    def close(self):
+        self.server.shutdown()
+        self.thread.join(2)
+
+
+def test_rosbridge_arm_advertises_republishes_and_stops():
+    srv = RosbridgeServer()
+    arm = RosbridgeVelocityArm(RosbridgeArmOptions(url=f"ws://127.0.0.1:{srv.port}", pose_topic="/ee_pose",
+                                                   publish_rate_hz=200, command_timeout_s=5.0))
+    try:
+        assert wait_for(lambda: any(o.get("op") == "subscribe" for o in srv.ops))
+        adv = [o for o in srv.ops if o["op"] == "advertise"][0]
+        assert adv == {"op": "advertise", "topic": "/servo_node/delta_twist_cmds", "type": "geometry_msgs/TwistStamped"}
+        arm.command_twist([0.01, -0.02, 0.03, 0.1, 0.0, -0.2])
+        # the same command is republished continuously
+        def same_count():
+            return sum(1 for o in srv.publishes() if o["msg"]["twist"]["linear"]["x"] == 0.01)
+        assert wait_for(lambda: same_count() >= 5)
+        msg = [o for o in srv.publishes() if o["msg"]["twist"]["linear"]["x"] == 0.01][-1]
+        assert msg["topic"] == "/servo_node/delta_twist_cmds"
+        assert msg["msg"]["twist"] == {"linear": {"x": 0.01, "y": -0.02, "z": 0.03},
+                                       "angular": {"x": 0.1, "y": 0.0, "z": -0.2}}
+        assert msg["msg"]["header"]["frame_id"] == "base"
+        # pose from the subscribed topic
+        srv.publish("/ee_pose", {"header": {}, "pose": {"position": {"x": 0.1, "y": 0.2, "z": 0.3},
+                                                        "orientation": {"w": 0.0, "x": 0.0, "y": 0.0, "z": 1.0}}})
+        assert wait_for(lambda: arm.pose()[0, 3] == 0.1)
+        np.testing.assert_allclose(arm.pose()[:3, :3], np.diag([-1.0, -1.0, 1.0]), atol=1e-12)
+        arm.safe_state()
+        n = len(srv.publishes())
+        assert wait_for(lambda: len(srv.publishes()) >= n + 3)
+        assert all(v == 0.0 for v in srv.publishes()[-1]["msg"]["twist"]["linear"].values())
+    finally:
+        arm.close()
+        srv.close()
+
+
+def test_rosbridge_dead_mans_switch_zeroes_an_old_command():
+    srv = RosbridgeServer()
+    arm = RosbridgeVelocityArm(RosbridgeArmOptions(url=f"ws://127.0.0.1:{srv.port}", publish_rate_hz=200,
+                                                   command_timeout_s=0.02))
+    try:
+        arm.command_twist([0.05, 0, 0, 0, 0, 0])
+        # no new command: once it is older than 20 ms, zero twists are published
+        assert wait_for(lambda: srv.publishes() and srv.publishes()[-1]["msg"]["twist"]["linear"]["x"] == 0.0
+                        and any(o["msg"]["twist"]["linear"]["x"] == 0.05 for o in srv.publishes()))
+    finally:
+        arm.close()
+        srv.close()
+
+
+def test_rosbridge_unreachable_is_a_device_fault():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    with pytest.raises(DeviceFault) as err:
+        RosbridgeVelocityArm(RosbridgeArmOptions(url=f"ws://127.0.0.1:{port}", connect_timeout_s=0.5))
+    assert err.value.kind == "connection"
+
+
+def test_message_helpers_roundtrip():
+    m = twist_message([1, 2, 3, 4, 5, 6], "base", 12.5)
+    assert m["header"]["stamp"] == {"secs": 12, "nsecs": 500000000}
+    T = pose_from_message({"position": {"x": 1, "y": 2, "z": 3}, "orientation": {"w": 1, "x": 0, "y": 0, "z": 0}})
+    np.testing.assert_allclose(T, [[1, 0, 0, 1], [0, 1, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1]])
+
+
+def test_sim_devices_read_the_world():
+    world = CooperativeTransportWorld(WorldOptions(), seed=0)
+    arm = VelocityArm.build(VelocityArm.Options(), "sim", world, "arm")
+    ft = NetFT.build(NetFT.Options(sim={"noise_force": 0.0, "noise_torque": 0.0}), "sim", world, "ft")
+    w, t = ft.read()
+    np.testing.assert_allclose(w, SimFTOptions().bias)  # untared: the bias
+    ft.tare()
+    np.testing.assert_allclose(ft.read()[0], np.zeros(6), atol=1e-15)
+    arm.command_twist([0, 0, 0.1, 0, 0, 0])
+    for _ in range(200):
+        world.step(1e-3)
+    assert arm.pose()[2, 3] > world.sim.x_p[2] - 1e-12 and arm.pose()[2, 3] > -0.004
+    assert ft.read()[1] == pytest.approx(0.2)
+    arm.safe_state()
+    assert world.sim._cmd == (0.0,) * 6
+
+
+def test_sim_ft_noise_and_stall():
+    world = CooperativeTransportWorld(WorldOptions(), seed=0)
+    ft = SimNetFT(world.sim, SimFTOptions(noise_force=0.1, noise_torque=0.01, stall_at_s=0.01), seed=1)
+    ft.tare()
+    samples = []
+    for _ in range(8):
+        samples.append(ft.read()[0])
+        world.step(1e-3)
+    for _ in range(5):
+        world.step(1e-3)  # past the stall time
+    frozen = []
+    for _ in range(3):
+        frozen.append(ft.read())
+        world.step(1e-3)
+    assert frozen[0][1] == frozen[1][1] == frozen[2][1]
+    np.testing.assert_array_equal(frozen[0][0], frozen[2][0])
+    assert np.std(np.array(samples)[:, :3]) > 0.02  # the noise is there
+
+
+def test_sim_backend_needs_the_world():
+    from softlab.errors import SoftlabError
+
+    with pytest.raises(SoftlabError, match="cooperative_transport_world"):
+        NetFT.build(NetFT.Options(), "sim", None, "ft")
