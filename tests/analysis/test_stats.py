@@ -156,3 +156,15 @@ def test_average_instances_and_paired_table():
 
 def test_stars():
     assert S.stars(0.0005) == "***" and S.stars(0.01) == "**" and S.stars(0.05) == "*" and S.stars(0.2) == ""
+
+
+def test_signed_rank_hollander_wolfe_published():
+    """Hollander & Wolfe (1973), p. 29 (Hamilton depression scale, first and second visit; R's
+    `wilcox.test` example): `wilcox.test(x, y, paired = TRUE, alternative = "greater")` gives
+    V = 40, p = 0.01953, so the two-sided exact p is 0.0390625 (= 20/512). scipy reports
+    min(W+, W−) = 5."""
+    x = [1.83, 0.50, 1.62, 2.48, 1.68, 1.88, 1.55, 3.06, 1.30]
+    y = [0.878, 0.647, 0.598, 2.05, 1.06, 1.29, 1.06, 3.14, 1.29]
+    r = S.paired_comparison(y, x, force="signed_rank")  # differences x − y
+    assert r.statistic == 5.0  # W− ; W+ = 45 − 5 = 40 = R's V
+    assert r.p == pytest.approx(20 / 512, rel=1e-12)
