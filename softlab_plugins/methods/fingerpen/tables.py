@@ -23,16 +23,11 @@ def _r(v: Any) -> Any:
     return float(f"{v:.4g}") if isinstance(v, float) and math.isfinite(v) else v
 
 
-def usable(trials: Any) -> Any:  # kept for callers; same rule as softlab.analysis.stats.usable_trials
+def usable(trials: Any) -> Any:
     """Final, completed attempts only (cut-off and failed attempts are kept in the store, not analysed)."""
-    df = trials
-    if "status" in df:
-        df = df[df["status"] == "done"]
-    if "final" in df:
-        df = df[df["final"].astype(bool)]
-    if "cutoff" in df:
-        df = df[~df["cutoff"].astype(bool)]
-    return df
+    from softlab.analysis.stats import usable_trials
+
+    return usable_trials(trials)
 
 
 def posture_comparisons(trials: Any, *, posture_var: str = "posture", postures: Sequence[str] = ("fingerpen", "freefinger"),
