@@ -151,3 +151,40 @@ def test_unknown_figure_and_writer_option_are_located_errors(tmp_path):
     with pytest.raises(ProtocolError) as exc:
         load_protocol(path, text=text)
     assert any("sped" in p.message and p.where.line for p in exc.value.problems)
+
+
+def test_stopped_and_resumed_run_writes_what_an_uninterrupted_one_would(tmp_path):
+    """Virtual participants are a pure function of their seed and completed trials: stop a run
+    after a few trials, resume it, and every trial's metrics equal those of an uninterrupted run
+    with the same seed (FingerPen is `unfamiliar`, so practice counts enter the noise)."""
+    from softlab.cli.power import apply_overrides
+    from softlab.engine.runner import resume_run
+
+    path = ROOT / "protocols" / "ch5_exp2_precision.yaml"
+    data = apply_overrides(yaml.safe_load(path.read_text()), {"participants.count": 1})
+    loaded = load_protocol(path, text=yaml.safe_dump(data, sort_keys=False))
+    whole = tmp_path / "whole.sqlite"
+    h = start_run(loaded, store=whole, seed=77)
+    assert h.wait() == "done"
+    ref = read_store(whole).trials(h.run_id)
+    part = tmp_path / "part.sqlite"
+    seen = []
+
+    def stop_after_some(doc):
+        if doc["type"] == "trial-stop":
+            seen.append(doc["index"])
+            if len(seen) == 14:  # inside the training phase
+                h2.stop()
+
+    h2 = start_run(loaded, store=part, seed=77, observers=[stop_after_some])
+    h2.wait()
+    first = read_store(part).trials(h2.run_id)
+    assert 0 < (first["status"] == "done").sum() < (ref["status"] == "done").sum()
+    h3 = resume_run(h2.run_id, store=part)
+    assert h3.wait() == "done"
+    got = read_store(part).trials(h2.run_id)
+    got = got[got["final"].astype(bool)].set_index("index").sort_index()
+    want = ref[ref["final"].astype(bool)].set_index("index").sort_index()
+    assert list(got["status"]) == list(want["status"])
+    for col in ("m.mean_err", "m.max_err", "m.time"):
+        assert got[col].fillna(-1).tolist() == pytest.approx(want[col].fillna(-1).tolist(), rel=1e-12)
