@@ -139,3 +139,31 @@ def test_metric_plugins_evaluate_recorded_streams(screen):
     assert m == {k: r.metrics[k] for k in ("mean_err", "max_err", "std_err")}
     t = pm.get("metric", "completion_time").cls().evaluate(TrialResult(data=r.data), streams, ctx.trial)
     assert t["time"] == pytest.approx(r.metrics["time"])
+
+
+def test_manipulability_gains_follow_the_hand_model():
+    """Opt-in writer defaults from the hand model's writing-plane ellipses (Eqs. 5.4, 5.5): ray
+    ratios along the screen's axes, by hand from writing_plane_ellipse, raised to the exponent."""
+    pytest.importorskip("softlab_plugins.hands.human_hand.manipulability")
+    from softlab_plugins.hands.human_hand.manipulability import writing_plane_ellipse
+    from softlab_plugins.methods.fingerpen.writer import manipulability_gains
+
+    def ray(e, u):
+        (a, b), (d1, d2) = e["semi_axes"], e["directions"]
+        return 1 / np.sqrt(np.dot(u, d1) ** 2 / a**2 + np.dot(u, d2) ** 2 / b**2)
+
+    fp, ff = writing_plane_ellipse("fingerpen"), writing_plane_ellipse("freefinger")
+    gx, gy, gv = manipulability_gains("fingerpen", exponent=1.0)
+    assert gx == pytest.approx(ray(fp, (1, 0)) / ray(ff, (1, 0)))
+    assert gy == pytest.approx(ray(fp, (0, 1)) / ray(ff, (0, 1)))
+    assert gv == pytest.approx(np.sqrt(fp["area"] / ff["area"]))
+    assert manipulability_gains("fingerpen", exponent=0.0) == (1.0, 1.0, 1.0)
+    g01 = manipulability_gains("fingerpen", exponent=0.1)
+    assert g01[0] == pytest.approx(gx**0.1)
+    m = WriterModel.model_validate({"postures": {"fingerpen": {"from_manipulability": "section"}}})
+    base = writer_params(WriterModel(), 3, "fingerpen")
+    with_m = writer_params(m, 3, "fingerpen")
+    assert with_m.size_x == pytest.approx(base.size_x * g01[0])
+    assert with_m.speed == pytest.approx(base.speed * g01[2])
+    with pytest.raises(ValueError, match="hand model knows"):
+        WriterModel.model_validate({"postures": {"pen": {"from_manipulability": "section"}}})

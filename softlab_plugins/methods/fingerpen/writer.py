@@ -46,7 +46,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class PostureParams(BaseModel):
@@ -60,6 +62,9 @@ class PostureParams(BaseModel):
     size_y: float = Field(1.0, gt=0, description="multiplier of the word's height")
     unfamiliar: float = Field(0.0, ge=0, description="extra relative noise before practice (decays with practice)")
     pointer: str = Field("touch", description="Pointer Events pointerType this posture produces (touch, pen)")
+    from_manipulability: Literal["section", "projection"] | None = Field(
+        None, description="also scale width, height and speed by the hand model's writing-plane ellipse "
+        "(fingerpen/freefinger only; see manipulability_gains)")
 
 
 class WriterModel(BaseModel):
@@ -90,6 +95,17 @@ class WriterModel(BaseModel):
     postures: dict[str, PostureParams] = Field(
         default_factory=dict, description="posture level -> multipliers; missing postures use 1 (null writer)"
     )
+    manipulability_reference: str = Field("freefinger", description="posture the ellipse ratios are taken against")
+    manipulability_exponent: float = Field(0.1, ge=0, le=1, description="gain = (ellipse ratio)^exponent (assumed)")
+
+    @model_validator(mode="after")
+    def _manipulability_postures(self) -> "WriterModel":
+        known = ("fingerpen", "freefinger")
+        for name, pp in self.postures.items():
+            if pp.from_manipulability and (name not in known or self.manipulability_reference not in known):
+                raise ValueError(f"from_manipulability needs postures the hand model knows ({', '.join(known)}); "
+                                 f"got '{name}' against '{self.manipulability_reference}'")
+        return self
 
 
 @dataclass(frozen=True)
@@ -114,11 +130,50 @@ def _posture_draws(seed: int, posture: str) -> np.ndarray:
     return np.random.default_rng([int(seed), 0x9057, tag]).standard_normal(4)
 
 
+def _ray(semi, dirs, e) -> float:
+    """Length of an ellipse's ray along the unit vector e (semi-axes, unit axis directions)."""
+    return 1.0 / math.sqrt(sum((e[0] * d[0] + e[1] * d[1]) ** 2 / a**2 for a, d in zip(semi, dirs)))
+
+
+_GAINS: dict[tuple, tuple[float, float, float]] = {}
+
+
+def manipulability_gains(posture: str, reference: str = "freefinger", kind: str = "section",
+                         exponent: float = 0.1) -> tuple[float, float, float]:
+    """(width, height, speed) multipliers of ``posture`` from the hand model's writing-plane ellipses.
+
+    The thesis's argument (§5.3, §5.5): a posture that can move faster along
+    a direction draws longer, less controlled traits along it. Here the ray
+    of the velocity ellipse (Eqs. 5.4, 5.5 cut by the writing plane) along the
+    screen's x (transverse) and y (longitudinal) axes, relative to the
+    reference posture's, scales the word's width and height, and the ratio of
+    the ellipses' mean radii sqrt(area) scales the speed, each raised to
+    ``exponent``. The exponent is an assumption: the thesis gives no gain
+    from velocity capability to trait length, and exponent 1 (a word 6 times
+    narrower) is not what anyone writes.
+    """
+    key = (posture, reference, kind, exponent)
+    if key not in _GAINS:
+        from softlab_plugins.hands.human_hand.manipulability import writing_plane_ellipse
+
+        p = writing_plane_ellipse(posture, kind=kind)
+        r = writing_plane_ellipse(reference, kind=kind)
+        gx = _ray(p["semi_axes"], p["directions"], (1.0, 0.0)) / _ray(r["semi_axes"], r["directions"], (1.0, 0.0))
+        gy = _ray(p["semi_axes"], p["directions"], (0.0, 1.0)) / _ray(r["semi_axes"], r["directions"], (0.0, 1.0))
+        gv = math.sqrt(p["area"] / r["area"])
+        _GAINS[key] = (gx**exponent, gy**exponent, gv**exponent)
+    return _GAINS[key]
+
+
 def writer_params(model: WriterModel, seed: int, posture: str, practice: int = 0) -> WriterParams:
     """The participant's writing in ``posture`` after ``practice`` completed trials in it."""
     z = _participant_draws(seed)
     zp = _posture_draws(seed, posture)
     pp = model.postures.get(str(posture), PostureParams())
+    if pp.from_manipulability:
+        gx, gy, gv = manipulability_gains(str(posture), model.manipulability_reference, pp.from_manipulability,
+                                          model.manipulability_exponent)
+        pp = pp.model_copy(update={"size_x": pp.size_x * gx, "size_y": pp.size_y * gy, "speed": pp.speed * gv})
     speed = model.speed_px_s * math.exp(model.speed_sd * z[0]) * pp.speed * math.exp(model.posture_sd * zp[0])
     noise = model.noise_px * math.exp(model.noise_sd * z[1]) * pp.noise * math.exp(model.posture_sd * zp[1])
     size = model.size * math.exp(model.size_sd * z[2])
