@@ -17,6 +17,9 @@ not a model):
   posture: individual differences in how a posture suits a hand.
   With equal multipliers for every posture (the default) the postures are
   exchangeable: this is the *null writer* the analysis is tested on.
+  Opt-in (``from_manipulability``): the multipliers also take the hand
+  model's writing-plane velocity ellipses into account
+  (:func:`manipulability_gains`).
 - **Practice.** A posture marked ``unfamiliar: u`` starts with its noise
   multiplied by ``1 + u`` and relaxes as ``1 + u·exp(−n/τ)`` after ``n``
   completed trials in that posture (the participant's own ``u`` and ``τ``
