@@ -16,7 +16,7 @@ method:
   plugin: cooperative_transport
   options:
     rate_hz: 1000                                   # Hz
-    controller: {patch: [0.10, 0.10], k_f: 0.02}    # m (the world's plate), m/(s·N)
+    controller: {patch: [0.10, 0.10]}               # m, must be the world's plate
     timeout_s: 90                                   # s
 variables:
   task:

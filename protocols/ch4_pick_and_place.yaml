@@ -17,7 +17,7 @@ method:
   options:
     rate_hz: 1000                                   # Hz
     task: pick_and_place
-    controller: {patch: [0.10, 0.10], k_f: 0.02}    # m, m/(s·N)
+    controller: {patch: [0.10, 0.10]}               # m, must be the world's plate
     timeout_s: 150                                  # s
 variables:
   controller:

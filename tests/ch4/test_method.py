@@ -26,7 +26,7 @@ SHORT = {"short": {"displacement": [0.12, 0.0, 0.0]}, "lift": {"displacement": [
 
 def make(controller="ep", task="short", ft_options=None, arm=None, **method_opts):
     world = CooperativeTransportWorld(WorldOptions(), seed=0)
-    method = CooperativeTransport(CooperativeTransport.Options(tasks=SHORT, task=task, controller={"k_f": 0.02},
+    method = CooperativeTransport(CooperativeTransport.Options(tasks=SHORT, task=task, controller={},
                                                                **method_opts))
     devices = {
         "arm": arm(world) if arm else VelocityArm.build(VelocityArm.Options(), "sim", world, "arm"),
