@@ -236,6 +236,7 @@ class Operator:
         self.t_path_end: float | None = None
         self.t_done: float | None = None
         self.hold = 0.0
+        self.place_bias = np.zeros(3)  # the visual correction of the placement (see _check_placed)
         self._next_plan = 0.0
         self._since_plan = 0.0
         self._plan_dt = 1.0 / self.plan_rate_hz
@@ -261,6 +262,7 @@ class Operator:
         p = self.p
         x_ref, R_ref, v_ref, w_ref = self.reference()
         self.x_ref, self.R_ref = x_ref, R_ref
+        x_ref = x_ref + self.place_bias
         g = (R_ref[:, 2] * self.hz).tolist()
         xr, vr, wr = x_ref.tolist(), v_ref.tolist(), w_ref.tolist()
         self._xG = (xr[0] + g[0], xr[1] + g[1], xr[2] + g[2])
@@ -378,7 +380,12 @@ class Operator:
 
     def _check_placed(self, sim: Any, h: float) -> None:
         p = self.p
-        err = float(np.linalg.norm(sim.x_b - self.task.target()))
+        # placing precisely: the operator looks at the box and shifts their hand until it sits on the
+        # target (a slow visual loop, 0.5 s time constant): what the hand's springs and the comfort
+        # band left over during the transport is removed here
+        e = self.task.target() - sim.x_b
+        self.place_bias = self.place_bias + e * (h / 0.5)
+        err = float(np.linalg.norm(e))
         ang = math.sqrt(float(np.sum(_rotvec(self.task.target_rotation() @ self.R0 @ sim.R_b.T) ** 2)))
         still = float(np.linalg.norm(sim.v_b)) < 0.005
         if err < p.place_tolerance and ang < p.place_angle_tolerance and still:
