@@ -120,17 +120,21 @@ def render(s: dict) -> str:
     if s["success"]:
         lines.append("")
         lines.append("success (final done trials; Wilson 95 % interval)")
-        w = max(len(x["cell"]) for x in s["success"]) if s["success"] else 4
-        w = max(w, 4)
-        lines.append(f"  {'phase':<12} {'cell':<{w}} {'succ/judged':>11} {'rate':>6}  interval")
+        wp = max([5] + [len(x["phase"]) for x in s["success"]])
+        wc = max([4] + [len(x["cell"]) for x in s["success"]])
+        lines.append(f"  {'phase':<{wp}}  {'cell':<{wc}}  {'succ/judged':>11}  {'rate':>6}  interval")
         for x in s["success"]:
-            lines.append(f"  {x['phase']:<12} {x['cell']:<{w}} {x['successes']:>5}/{x['judged']:<5} "
-                         f"{_fmt(x['rate']):>6}  [{_fmt(x['ci_low'])}, {_fmt(x['ci_high'])}]")
+            frac = f"{x['successes']}/{x['judged']}"
+            lines.append(f"  {x['phase']:<{wp}}  {x['cell']:<{wc}}  {frac:>11}  {_fmt(x['rate']):>6}  "
+                         f"[{_fmt(x['ci_low'])}, {_fmt(x['ci_high'])}]")
     if s["metrics"]:
         lines.append("")
         lines.append("metrics (mean ± sd, n)")
+        wp = max([5] + [len(x["phase"]) for x in s["metrics"]])
+        wc = max([4] + [len(x["cell"]) for x in s["metrics"]])
+        wm = max([6] + [len(x["metric"]) for x in s["metrics"]])
         for x in s["metrics"]:
-            lines.append(f"  {x['phase']:<12} {x['cell']:<24} {x['metric']:<16} {_fmt(x['mean']):>10} ± "
+            lines.append(f"  {x['phase']:<{wp}}  {x['cell']:<{wc}}  {x['metric']:<{wm}}  {_fmt(x['mean']):>10} ± "
                          f"{_fmt(x['std']):<10} n={x['n']}")
     if s["method"]:
         lines.append("")

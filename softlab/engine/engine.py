@@ -119,6 +119,7 @@ class Engine(EngineControl):
         self.reason = ""
         self.limit_hits = 0
         self.errors: list[str] = []
+        self.run_lock: Any = None  # the store's per-run lock, released when the run ends
 
         reg = pm.get("method", self.protocol.method.plugin)
         self.method = reg.cls(loaded.method_options)
@@ -418,7 +419,7 @@ class Engine(EngineControl):
 
         self._emit(doc(
             "run-start", self.run_id, self.clock.now(), protocol_name=self.protocol.name,
-            protocol_path=str(self.loaded.path) if self.loaded.path else None, protocol_text=self.loaded.text,
+            protocol_path=str(Path(self.loaded.path).resolve()) if self.loaded.path else None, protocol_text=self.loaded.text,
             protocol_hash=self.loaded.sha256, versions=package_versions(self.pm, self.protocol),
             backend=self.loaded.backend, seed=self.seed, schedule=[t.to_dict() for t in self.schedule.trials],
             participants=list(self.schedule.participants), participant_kind=self.protocol.participants.kind,
@@ -501,6 +502,8 @@ class Engine(EngineControl):
             self.store.close()
         except Exception as exc:
             self.errors.append(f"store close: {exc}")
+        if self.run_lock is not None:
+            self.run_lock.release()
         self._set_state(status)
         self._done.set()
 
@@ -711,8 +714,8 @@ class Engine(EngineControl):
             key = f"{q.name}:{participant}:{phase or ''}"
             if key in self._q_done:
                 continue
-            administer(self, q, participant, phase, key)
-            self._q_done.add(key)
+            if administer(self, q, participant, phase, key):
+                self._q_done.add(key)
 
 
 def _jsonable(x: Any) -> Any:

@@ -40,7 +40,8 @@ def check_answers(q: Any, answers: Any) -> list[str]:
     return problems
 
 
-def administer(engine: Any, q: Any, participant: str, phase: str | None, key: str) -> None:
+def administer(engine: Any, q: Any, participant: str, phase: str | None, key: str) -> bool:
+    """Put one questionnaire; True when its outcome was recorded (False: the run was stopped meanwhile)."""
     pi = engine.schedule.participants.index(participant)
     from softlab.engine.api import TrialSpec
 
@@ -61,8 +62,12 @@ def administer(engine: Any, q: Any, participant: str, phase: str | None, key: st
         with engine._cv:
             engine._pending[qid] = d
         engine._emit(d)
+        from softlab.engine.api import EmergencyStop, TrialAborted
+
         try:
-            answers = engine._wait_for(lambda: (qid in engine._answers, engine._answers.get(qid)), interruptible=False)
+            answers = engine._wait_for(lambda: (qid in engine._answers, engine._answers.get(qid)))
+        except (TrialAborted, EmergencyStop):
+            return False  # stopped while waiting: not recorded, so a resumed run asks again
         finally:
             with engine._cv:
                 engine._pending.pop(qid, None)
@@ -74,3 +79,4 @@ def administer(engine: Any, q: Any, participant: str, phase: str | None, key: st
         key=key, questionnaire=q.name, participant=participant, phase=phase, when=q.when,
         answers=answers, answered=answers is not None, source=source, problems=problems,
     )
+    return True

@@ -57,12 +57,19 @@ def start_run(loaded: Any, *, store: str | Path | None = None, seed: int | None 
         from softlab.protocol.schedule import expand
 
         schedule = expand(loaded.protocol, seed)
+    from softlab.store.lock import RunLock
+
     st = open_store(store)
+    run_id = run_id or new_run_id(loaded.protocol.name)
+    lock = None
     try:
-        engine = Engine(loaded, schedule, st, run_id or new_run_id(loaded.protocol.name), seed=seed, pm=pm,
-                        headless=headless)
+        lock = RunLock(st.path, run_id).acquire()
+        engine = Engine(loaded, schedule, st, run_id, seed=seed, pm=pm, headless=headless)
+        engine.run_lock = lock
     except BaseException:
         st.close()
+        if lock is not None:
+            lock.release()
         raise
     _subscribe(engine, observers)
     return engine.start()
@@ -91,8 +98,12 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
             raise SoftlabError(f"run {run_id}: stored protocol text does not match its hash; the store is damaged")
         trials = [TrialSpec.from_dict(d) for d in info["schedule"]]
         schedule = Schedule(trials, list(info["participants"]), info["codes"], int(info["seed"]))
+    from softlab.store.lock import RunLock
+
     st = open_store(store)
+    lock = None
     try:
+        lock = RunLock(st.path, run_id).acquire()  # before marking: never cut off a live run's trial
         cut = st.mark_cutoff(run_id)
         with read_store(store) as reader:
             rows = reader.trial_rows(run_id)
@@ -100,8 +111,11 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
         t0 = max([r["t_stop"] or r["t_start"] or 0.0 for r in rows] or [0.0])
         engine = Engine(loaded, schedule, st, run_id, seed=int(info["seed"]), pm=pm, headless=headless,
                         prior=rows, prior_events=events, clock_start=float(t0))
+        engine.run_lock = lock
     except BaseException:
         st.close()
+        if lock is not None:
+            lock.release()
         raise
     _subscribe(engine, observers)
     engine.start()

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import threading
+from array import array
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -126,7 +127,7 @@ class RealtimeLoop:
             raise ValueError(f"control loop rate must be a positive number of Hz, got {rate_hz}")
         period = 1.0 / rate_hz
         stats = RealtimeLoopStats()
-        lateness: list[float] = []
+        lateness = array("d")  # 8 bytes a cycle: an hour at 1 kHz is 29 MB
         starts: list[float] = []  # first and latest cycle start only
         state = {"exc": None, "progress": self.clock.now(), "tripped": False, "done": False}
         lock = threading.Lock()

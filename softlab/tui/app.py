@@ -113,7 +113,8 @@ class SoftlabApp(App):
 
     def _timed_refresh(self) -> None:
         self._timer = None
-        self.refresh_model()
+        # the estimate made when the timer was set did not see the drawing that followed it: check again
+        self._paced_refresh()
 
     def refresh_model(self) -> None:
         """Apply new documents, redraw, and open the next modal request if any."""

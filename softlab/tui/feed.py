@@ -4,8 +4,9 @@ The bus calls subscribers on the engine's thread, so :class:`LiveFeed` does
 O(1) work per document there: it appends non-sample documents to a deque and,
 for a ``samples`` chunk, keeps a strided view of its rows (decimation in the
 subscriber: a 1 kHz stream becomes the few hundred points a terminal plot
-can show). It wakes the UI at most once per drain: the first document after
-a drain calls ``wake`` (the app posts itself a message, which Textual makes
+can show; a skipped one-row chunk costs a few dictionary lookups). Samples
+never wake the UI (plots follow its redraws); other documents wake it at
+most once per drain: the first one after a drain calls ``wake`` (the app posts itself a message, which Textual makes
 thread-safe); documents that arrive before the UI drains ride on that one
 wake-up. The UI drains at its own pace (the app caps it at ~15 Hz), so a
 fast engine never floods the UI's queue and a slow UI never blocks the engine.
@@ -113,19 +114,24 @@ class LiveFeed:
         self.taps: dict[str, StreamTap] = {}
         self._woken = False
         self.streams_changed = False
-        self.received = 0
 
-    def __call__(self, doc: dict) -> None:  # engine thread: keep it to a few attribute lookups
-        self.received += 1
+    def __call__(self, doc: dict) -> None:  # engine thread: keep it to a few dict lookups
         if doc.get("type") == "samples":
-            name = doc.get("stream")
-            tap = self.taps.get(name)
+            tap = self.taps.get(doc.get("stream"))
+            if tap is not None and tap._calibrated and tap.index == doc.get("index"):
+                n = len(doc["data"])
+                if tap._skip >= n:  # the common case at 1 kHz, one row per document: nothing kept
+                    tap._skip -= n
+                    tap.rows_seen += n
+                    return
             if tap is None:
+                name = doc.get("stream")
                 tap = self.taps[name] = StreamTap(str(name), self.window_s, self.max_points)
             tap.add(doc.get("columns") or (), doc.get("data"), doc.get("index"))
+            # kept rows do not wake the UI: plots follow its own redraws (documents and its poll)
             self.streams_changed = True
-        else:
-            self._docs.append(doc)
+            return
+        self._docs.append(doc)
         if not self._woken:
             self._woken = True
             if self.wake is not None:

@@ -5,7 +5,7 @@ import threading
 import fakes_engine
 from softlab.store.read import read_store
 
-from conftest import final_rows
+from conftest import Box, final_rows
 
 OPTS = "{checkpoints: 3}"
 
@@ -23,7 +23,7 @@ def _in_trial(index, action):
 
 
 def test_pause_blocks_at_the_next_checkpoint_and_resume_continues(start, tmp_path):
-    box = {}
+    box = Box()
     states = []
 
     def pause_then_resume_later(ctx):
@@ -44,7 +44,7 @@ def test_pause_blocks_at_the_next_checkpoint_and_resume_continues(start, tmp_pat
 
 
 def test_abort_trial_ends_it_aborted_and_the_run_goes_on(start, tmp_path):
-    box = {}
+    box = Box()
     fakes_engine.FakeMethod.on_checkpoint = _in_trial(3, lambda ctx: box["h"].abort_trial())
     h = start(method_options=OPTS)
     box["h"] = h
@@ -57,7 +57,7 @@ def test_abort_trial_ends_it_aborted_and_the_run_goes_on(start, tmp_path):
 def test_stop_cuts_the_trial_off_and_resume_reruns_it(pm, start, tmp_path):
     from softlab.engine.runner import resume_run
 
-    box = {}
+    box = Box()
     fakes_engine.FakeMethod.on_checkpoint = _in_trial(2, lambda ctx: box["h"].stop())
     h = start(method_options=OPTS)
     box["h"] = h
@@ -78,7 +78,7 @@ def test_stop_cuts_the_trial_off_and_resume_reruns_it(pm, start, tmp_path):
 
 
 def test_emergency_stop_goes_safe_on_the_callers_thread_aborts_and_pauses(start, tmp_path):
-    box = {"threads": []}
+    box = Box(threads=[])
 
     def estop(ctx):
         arm = fakes_engine.FakeArm.instances[-1]
@@ -122,7 +122,7 @@ def test_emergency_stop_goes_safe_on_the_callers_thread_aborts_and_pauses(start,
 
 
 def test_note_is_recorded_with_the_current_trial(start, tmp_path):
-    box = {}
+    box = Box()
     fakes_engine.FakeMethod.on_checkpoint = _in_trial(4, lambda ctx: box["h"].note("cable loose"))
     h = start(method_options=OPTS)
     box["h"] = h
@@ -133,7 +133,7 @@ def test_note_is_recorded_with_the_current_trial(start, tmp_path):
 
 def test_operator_events_are_published_on_the_engine_thread(start):
     """Subscribers (a TUI) must never be called on the thread that made the operator call."""
-    box = {"threads": set()}
+    box = Box(threads=set())
 
     def obs(d):
         if d["type"] == "event" and d["kind"] == "note":
@@ -149,3 +149,42 @@ def test_operator_events_are_published_on_the_engine_thread(start):
     box["h"] = h
     h.wait(30)
     assert box["threads"] and "operator" not in box["threads"]
+
+
+def test_a_running_run_cannot_be_resumed_by_another_process(pm, start, tmp_path):
+    from softlab.engine.runner import resume_run
+    from softlab.errors import SoftlabError
+
+    box = Box()
+
+    def try_resume(ctx):
+        try:
+            resume_run(box["h"].run_id, store=tmp_path / "store.sqlite", pm=pm)
+        except SoftlabError as exc:
+            box["err"] = str(exc)
+
+    fakes_engine.FakeMethod.on_checkpoint = _in_trial(1, try_resume)
+    h = start(method_options=OPTS)
+    box["h"] = h
+    assert h.wait(30) == "done"
+    assert "running in another process" in box["err"]
+    assert not list(tmp_path.glob("*.lock"))
+    # nothing of the live run was marked cut off
+    assert all(r["status"] == "done" for r in read_store(tmp_path / "store.sqlite").trial_rows(h.run_id))
+
+
+def test_an_error_in_the_engine_or_setup_fails_the_run(pm, start, tmp_path):
+    orig = fakes_engine.FakeMethod.setup
+
+    def broken(self, run):
+        raise RuntimeError("cannot set up")
+
+    fakes_engine.FakeMethod.setup = broken
+    try:
+        h = start()
+        assert h.wait(30) == "failed"
+    finally:
+        fakes_engine.FakeMethod.setup = orig
+    info = read_store(tmp_path / "store.sqlite").run(h.run_id)
+    assert info["status"] == "failed" and "cannot set up" in info["reason"]
+    assert fakes_engine.FakeArm.instances[-1].closed

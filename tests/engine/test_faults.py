@@ -5,7 +5,7 @@ import threading
 import fakes_engine
 from softlab.store.read import read_store
 
-from conftest import final_rows
+from conftest import Box, final_rows
 
 
 def _rows(tmp_path, run_id):
@@ -46,7 +46,7 @@ def test_abort_ends_the_run_aborted(start, tmp_path):
 
 
 def test_pause_policy_pauses_then_retries_on_resume(start, tmp_path):
-    box = {}
+    box = Box()
 
     def on_pause(d):
         if d["type"] == "event" and d["kind"] == "pause":
@@ -62,7 +62,7 @@ def test_pause_policy_pauses_then_retries_on_resume(start, tmp_path):
 
 
 def test_safe_state_comes_before_the_fault_is_recorded(start, tmp_path):
-    box = {}
+    box = Box()
 
     def on_fault(d):
         if d["type"] == "event" and d["kind"] == "fault":

@@ -3,7 +3,7 @@
 import fakes_engine
 from softlab.store.read import read_store
 
-from conftest import final_rows
+from conftest import Box, final_rows
 
 QUESTIONNAIRES = """questionnaires:
   - name: effort
@@ -27,7 +27,7 @@ def _events(tmp_path, run_id, kind):
 
 
 def test_prompt_answered_by_the_operator(start, tmp_path):
-    box = {}
+    box = Box()
 
     def answer(d):
         if d["type"] == "event" and d["kind"] == "prompt":
@@ -51,7 +51,7 @@ def test_prompt_headless_takes_the_default(start, tmp_path):
 
 
 def test_operator_verdicts_decide_success(start, tmp_path):
-    box = {}
+    box = Box()
 
     def judge(d):
         if d["type"] == "event" and d["kind"] == "verdict-needed":
@@ -65,7 +65,7 @@ def test_operator_verdicts_decide_success(start, tmp_path):
 
 
 def test_headless_verdicts_are_undecided_and_late_verdicts_update_the_store(start, tmp_path):
-    box = {}
+    box = Box()
 
     def late(d):
         if d["type"] == "trial-stop" and d["index"] == 2:
@@ -98,7 +98,7 @@ def test_virtual_participants_answer_questionnaires_once_each(start, tmp_path):
 
 
 def test_human_questionnaire_answered_by_operator_or_left_unanswered(start, tmp_path):
-    box = {}
+    box = Box()
 
     def fill(d):
         if d["type"] == "event" and d["kind"] == "questionnaire":
@@ -145,7 +145,7 @@ def test_operator_ready_gate(start, tmp_path):
     phases = """  - name: train
     repetitions: 1
     gate: {until: operator_ready, max_trials: 6}"""
-    box = {}
+    box = Box()
     done = []
 
     def ready_after_three(d):

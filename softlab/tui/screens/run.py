@@ -10,9 +10,8 @@ from __future__ import annotations
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import Footer
 
-from softlab.tui.widgets import EventLog, ParticipantPanel, RunStatus, StreamPlots, SuccessTable, TitleBar
+from softlab.tui.widgets import EventLog, KeyBar, ParticipantPanel, RunStatus, StreamPlots, SuccessTable, TitleBar
 
 
 class RunScreen(Screen):
@@ -30,7 +29,7 @@ class RunScreen(Screen):
             yield StreamPlots(id="plots")
             yield EventLog(id="log")
         yield ParticipantPanel(id="participant")
-        yield Footer()
+        yield KeyBar(id="keys")
 
     def on_mount(self) -> None:
         self.set_view(self.participant_view)

@@ -19,6 +19,5 @@ class EventLog(Log):
         new = total - self._shown
         if new <= 0:
             return
-        for line in lines[-new:]:
-            self.write_line(line)
+        self.write_lines(lines[-new:])  # one batch: one layout pass however many lines arrived
         self._shown = total
