@@ -87,8 +87,11 @@ def _method_tables(info: dict, trials, pm) -> dict:
         pm = get_plugin_manager()
     protocol = Protocol.model_validate(yaml.safe_load(info["protocol_text"]))
     cls = pm.get("method", protocol.method.plugin).cls
-    method = cls.__new__(cls)  # summarize needs no options or devices
-    tables = cls.summarize(method, trials, protocol) or {}
+    try:
+        method = cls(cls.Options(**protocol.method.options))
+    except Exception:  # options a newer plugin no longer accepts: summarize needs no options or devices
+        method = cls.__new__(cls)
+    tables = method.summarize(trials, protocol) or {}
     return _tables_jsonable(tables)
 
 

@@ -26,6 +26,7 @@ reaches no device until the next trial.
 from __future__ import annotations
 
 import math
+import threading
 from collections import Counter
 from typing import Any, Callable
 
@@ -105,7 +106,20 @@ class LimitGuard:
         self.on_limit = on_limit
         self.counts: Counter = Counter()
         self.latched = False
+        # held while a command is checked and sent, so that once latch() returns no command
+        # that passed the check can still be on its way to the device
+        self.lock = threading.RLock()
         self.reset()
+
+    def latch(self, timeout: float = 0.05) -> None:
+        """Refuse every further command. Waits briefly for a command in flight; never blocks for long
+        (a device stuck in a write must not delay the safe state)."""
+        got = self.lock.acquire(timeout=timeout)
+        try:
+            self.latched = True
+        finally:
+            if got:
+                self.lock.release()
 
     def reset(self) -> None:
         """A new trial: the arm is at rest now (safe state), the latch is released."""
@@ -125,7 +139,11 @@ class LimitGuard:
             raise EmergencyStop(f"emergency stop: command to '{self.role}' refused")
 
     # -- commands ------------------------------------------------------------
-    def command_twist(self, twist: Any) -> None:
+    def command_twist(self, *a, **k) -> None:
+        with self.lock:
+            return self._command_twist(*a, **k)
+
+    def _command_twist(self, twist: Any) -> None:
         import numpy as np
 
         self._check_latch()
@@ -170,7 +188,11 @@ class LimitGuard:
         self._t_last = now
         self.device.command_twist(tw)
 
-    def set_current(self, current: Any) -> None:
+    def set_current(self, *a, **k) -> None:
+        with self.lock:
+            return self._set_current(*a, **k)
+
+    def _set_current(self, current: Any) -> None:
         self._check_latch()
         if self.limits.max_current is not None:
             applied, hit = _clip_magnitude(current, self.limits.max_current)
@@ -179,7 +201,11 @@ class LimitGuard:
             current = applied
         self.device.set_current(current)
 
-    def set_pressure(self, pressure: Any) -> None:
+    def set_pressure(self, *a, **k) -> None:
+        with self.lock:
+            return self._set_pressure(*a, **k)
+
+    def _set_pressure(self, pressure: Any) -> None:
         self._check_latch()
         if self.limits.max_pressure is not None:
             applied, hit = _clip_magnitude(pressure, self.limits.max_pressure)
@@ -213,8 +239,9 @@ class LimitGuard:
         fn = getattr(self.device, name)
 
         def call(*a, **k):
-            self._check_latch()
-            return fn(*a, **k)
+            with self.lock:
+                self._check_latch()
+                return fn(*a, **k)
 
         return call
 

@@ -71,7 +71,7 @@ class Rig:
     def latch(self) -> None:
         """Refuse every further command until reset (emergency stop)."""
         for g in self.guards.values():
-            g.latched = True
+            g.latch()
 
     def reset_guards(self) -> None:
         for g in self.guards.values():
