@@ -33,21 +33,17 @@ from pathlib import Path
 from typing import Any
 
 from softlab.engine.api import (
-    EmergencyStop, EngineControl, ParticipantState, TrialAborted, TrialResult, TrialSpec,
+    EmergencyStop, ParticipantState, TrialAborted, TrialResult, TrialSpec,
 )
 from softlab.engine.bus import Bus
 from softlab.engine.context import EngineTrialContext
 from softlab.engine.documents import doc
 from softlab.engine.evaluate import OPERATOR, build_criterion, build_metrics, evaluate
-from softlab.errors import SoftlabError
+from softlab.engine.operator import OperatorControl
+from softlab.engine.operator import StopRun as _StopRun
 from softlab.store.writer import wall_now
 
-FINAL_STATES = ("done", "stopped", "aborted", "failed")
 COMPLETED = ("done", "failed")
-
-
-class _StopRun(TrialAborted):
-    """The operator stopped the run: the current attempt is cut off."""
 
 
 @dataclass
@@ -77,7 +73,7 @@ def participant_seed(run_seed: int, participant_index: int) -> int:
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
-class Engine(EngineControl):
+class Engine(OperatorControl):
     """One run. Built (and validated) on the caller's thread; ``start()`` runs it on its own thread."""
 
     def __init__(self, loaded: Any, schedule: Any, store: Any, run_id: str, *, seed: int, pm: Any,
@@ -223,170 +219,6 @@ class Engine(EngineControl):
                        attempt=self._current_attempt, kind="limit", message=f"{role}: {limit}",
                        data={"device": role, "limit": limit, "requested": _jsonable(requested),
                              "applied": _jsonable(applied)}))
-
-    # -- state ------------------------------------------------------------------
-    @property
-    def state(self) -> str:  # type: ignore[override]
-        return self._state
-
-    def _set_state(self, s: str) -> None:
-        with self._cv:
-            self._state = s
-            self._cv.notify_all()
-
-    def _flags(self) -> None:
-        self._attention = self._paused or self._abort or self._stop or self._estop or bool(self._outbox)
-
-    def _interrupt(self) -> BaseException | None:
-        if self._estop:
-            return EmergencyStop("emergency stop")
-        if self._stop:
-            return _StopRun("run stopped by the operator")
-        if self._abort:
-            return TrialAborted("trial aborted by the operator")
-        return None
-
-    def checkpoint(self) -> None:
-        """Blocks while paused; raises EmergencyStop / TrialAborted when the operator says so."""
-        if not self._attention:
-            return
-        self._drain()
-        while True:
-            with self._cv:
-                exc = self._interrupt()
-                if exc is not None:
-                    raise exc
-                if not self._paused:
-                    self._flags()
-                    return
-                self._cv.wait(0.2)
-            self._drain()
-
-    # -- operator actions (any thread) -------------------------------------------
-    def pause(self) -> None:
-        with self._cv:
-            if self._state not in ("running", "idle"):
-                return
-            self._paused = True
-            self._state = "paused"
-            self._flags()
-        self._post("pause", "paused by the operator", reason="operator")
-
-    def resume(self) -> None:
-        with self._cv:
-            if self._state != "paused":
-                return
-            self._paused = False
-            self._state = "running"
-            self._flags()
-            self._cv.notify_all()
-        self._post("resume", "resumed by the operator")
-
-    def abort_trial(self) -> None:
-        with self._cv:
-            if self._current is None:
-                return
-            self._abort = True
-            self._flags()
-            idx = self._current.index
-        self._post("abort", "trial aborted by the operator", index=idx)
-
-    def stop(self) -> None:
-        with self._cv:
-            if self._state in FINAL_STATES or self._stop:
-                return
-            self._stop = True
-            self._state = "stopping"
-            self._flags()
-            self._cv.notify_all()
-        self._post("stop", "run stopped by the operator")
-
-    def emergency_stop(self) -> None:
-        self.rig.latch()
-        errs = self.rig.safe_state()  # on the caller's thread, now: not through the method
-        with self._cv:
-            self._estop = True
-            self._flags()
-            self._cv.notify_all()
-            idx = self._current.index if self._current else None
-        self._post("estop", "emergency stop: rig in its safe state", index=idx, safe_state_errors=errs)
-
-    def note(self, text: str) -> None:
-        cur = self._current
-        self._post("note", str(text), index=cur.index if cur else None)
-
-    def verdict(self, index: int, success: bool) -> None:
-        with self._cv:
-            if self._verdict_wait == index:
-                self._verdicts[index] = None if success is None else bool(success)
-                self._cv.notify_all()
-                return
-            known = index in self._final
-        if not known:
-            raise SoftlabError(f"trial {index} awaits no verdict and has not finished")
-        self.store.set_success(self.run_id, index, success)
-        self._post("verdict", f"trial {index}: {'success' if success else 'failure'} (late verdict)", index=index,
-                   success=success, late=True)
-
-    def answer(self, prompt_id: str, value: Any) -> None:
-        with self._cv:
-            if prompt_id not in self._pending:
-                raise SoftlabError(f"no pending prompt '{prompt_id}'", hint="pending: " + ", ".join(self._pending))
-            self._answers[prompt_id] = value
-            self._cv.notify_all()
-
-    def ready(self) -> None:
-        """The operator says the current participant is ready to leave the current (gated) phase."""
-        with self._cv:
-            cur = self._current or self._last_spec
-            if cur is not None:
-                self._ready.add((cur.participant, cur.phase))
-        if cur is not None:
-            self._post("ready", f"operator ready: {cur.participant} {cur.phase}", index=cur.index,
-                       participant=cur.participant, phase=cur.phase)
-
-    def pending(self) -> list[dict]:
-        """Prompts, questionnaires and verdicts awaiting an answer (for observers that attach late)."""
-        with self._cv:
-            return [dict(d) for d in self._pending.values()]
-
-    # -- waiting for the operator -------------------------------------------------
-    def _wait_for(self, ready_fn, interruptible: bool = True):
-        while True:
-            self._drain()
-            with self._cv:
-                ok, value = ready_fn()
-                if ok:
-                    return value
-                if interruptible:
-                    exc = self._interrupt()
-                    if exc is not None:
-                        raise exc
-                self._cv.wait(0.2)
-
-    def ask(self, prompt: str, choices: list[str] | None = None, default: str | None = None,
-            index: int | None = None, attempt: int | None = None) -> str:
-        self._prompt_n += 1
-        pid = f"prompt-{self._prompt_n}"
-        fallback = default if default is not None else (choices[0] if choices else "")
-        d = doc("event", self.run_id, self.clock.now(), index=index, attempt=attempt, kind="prompt", message=prompt,
-                data={"id": pid, "prompt": prompt, "choices": list(choices or []), "default": default})
-        if self.headless:
-            self.emit_event("prompt", prompt, index, attempt, **d["data"])
-            value, source = fallback, "default"
-        else:
-            with self._cv:
-                self._pending[pid] = d
-            self.emit_event("prompt", prompt, index, attempt, **d["data"])
-            try:
-                value = self._wait_for(lambda: (pid in self._answers, self._answers.get(pid)))
-            finally:
-                with self._cv:
-                    self._pending.pop(pid, None)
-                    self._answers.pop(pid, None)
-            source = "operator"
-        self.emit_event("answer", str(value), index, attempt, id=pid, value=value, source=source)
-        return str(value)
 
     # -- control loops ------------------------------------------------------------
     def control_loop(self, step, rate_hz, *, duration=None, max_ticks=None, on_fault=None):
@@ -671,30 +503,6 @@ class Engine(EngineControl):
         if final:
             self._hook("trial_finished", run=self.info, trial=spec, result=result)
         return out
-
-    def _operator_verdict(self, spec: TrialSpec, attempt: int) -> bool | None:
-        d = doc("event", self.run_id, self.clock.now(), index=spec.index, attempt=attempt, kind="verdict-needed",
-                message=f"verdict for trial {spec.index}?", data={"index": spec.index, "id": f"verdict-{spec.index}"})
-        if self.headless:
-            self._emit(d)
-            self.emit_event("verdict", "no operator (headless): success left undecided", spec.index, attempt,
-                            success=None, source="headless")
-            return None
-        with self._cv:
-            self._verdict_wait = spec.index
-            self._pending[d["data"]["id"]] = d
-        self._emit(d)
-        try:
-            value = self._wait_for(lambda: (spec.index in self._verdicts, self._verdicts.get(spec.index)),
-                                   interruptible=True)
-        finally:
-            with self._cv:
-                self._verdict_wait = None
-                self._pending.pop(d["data"]["id"], None)
-                self._verdicts.pop(spec.index, None)
-        self.emit_event("verdict", f"trial {spec.index}: {'success' if value else 'failure'}", spec.index, attempt,
-                        success=value, source="operator")
-        return value
 
     # -- questionnaires -------------------------------------------------------------
     def _after_trial(self, spec: TrialSpec) -> None:
