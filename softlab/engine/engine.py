@@ -346,11 +346,16 @@ class Engine(OperatorControl):
             with self._cv:
                 if self._stop:
                     return False
-                if self._estop:  # an emergency stop between trials: nothing to abort, pause
+                estop = self._estop
+                if estop:  # an emergency stop between trials: nothing to abort, pause
                     self._estop = False
                     self._paused = True
                     self._state = "paused"
                     self._flags()
+            if estop:
+                self.emit_event("pause", "emergency stop between trials: the run is paused", reason="estop")
+                continue
+            with self._cv:
                 if not self._paused:
                     return True
                 self._cv.wait(0.2)

@@ -188,3 +188,43 @@ def test_an_error_in_the_engine_or_setup_fails_the_run(pm, start, tmp_path):
     info = read_store(tmp_path / "store.sqlite").run(h.run_id)
     assert info["status"] == "failed" and "cannot set up" in info["reason"]
     assert fakes_engine.FakeArm.instances[-1].closed
+
+
+def test_cut_off_attempts_count_as_practice_only_in_practice_phases(pm, start, tmp_path):
+    """ParticipantState.completed: a cut-off attempt counts in a `practice: true` phase, not otherwise."""
+    from softlab.engine.runner import resume_run
+
+    results = {}
+    for practice in (False, True):
+        phases = f"  - name: train\n    repetitions: 2\n    practice: {str(practice).lower()}"
+        store = tmp_path / f"{practice}.sqlite"
+        box = Box()
+        fakes_engine.FakeMethod.on_checkpoint = _in_trial(1, lambda ctx: box["h"].stop())
+        h = start(method_options=OPTS, phases=phases, participants=1, store=store)
+        box["h"] = h
+        assert h.wait(30) == "stopped"
+        fakes_engine.FakeMethod.on_checkpoint = None
+        assert resume_run(h.run_id, store=store, pm=pm).wait(30) == "done"
+        rows = final_rows(store, h.run_id)
+        results[practice] = [r["metrics"]["practice"] for r in rows]
+    assert results[False] == [0, 1, 2, 3]
+    assert results[True] == [0, 2, 3, 4]  # trial 1 saw trial 0 and its own cut-off attempt
+
+
+def test_emergency_stop_between_trials_pauses_the_run(start, tmp_path):
+    box = Box()
+
+    def obs(d):
+        if d["type"] == "trial-stop" and d["index"] == 0:
+            box["h"].emergency_stop()
+        if d["type"] == "event" and d["kind"] == "pause":
+            box["state"] = box["h"].state
+            threading.Thread(target=box["h"].resume).start()
+
+    h = start(observers=[obs])
+    box["h"] = h
+    assert h.wait(30) == "done"
+    rows = final_rows(tmp_path / "store.sqlite", h.run_id)
+    # the estop came after trial 0 had finished: nothing to abort, every trial done
+    assert [r["status"] for r in rows] == ["done"] * 8
+    assert box["state"] == "paused"
