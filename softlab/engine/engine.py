@@ -161,6 +161,8 @@ class Engine(OperatorControl):
                 self._final.add(i)
             self._note_completed(specs[i], r["status"], r["final"], r["success"])
         self._q_done = {e["data"].get("key") for e in events if e["kind"] == "questionnaire-answer"}
+        # an operator's "ready" before a crash still holds after resume
+        self._ready |= {(e["data"].get("participant"), e["data"].get("phase")) for e in events if e["kind"] == "ready"}
 
     def _note_completed(self, spec: TrialSpec, status: str, final: bool, success: Any) -> None:
         """Participant state: final done/failed trials; in practice phases every attempt that ran."""

@@ -124,6 +124,18 @@ class OperatorControl(EngineControl):
             known = index in self._final
         if not known:
             raise SoftlabError(f"trial {index} awaits no verdict and has not finished")
+        if self._state in FINAL_STATES:  # the run's writer is closed: a short-lived one for the update
+            from softlab.store import open_store
+
+            st = open_store(self.store_path)
+            try:
+                st.set_success(self.run_id, index, success)
+                st.write(doc("event", self.run_id, self.clock.now(), index=index, attempt=None, kind="verdict",
+                             message=f"trial {index}: {'success' if success else 'failure'} (late verdict)",
+                             data={"success": success, "late": True}))
+            finally:
+                st.close()
+            return
         self.store.set_success(self.run_id, index, success)
         self._post("verdict", f"trial {index}: {'success' if success else 'failure'} (late verdict)", index=index,
                    success=success, late=True)

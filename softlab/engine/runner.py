@@ -72,7 +72,18 @@ def start_run(loaded: Any, *, store: str | Path | None = None, seed: int | None 
             lock.release()
         raise
     _subscribe(engine, observers)
-    return engine.start()
+    return _start(engine)
+
+
+def _start(engine: Engine) -> Engine:
+    try:
+        return engine.start()
+    except BaseException:  # the run never started: leave the rig safe and the store closed
+        engine.rig.close()
+        engine.store.close()
+        if engine.run_lock is not None:
+            engine.run_lock.release()
+        raise
 
 
 def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, headless: bool = True,
@@ -107,7 +118,7 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
         cut = st.mark_cutoff(run_id)
         with read_store(store) as reader:
             rows = reader.trial_rows(run_id)
-            events = reader.events(run_id, kind="questionnaire-answer")
+            events = [e for e in reader.events(run_id) if e["kind"] in ("questionnaire-answer", "ready")]
         t0 = max([r["t_stop"] or r["t_start"] or 0.0 for r in rows] or [0.0])
         engine = Engine(loaded, schedule, st, run_id, seed=int(info["seed"]), pm=pm, headless=headless,
                         prior=rows, prior_events=events, clock_start=float(t0))
@@ -118,7 +129,7 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
             lock.release()
         raise
     _subscribe(engine, observers)
-    engine.start()
+    _start(engine)
     engine._post("run-resumed", f"resumed; {cut} cut-off attempt(s) marked", cutoff=cut)
     return engine
 

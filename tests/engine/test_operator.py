@@ -165,3 +165,11 @@ def test_operator_ready_gate(start, tmp_path):
     rows2 = final_rows(tmp_path / "b.sqlite", h2.run_id)
     n_req = sum(1 for r in rows2 if not r["optional"])
     assert [r["status"] for r in rows2].count("done") == n_req
+
+
+def test_a_verdict_after_the_run_ended_still_reaches_the_store(start, tmp_path):
+    h = start(success="operator")
+    assert h.wait(30) == "done"
+    h.verdict(3, False)
+    rows = final_rows(tmp_path / "store.sqlite", h.run_id)
+    assert rows[3]["success"] is False and rows[2]["success"] is None
