@@ -216,7 +216,8 @@ class CooperativeTransport(Method):
             try:
                 wrench, stamp = ft.read()
                 twist = controller.step(wrench, normal, stamp)
-                cmd = np.concatenate([R @ twist[:3], R @ twist[3:]])
+                # both halves into the base frame in one product: R [v w]
+                cmd = (R @ twist.reshape(2, 3).T).T.ravel()
                 arm.command_twist(cmd)
             except DeviceFault as exc:
                 # the same cycle commands a zero twist, then the trial stops

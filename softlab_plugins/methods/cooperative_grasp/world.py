@@ -470,9 +470,11 @@ class TransportSim:
     def _substep(self, h: float) -> None:
         # end-effector: first-order lag towards the commanded twist
         a = h / (self.o.ee_time_constant + h)
-        cmd = self._cmd
-        vp = [self._vp[i] + a * (cmd[i] - self._vp[i]) for i in range(3)]
-        wp = [self._wp[i] + a * (cmd[3 + i] - self._wp[i]) for i in range(3)]
+        c0, c1, c2, c3, c4, c5 = self._cmd
+        v0, v1, v2 = self._vp
+        w0, w1, w2 = self._wp
+        vp = [v0 + a * (c0 - v0), v1 + a * (c1 - v1), v2 + a * (c2 - v2)]
+        wp = [w0 + a * (c3 - w0), w1 + a * (c4 - w1), w2 + a * (c5 - w2)]
         self._vp, self._wp = vp, wp
         FB, MB = self._contact()
         Rb = self._Rb
@@ -497,7 +499,8 @@ class TransportSim:
             Mb[2] += Rb[2] * Mh[0] + Rb[5] * Mh[1] + Rb[8] * Mh[2]
         # semi-implicit Euler: velocities first, then positions with the new velocities
         k = h / self.m_eff
-        vb = [self._vb[i] + F[i] * k for i in range(3)]
+        vb0, vb1, vb2 = self._vb
+        vb = [vb0 + F[0] * k, vb1 + F[1] * k, vb2 + F[2] * k]
         wb = self._wb
         wx = Rb[0] * wb[0] + Rb[3] * wb[1] + Rb[6] * wb[2]
         wy = Rb[1] * wb[0] + Rb[4] * wb[1] + Rb[7] * wb[2]
