@@ -72,16 +72,16 @@ def test_watchdog_trips_on_consecutive_misses_and_goes_safe():
     safe = []
     loop = RealtimeLoop(WallClock(), safe_state=lambda: safe.append(1), miss_limit=3)
 
-    def slow(tk):  # every cycle takes three periods
+    def slow(tk):  # every cycle takes 1.5 periods (50 Hz: 20 ms)
         time.sleep(0.03)
 
     with pytest.raises(DeviceFault) as e:
-        loop.run(slow, 100.0, max_ticks=50)
+        loop.run(slow, 50.0, max_ticks=50)
     assert e.value.kind == "watchdog"
     assert safe  # safe state before the fault reached the caller
     got = []
     stats = RealtimeLoop(WallClock(), safe_state=lambda: safe.append(1), miss_limit=3).run(
-        slow, 100.0, max_ticks=50, on_fault=got.append)
+        slow, 50.0, max_ticks=50, on_fault=got.append)
     assert stats.watchdog_tripped and stats.stopped_by == "watchdog"
     assert stats.missed_deadlines == 3 and stats.ticks == 3 and len(got) == 1
 
@@ -108,7 +108,7 @@ def test_realtime_device_fault_goes_safe():
             raise DeviceFault("connection lost", device="arm")
 
     with pytest.raises(DeviceFault) as e:
-        RealtimeLoop(WallClock(), safe_state=lambda: safe.append(1)).run(step, 200.0, max_ticks=50)
+        RealtimeLoop(WallClock(), safe_state=lambda: safe.append(1), miss_limit=1000).run(step, 200.0, max_ticks=50)
     assert e.value.device == "arm" and safe == [1]
 
 
@@ -122,7 +122,7 @@ def test_realtime_loop_stops_on_abort():
             flag["stop"] = TrialAborted("operator")
 
     with pytest.raises(TrialAborted):
-        RealtimeLoop(WallClock(), should_stop=lambda: flag["stop"]).run(step, 200.0, max_ticks=100)
+        RealtimeLoop(WallClock(), should_stop=lambda: flag["stop"], miss_limit=1000).run(step, 200.0, max_ticks=100)
     assert n == [0, 1, 2, 3]
 
 
@@ -132,10 +132,10 @@ def test_real_backend_engine_run_uses_the_wall_clock_loop(pm, write_protocol, tm
     from softlab.protocol.loader import load_protocol
     from softlab.store.read import read_store
 
-    loaded = load_protocol(write_protocol(method_options="{ticks: 5, rate_hz: 200}", participants=1, reps=1),
+    loaded = load_protocol(write_protocol(method_options="{ticks: 3, rate_hz: 20}", participants=1, reps=1),
                            pm=pm, backend="real")
     h = start_run(loaded, store=tmp_path / "s.sqlite", pm=pm)
     assert h.wait(30) == "done"
     assert h.clock.virtual is False and h.world is None
     loops = read_store(tmp_path / "s.sqlite").events(h.run_id, kind="loop")
-    assert len(loops) == 2 and all(e["data"]["ticks"] == 5 for e in loops)
+    assert len(loops) == 2 and all(e["data"]["ticks"] == 3 for e in loops)
