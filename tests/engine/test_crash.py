@@ -50,12 +50,12 @@ def test_kill9_at_random_moments_then_resume_equals_an_uninterrupted_run(pm, tmp
     from softlab.protocol.loader import load_protocol
 
     proto = tmp_path / "crash.yaml"
-    proto.write_text(fakes_engine.protocol_text(method_options=OPTS, participants=2, reps=4))
+    proto.write_text(fakes_engine.protocol_text(method_options=OPTS, participants=2, reps=8))
     ref = start_run(load_protocol(proto, pm=pm), store=tmp_path / "ref.sqlite", pm=pm)
     assert ref.wait(60) == "done"
     with read_store(tmp_path / "ref.sqlite") as r:
         expected = _comparable(r.trial_rows(ref.run_id))
-    assert len(expected) == 16
+    assert len(expected) == 32
 
     store = tmp_path / "crash.sqlite"
     rng = random.Random(20261212)
