@@ -5,7 +5,10 @@ one row per tick, so about 4 documents per simulated millisecond) on the real en
 without and with the monitor (a headless Textual app at 80×24 subscribed to the bus, drawing as it would on
 a terminal), several repetitions, side by side in one run. The rate is the engine's: documents on the bus
 from run-start to run-stop, divided by the wall time between them, measured by a trivial counting
-subscriber present in both cases. Goal: the monitor costs under 10 %.
+subscriber present in both cases. The steady-state rate starts when the app is up (its start-up, a
+one-off, is reported separately). A shared machine's load makes single rates noisy, so each pair runs
+back to back and the median of the pairs' ratios is the figure; the process CPU time per document (all
+threads), which load changes far less, is printed beside it. Goal: the monitor costs under 10 %.
 
     python benchmarks/bench_monitor.py [--reps 3] [--trials-per-cell 2] [--ticks 500]
 """
@@ -36,17 +39,30 @@ class Counter:
         self.t1 = None
         self.mark_n = None  # count and time when the monitor was up (steady state from there)
         self.mark_t = None
+        self.mark_cpu = None
+        self.cpu0 = self.cpu1 = None
         self.redraws = 0
 
     def __call__(self, doc: dict) -> None:
         now = time.perf_counter()
         if self.t0 is None:
             self.t0 = now
+            self.cpu0 = time.process_time()
         self.t1 = now
         self.n += 1
+        if doc["type"] == "run-stop":
+            self.cpu1 = time.process_time()
 
     def mark(self) -> None:
         self.mark_n, self.mark_t = self.n, time.perf_counter()
+        self.mark_cpu = time.process_time()
+
+    @property
+    def cpu_per_doc(self) -> float:
+        """Process CPU seconds (every thread: engine, store flusher, UI) per document, from the mark on."""
+        if self.mark_n is None:
+            return (self.cpu1 - self.cpu0) / self.n
+        return (self.cpu1 - self.mark_cpu) / max(1, self.n - self.mark_n)
 
     @property
     def rate(self) -> float:
@@ -85,6 +101,9 @@ def run_with_monitor(loaded, pm, store) -> Counter:
     app = SoftlabApp(LiveSource(handle), participant_view=False, exit_on_finish=True)
 
     async def ready(pilot) -> None:  # Textual calls this once the app is up; the app then goes on by itself
+        # steady state: past mounting, styling and the first full draws (a one-off at start-up)
+        while app.redraws < 2 and handle.state not in FINAL:
+            await pilot.pause(0.05)
         counter.mark()
 
     asyncio.run(app.run_async(headless=True, size=(80, 24), auto_pilot=ready))
@@ -96,7 +115,7 @@ def run_with_monitor(loaded, pm, store) -> Counter:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--reps", type=int, default=6)
-    ap.add_argument("--trials-per-cell", type=int, default=4, help="repetitions per cell (4 cells: 2 participants × 2 levels)")
+    ap.add_argument("--trials-per-cell", type=int, default=12, help="repetitions per cell (4 cells: 2 participants × 2 levels)")
     ap.add_argument("--ticks", type=int, default=500, help="1 kHz control ticks per state (4 states per trial)")
     args = ap.parse_args()
 
@@ -116,7 +135,7 @@ def main() -> None:
 
     run_headless(loaded, pm, tmp / "warm.sqlite")  # warm-up: imports, first store
     run_with_monitor(loaded, pm, tmp / "warm-m.sqlite")
-    head, mon, ratios, whole = [], [], [], []
+    head, mon, ratios, whole, cpu = [], [], [], [], []
     for rep in range(args.reps):
         # back to back, order alternating: a shared machine's load drifts within seconds, so each pair
         # is compared with itself and the median of the pairs' ratios is the figure
@@ -130,13 +149,16 @@ def main() -> None:
         mon.append(m.steady_rate)
         whole.append(m.rate / h.rate)
         ratios.append(m.steady_rate / h.rate)
+        cpu.append(h.cpu_per_doc / m.cpu_per_doc)
         print(f"rep {rep + 1}: headless {h.rate:8.0f} docs/s   with monitor {m.steady_rate:8.0f} docs/s "
               f"(steady; {m.rate:6.0f} whole run)   ratio {ratios[-1]:5.3f}   "
-              f"monitor redraws {m.redraws / (m.t1 - m.t0):4.1f}/s")
+              f"CPU/doc ratio {cpu[-1]:5.3f}   monitor redraws {m.redraws / (m.t1 - m.t0):4.1f}/s")
     ratio = statistics.median(ratios)
     print(f"pair ratios: min {min(ratios):.3f}, max {max(ratios):.3f} (the spread is the shared machine's noise)")
     print(f"{h.n} documents per run ({args.ticks} ticks at 1 kHz × 4 states per trial, one row per document)")
     print(f"median: headless {statistics.median(head):.0f} docs/s, with monitor {statistics.median(mon):.0f} docs/s")
+    print(f"CPU per document, headless / with monitor (median of pairs; load-insensitive): "
+          f"{statistics.median(cpu):.3f}")
     print(f"ratio over whole runs, app start-up included (median of pairs): {statistics.median(whole):.3f}")
     print(f"ratio with/without monitor, steady state (median of pairs): {ratio:.3f}  (cost {100 * (1 - ratio):.1f} %; "
           f"goal: under 10 %) -> {'met' if ratio >= 0.9 else 'NOT met'}")

@@ -29,6 +29,7 @@ from softlab.tui.screens import NoteScreen, PromptScreen, QuestionnaireScreen, Q
 
 MAX_REDRAW_HZ = 10.0
 UI_CPU_BUDGET = 0.04  # share of wall time the UI thread may spend between redraws
+MAX_WAIT_S = 1.0  # the slowest redraw pace, whatever a redraw costs
 POLL_S = 0.5
 CONTROL_ACTIONS = {"pause", "resume", "abort_trial", "stop_run", "emergency_stop", "note", "verdict", "ready"}
 
@@ -109,7 +110,8 @@ class SoftlabApp(App):
         """
         elapsed = time.monotonic() - self._last_redraw
         used = time.thread_time() - self._cpu_at_redraw
-        return max(1.0 / MAX_REDRAW_HZ, used / UI_CPU_BUDGET) - elapsed
+        # one-off work (start-up, a modal screen) must not freeze the screen: redraw at least every MAX_WAIT_S
+        return min(MAX_WAIT_S, max(1.0 / MAX_REDRAW_HZ, used / UI_CPU_BUDGET)) - elapsed
 
     def _timed_refresh(self) -> None:
         self._timer = None

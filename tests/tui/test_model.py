@@ -166,3 +166,5 @@ def test_redraw_pacing_keeps_the_ui_cpu_share_under_budget(monkeypatch):
     assert abs(app._redraw_due_in() - (1 / appmod.MAX_REDRAW_HZ - 0.05)) < 1e-9
     clock.update(wall=101.0)
     assert app._redraw_due_in() < 0
+    clock.update(wall=100.05, cpu=9.0)  # seconds of one-off work: still redrawn within MAX_WAIT_S
+    assert abs(app._redraw_due_in() - (appmod.MAX_WAIT_S - 0.05)) < 1e-9

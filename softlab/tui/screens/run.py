@@ -54,7 +54,6 @@ class RunScreen(Screen):
         self.query_one(TitleBar).show(f"softlab · {name} · {status}")
         self.query_one(RunStatus).show(model, participant_view=False)
         self.query_one(SuccessTable).show(model.cell_rows(participant_view=False))
-        lines = [e.text() for e in model.events]
-        self.query_one(EventLog).sync(lines, model.events_total)
+        self.query_one(EventLog).sync(model.events, model.events_total)
         if windows is not None:
             self.query_one(StreamPlots).update_windows(windows)
