@@ -29,6 +29,15 @@ def as_rows(samples: Any, t: Any, now: float) -> tuple[list[str], Any]:
     import numpy as np
 
     if isinstance(samples, dict):
+        # fast path: one row of scalars (the common per-tick call)
+        scalars = (float, int, np.floating, np.integer)
+        tt = samples.get("t", t)
+        if (tt is None or isinstance(tt, scalars)) and all(
+                isinstance(v, scalars) for v in samples.values()):
+            names = [k for k in samples if k != "t"]
+            row = [now if tt is None else float(tt)]
+            row.extend(float(samples[k]) for k in names)
+            return ["t", *names], np.array([row], dtype=float)
         names = [k for k in samples if k != "t"]
         cols = [np.atleast_1d(np.asarray(samples[k], dtype=float)) for k in names]
         if any(c.ndim != 1 for c in cols):
