@@ -406,6 +406,8 @@ class Engine(OperatorControl):
                 if policy.policy == "retry" and retry < policy.retries:
                     self._finish(spec, attempt, retry, "failed", result, ctx, fault, final=False)
                     retry += 1
+                    if not self._between_trials():  # a pause or stop also holds between retries
+                        return "stop"
                     continue
                 if policy.policy == "pause":
                     self._finish(spec, attempt, retry, "failed", result, ctx, fault, final=False)
@@ -488,7 +490,7 @@ class Engine(OperatorControl):
                     result.success = self._operator_verdict(spec, attempt)
                 except _StopRun:
                     out = "stop"
-                except TrialAborted:
+                except (TrialAborted, EmergencyStop):  # undecided; an estop pauses the run next
                     pass
         elif status != "failed":
             result.success = None

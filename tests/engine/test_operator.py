@@ -173,3 +173,24 @@ def test_a_verdict_after_the_run_ended_still_reaches_the_store(start, tmp_path):
     h.verdict(3, False)
     rows = final_rows(tmp_path / "store.sqlite", h.run_id)
     assert rows[3]["success"] is False and rows[2]["success"] is None
+
+
+def test_emergency_stop_while_waiting_for_a_verdict_pauses_not_fails(start, tmp_path):
+    import threading
+
+    box = Box()
+
+    def obs(d):
+        if d["type"] == "event" and d["kind"] == "verdict-needed":
+            if d["data"]["index"] == 1:
+                threading.Thread(target=box["h"].emergency_stop).start()
+            else:
+                box["h"].verdict(d["data"]["index"], True)
+        if d["type"] == "event" and d["kind"] == "pause":
+            threading.Thread(target=box["h"].resume).start()
+
+    h = start(success="operator", headless=False, observers=[obs])
+    box["h"] = h
+    assert h.wait(30) == "done"
+    rows = final_rows(tmp_path / "store.sqlite", h.run_id)
+    assert [r["success"] for r in rows] == [True, None] + [True] * 6
