@@ -486,6 +486,7 @@ class Engine(OperatorControl):
             for e in errors:
                 self.emit_event("error", e, spec.index, attempt)
             if self.criterion == OPERATOR:
+                result.success = None  # the operator's, not the method's: undecided until a verdict
                 try:
                     result.success = self._operator_verdict(spec, attempt)
                 except _StopRun:
