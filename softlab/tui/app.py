@@ -43,15 +43,15 @@ class SoftlabApp(App):
     BINDINGS = [
         Binding("f12", "emergency_stop", "E-STOP", priority=True, show=False),
         Binding("exclamation_mark", "emergency_stop", "E-STOP", key_display="!"),
-        Binding("p", "pause", "Pause"),
-        Binding("r", "resume", "Resume"),
-        Binding("a", "abort_trial", "Abort trial"),
-        Binding("s", "stop_run", "Stop run"),
-        Binding("n", "note", "Note"),
+        Binding("p", "pause", "pause"),
+        Binding("r", "resume", "resume"),
+        Binding("a", "abort_trial", "abort"),
+        Binding("s", "stop_run", "stop"),
+        Binding("n", "note", "note"),
         Binding("v", "verdict", "Verdict", show=False),
-        Binding("g", "ready", "Ready"),
-        Binding("b", "toggle_view", "View"),
-        Binding("q", "quit_app", "Quit"),
+        Binding("g", "ready", "ready"),
+        Binding("b", "toggle_view", "view"),
+        Binding("q", "quit_app", "quit"),
         Binding("ctrl+q", "quit_app", "Quit", priority=True, show=False),  # Textual's own quit would not ask
     ]
 

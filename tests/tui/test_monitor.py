@@ -42,7 +42,8 @@ async def test_monitor_shows_a_finished_run_from_the_store(tmp_path):
         assert (rows[("training", "single_patch [Q2]")].successes, rows[("training", "single_patch [Q2]")].trials) == (0, 2)
         assert "ft fx fy fz" in text  # the last samples, read back from the chunks
         # read-only: no control keys on screen, and pressing them reaches nothing
-        assert "Pause" not in text and "E-STOP  p" not in text
+        assert "p pause" not in text and "E-STOP  !" not in text and "read-only: no engine link" in text
+        assert "b view" in text and "q quit" in text
         await pilot.press("p", "s", "exclamation_mark", "n")
         await pilot.pause()
         assert app.sent == []
