@@ -68,3 +68,16 @@ def test_failed_runs_exit_1_and_stopped_runs_resume(pm, write_protocol, tmp_path
     assert code == 0, err
     code, out, err = cli(capsys, "resume", run_id, "--store", store, "--headless")
     assert code == 2 and "nothing to resume" in err
+
+
+def test_cli_and_plugin_modules_import_nothing_heavy():
+    """The run/results commands and the built-in criteria/executor plugins stay light at import."""
+    import subprocess
+    import sys
+
+    code = ("import sys, softlab.cli.run, softlab.cli.results, softlab_plugins.criteria.plugin, "
+            "softlab_plugins.executors, softlab.store, softlab.store.read\n"
+            "heavy = {'torch', 'pytorch_kinematics', 'mujoco', 'textual', 'matplotlib', 'pandas', 'scipy'}\n"
+            "print(sorted(heavy & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
