@@ -24,7 +24,7 @@ EngineHandle = Engine
 
 def new_run_id(protocol_name: str) -> str:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
-    return f"{protocol_name}-{stamp}-{secrets.token_hex(2)}"
+    return f"{protocol_name}-{stamp}-{secrets.token_hex(3)}"  # 16M ids a second: campaigns start many at once
 
 
 def _pm(pm: Any):

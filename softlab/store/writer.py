@@ -161,6 +161,10 @@ class Store:
 
         def fn() -> None:
             exists = self._con.execute("SELECT 1 FROM runs WHERE id=?", (run,)).fetchone()
+            if exists and not d.get("resumed"):
+                from softlab.errors import SoftlabError
+
+                raise SoftlabError(f"a run with id {run} is already in {self.path}")
             if exists:  # a resumed run: the schedule is already there
                 self._con.execute(
                     "UPDATE runs SET status='running', reason='', wall_stop=NULL WHERE id=?", (run,)
