@@ -34,3 +34,29 @@ def test_safe_state_never_raises_and_reports(pm, write_protocol):
     errs = rig.safe_state()
     assert errs == ["arm: OSError: serial port gone"]
     assert rig.close()  # still closes the others, never raises
+
+
+def test_a_device_without_the_backend_is_bad_input(pm, write_protocol):
+    import dataclasses
+
+    import fakes_engine
+    from softlab.hookspecs import hookimpl
+    from softlab.protocol.loader import load_protocol
+
+    class SimOnlyFT(fakes_engine.FakeFT):
+        name = "sim_only_ft"
+        backends = ("sim",)
+
+    class P:
+        @hookimpl
+        def register_sensors(self, register):
+            register(SimOnlyFT)
+
+    pm.add(P(), name="sim_only")
+    path = write_protocol()
+    path.write_text(path.read_text().replace("plugin: fake_ft", "plugin: sim_only_ft"))
+    loaded = dataclasses.replace(load_protocol(path, pm=pm), backend="real")
+    with pytest.raises(ProtocolError) as e:
+        build_rig(loaded, pm=pm, roles={})
+    assert "no 'real' backend" in e.value.problems[0].message
+    assert e.value.problems[0].where.path == ("rig", "devices", "ft")
