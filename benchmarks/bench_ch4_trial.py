@@ -3,8 +3,9 @@
 Runs the cooperative_transport method (SP and EP) on the transport world with
 its sim arm and F/T sensor through softlab.testing's FakeTrialContext (virtual
 clock, in-memory records: no store), and prints simulated seconds per wall
-second (goal: at least 20x faster than real time) and the cost of one
-1 ms cycle split into world physics, controller and the rest. Run:
+second and per CPU second of this process (goal: at least 20x faster than real
+time; the CPU figure is the one that does not depend on what else the machine
+runs) and the cost of one 1 ms cycle of the world physics and the controller. Run:
 
     python benchmarks/bench_ch4_trial.py [--profile]
 """
@@ -36,12 +37,12 @@ def build(controller: str, seed: int = 3):
     return method, ctx, world
 
 
-def run_trial(controller: str) -> tuple[float, float, dict]:
+def run_trial(controller: str) -> tuple[float, float, float, dict]:
     method, ctx, world = build(controller)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = method.run_trial(ctx)
-    wall = time.perf_counter() - t0
-    return world.sim.t, wall, result.metrics
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return world.sim.t, wall, cpu, result.metrics
 
 
 def parts(n: int = 3000) -> dict[str, float]:
@@ -81,9 +82,17 @@ def main() -> None:
         pstats.Stats(path).sort_stats("tottime").print_stats(15)
         return
     print("ch4 pick-and-place trial, 1 kHz control, sim devices, no store")
+    # warm up: the first trial would otherwise pay for importing the controller's and metrics' libraries
+    from softlab_plugins.methods.cooperative_grasp.controller import ControllerOptions, ForceController
+    from softlab_plugins.methods.cooperative_grasp.metrics import transport_metrics
+
+    ForceController(ControllerOptions(), "ep", rate_hz=1000)
+    t = np.arange(0, 1, 0.01)
+    transport_metrics({"plate": {"t": t, "x": t, "y": t * 0, "z": t * 0, "rx": t * 0, "ry": t * 0, "rz": t * 0}})
     for ctrl in ("sp", "ep"):
-        sim_t, wall, m = run_trial(ctrl)
-        print(f"  {ctrl}: simulated {sim_t:7.2f} s in {wall:6.2f} s wall -> {sim_t / wall:5.1f}x real time "
+        sim_t, wall, cpu, m = run_trial(ctrl)
+        print(f"  {ctrl}: simulated {sim_t:7.2f} s in {wall:6.2f} s wall ({cpu:6.2f} s CPU) -> "
+              f"{sim_t / wall:5.1f}x real time by the wall clock, {sim_t / cpu:5.1f}x by CPU time "
               f"(goal >= 20x); completion {m.get('completion_time', float('nan')):.1f} s")
     p = parts()
     total = 1e3  # us of real time per cycle

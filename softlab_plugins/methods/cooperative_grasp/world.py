@@ -347,22 +347,33 @@ class TransportSim:
         vyx, vyy, vyz = Oy * a12 - Oz * a11, Oz * a10 - Ox * a12, Ox * a11 - Oy * a10  # Ω × A1
         dep0, depx, depy = d2 + hz, a02, a12
         p0, px, py = ke * dep0 + de * v0z, ke * depx + de * vxz, ke * depy + de * vyz
-        # corner flags (what a participant keeps "in contact")
-        l1h, l2h = self._lh
+        # corner flags (what a participant keeps "in contact"), and which half-planes cut the patch:
+        # a convex patch lies inside a half-plane when all its corners do, so only the others are clipped
         corners = []
+        cut_dep = cut_p = cut_face = False
         for x, y in self._rect_corners:
             qx, qy = d0 + a00 * x + a10 * y, d1 + a01 * x + a11 * y
-            corners.append(dep0 + depx * x + depy * y > 0.0 and p0 + px * x + py * y > 0.0
-                           and -hx < qx < hx and -hy < qy < hy)
+            in_dep = dep0 + depx * x + depy * y > 0.0
+            in_p = p0 + px * x + py * y > 0.0
+            in_face = -hx < qx < hx and -hy < qy < hy
+            cut_dep = cut_dep or not in_dep
+            cut_p = cut_p or not in_p
+            cut_face = cut_face or not in_face
+            corners.append(in_dep and in_p and in_face)
         self.in_contact = corners
-        if corners[0] and corners[1] and corners[2] and corners[3]:
+        if not (cut_dep or cut_p or cut_face):
             moments = self._rect_moments  # the whole patch presses (the common case)
         else:
             # the contact region: patch ∩ {depth > 0} ∩ {p > 0} ∩ face
+            planes = []
+            if cut_dep:
+                planes.append((dep0, depx, depy))
+            if cut_p:
+                planes.append((p0, px, py))
+            if cut_face:
+                planes += [(hx - d0, -a00, -a10), (hx + d0, a00, a10), (hy - d1, -a01, -a11), (hy + d1, a01, a11)]
             poly = self._rect
-            for c0, cx, cy in ((dep0, depx, depy), (p0, px, py),
-                               (hx - d0, -a00, -a10), (hx + d0, a00, a10),
-                               (hy - d1, -a01, -a11), (hy + d1, a01, a11)):
+            for c0, cx, cy in planes:
                 poly = clip_polygon(poly, c0, cx, cy)
                 if not poly:
                     break
