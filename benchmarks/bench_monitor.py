@@ -157,7 +157,7 @@ def main() -> None:
     print(f"pair ratios: min {min(ratios):.3f}, max {max(ratios):.3f} (the spread is the shared machine's noise)")
     print(f"{h.n} documents per run ({args.ticks} ticks at 1 kHz × 4 states per trial, one row per document)")
     print(f"median: headless {statistics.median(head):.0f} docs/s, with monitor {statistics.median(mon):.0f} docs/s")
-    print(f"CPU per document, headless / with monitor (median of pairs; load-insensitive): "
+    print(f"CPU per document, headless / with monitor (median of pairs; less sensitive to load): "
           f"{statistics.median(cpu):.3f}")
     print(f"ratio over whole runs, app start-up included (median of pairs): {statistics.median(whole):.3f}")
     print(f"ratio with/without monitor, steady state (median of pairs): {ratio:.3f}  (cost {100 * (1 - ratio):.1f} %; "
