@@ -148,6 +148,7 @@ class FakeMethod(Method):
         sleep_s: float = Field(0.0, description="real seconds slept per trial (crash tests)")
         fail_trials: list[int] = Field(default_factory=list, description="trials whose first tries fault")
         fail_times: int = Field(1, description="how many tries of those trials fault")
+        fail_at_tick: int = Field(-1, description="fault at this control-loop tick (-1: before the loop)")
         ask: bool = Field(False, description="ask the operator a question each trial")
         checkpoints: int = Field(0, description="extra checkpoints (with 1 ms virtual waits)")
         record_rows: int = Field(1, description="rows per record() call")
@@ -162,7 +163,8 @@ class FakeMethod(Method):
         o = ctx.options
         arm, ft = ctx.devices["arm"], ctx.devices["ft"]
         ctx.state("move")
-        if ctx.trial.index in o.fail_trials and ctx.attempt < o.fail_times:
+        failing = ctx.trial.index in o.fail_trials and ctx.attempt < o.fail_times
+        if failing and o.fail_at_tick < 0:
             raise DeviceFault(f"injected fault in trial {ctx.trial.index}", device="arm")
         if o.sleep_s:
             time.sleep(o.sleep_s / 2)
@@ -174,6 +176,8 @@ class FakeMethod(Method):
             ctx.clock.sleep(1e-3)
 
         def step(tick):
+            if failing and tick.index == o.fail_at_tick:
+                raise DeviceFault(f"injected fault at tick {tick.index}", device="ft")
             arm.command_twist([o.speed, 0, 0, 0, 0, 0])
             wrench, _ = ft.read()
             x = arm.pose()[:3, 3]

@@ -85,3 +85,12 @@ def test_any_exception_from_the_method_is_a_fault(pm, start, tmp_path):
     assert h.wait(30) == "done"
     rows, faults = _rows(tmp_path, h.run_id)
     assert rows[0]["status"] == "failed" and faults[0]["data"]["error"] == "ZeroDivisionError"
+
+
+def test_a_fault_mid_trial_keeps_the_samples_recorded_before_it(start, tmp_path):
+    h = start(method_options="{fail_trials: [2], fail_at_tick: 7}", policy="retry", retries=1)
+    assert h.wait(30) == "done"
+    with read_store(tmp_path / "store.sqlite") as r:
+        pose = r.stream(h.run_id, "pose", index=2)
+    counts = pose.groupby("attempt").size().to_dict()
+    assert counts == {0: 7, 1: 20}  # the failed attempt's 7 rows are kept, apart from the retry's
