@@ -123,3 +123,18 @@ def test_characterization_runs_end_to_end_reduced(tmp_path):
     s = summary(reader, rid)
     rows = s["method"]["characterization"]
     assert {r["controller"] for r in rows} == {"sp", "ep"}
+
+
+def test_sensitivity_sweep_jobs_are_valid_campaign_jobs():
+    """Every job of the sweep loads and validates with its overrides applied (before any run starts)."""
+    from softlab.engine.campaign import prepare
+    from softlab_plugins.methods.cooperative_grasp.transport_sweep import SWEEP, jobs
+
+    js = jobs()
+    assert len(js) == len(SWEEP) and js[0].label == "base"
+    for job in js:
+        loaded = prepare(job)
+        ctrl = loaded.protocol.method.options.get("controller", {})
+        for key, value in job.overrides.items():
+            if key.startswith("method.options.controller."):
+                assert ctrl[key.rsplit(".", 1)[1]] == value
