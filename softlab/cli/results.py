@@ -67,6 +67,7 @@ def summary(reader, run_id: str, pm=None) -> dict:
         "success": success_table(trials),
         "metrics": metric_summary(trials),
         "limit_hits": len(reader.events(info["id"], kind="limit")),
+        "control_loops": _loop_summary(reader.events(info["id"], kind="loop")),
         "method": {},
     }
     try:
@@ -74,6 +75,17 @@ def summary(reader, run_id: str, pm=None) -> dict:
     except Exception as exc:  # a method's optional summary must not hide the run's own tables
         out["method"] = {"error": f"{type(exc).__name__}: {exc}"}
     return out
+
+
+def _loop_summary(events: list[dict]) -> dict:
+    """Wall-clock control loops (real rigs): cycles, deadline misses and the worst lateness (s)."""
+    if not events:
+        return {}
+    d = [e["data"] for e in events]
+    return {"loops": len(d), "ticks": int(sum(x.get("ticks", 0) for x in d)),
+            "missed_deadlines": int(sum(x.get("missed", 0) for x in d)),
+            "max_lateness_s": max(float(x.get("max_lateness", 0.0) or 0.0) for x in d),
+            "watchdog": sum(1 for x in d if x.get("stopped_by") == "watchdog")}
 
 
 def _method_tables(info: dict, trials, pm) -> dict:
@@ -120,6 +132,11 @@ def render(s: dict) -> str:
                  + ", ".join(f"{k} {v}" for k, v in c["by_status"].items()))
     if s["limit_hits"]:
         lines.append(f"  limit hits: {s['limit_hits']}")
+    cl = s.get("control_loops") or {}
+    if cl:
+        lines.append(f"  control loops: {cl['loops']} on the wall clock, {cl['ticks']} cycles, "
+                     f"{cl['missed_deadlines']} deadline misses, max lateness {cl['max_lateness_s'] * 1e3:.2f} ms, "
+                     f"{cl['watchdog']} watchdog trips")
     if s["success"]:
         lines.append("")
         lines.append("success (final done trials; Wilson 95 % interval)")

@@ -81,3 +81,42 @@ def test_cli_and_plugin_modules_import_nothing_heavy():
             "print(sorted(heavy & set(sys.modules)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_sigterm_stops_a_run_cleanly_and_it_resumes(pm, write_protocol, tmp_path):
+    """SIGTERM (a lab's process manager, a closing terminal): the attempt is cut off, the run is
+    stopped and resumable, exit code 1."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from softlab.store.read import read_store
+
+    tests = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tests), os.environ.get("PYTHONPATH", "")]),
+               SOFTLAB_PLUGINS="criteria", SOFTLAB_EXTRA_PLUGINS="fakes_engine")
+    store = tmp_path / "s.sqlite"
+    proto = write_protocol(method_options="{sleep_s: 0.2, ticks: 5}")
+    p = subprocess.Popen([sys.executable, "-m", "softlab", "run", str(proto), "--store", str(store), "--headless"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    run_id = p.stdout.readline().strip()
+    while True:  # wait for the first trial to finish, then stop the run in the middle of the next
+        line = p.stderr.readline()
+        if not line or "] done" in line:
+            break
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1, err
+    assert "softlab resume" in err
+    with read_store(store) as r:
+        assert r.run(run_id)["status"] == "stopped"
+        rows = r.trial_rows(run_id)
+    # a stop is seen at the method's next checkpoint: the attempt is cut off, or done if none came
+    assert 1 <= len(rows) < 8 and {x["status"] for x in rows} <= {"done", "cutoff"}
+    assert all(not x["final"] for x in rows if x["status"] == "cutoff")
+    code = subprocess.run([sys.executable, "-m", "softlab", "resume", run_id, "--store", str(store), "--headless"],
+                          env=env, capture_output=True, text=True, timeout=120).returncode
+    assert code == 0
+    assert sorted(x["index"] for x in read_store(store).trial_rows(run_id) if x["final"]) == list(range(8))
