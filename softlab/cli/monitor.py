@@ -18,7 +18,7 @@ app = typer.Typer(add_completion=False, rich_markup_mode=None, pretty_exceptions
 
 @app.command("monitor")
 def monitor(
-    run: str = typer.Argument(..., help="Run id (see `softlab runs`)."),
+    run: str = typer.Argument(..., metavar="RUN", help="Run id or a unique prefix (see `softlab runs`)."),
     store: Optional[Path] = typer.Option(
         None, "--store", help="Store file (SQLite); default $SOFTLAB_STORE or ./softlab-store.sqlite."
     ),

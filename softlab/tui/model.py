@@ -255,6 +255,12 @@ class RunModel:
         rec.success = doc.get("success")
         rec.outcome = str(doc.get("outcome") or "")
         rec.attempt = int(doc.get("attempt") or 0)
+        if doc.get("final") is False and rec.status != "cutoff":
+            # an attempt the engine will try again (fault policy "retry"): the trial is not over
+            self._log(EventLine(float(doc.get("t", self.t_now)), index, "trial-stop",
+                                f"attempt {rec.attempt} {rec.status}: trying again"))
+            rec.status = "retry"
+            return
         if rec.status in FINAL_TRIAL and rec.status != "skipped":
             label = {True: "success", False: "failure", None: "no verdict"}[rec.success]
             msg = f"{rec.status}: {label}" + (f" ({rec.outcome})" if rec.outcome else "")

@@ -232,6 +232,7 @@ class StoreSource:
                 out.append({"type": "trial-stop", "run": self.run_id, "t": float(row.get("t_stop") or t0),
                             "index": index, "attempt": attempt, "status": "cutoff" if cut else status,
                             "success": row.get("success"), "outcome": row.get("outcome") or "",
+                            "final": bool(row.get("final", True)),
                             "metrics": {k[2:]: v for k, v in row.items() if k.startswith("m.")}})
         return out
 
@@ -263,6 +264,10 @@ class StoreSource:
                 frame = self.reader.latest_samples(self.run_id, name, max_rows=2000)
             except Exception:  # a stream with no samples yet
                 continue
+            if hasattr(frame, "columns") and "index" in frame.columns and len(frame):
+                # the plot follows the latest trial, as the live view does
+                frame = frame[frame["index"] == frame["index"].iloc[-1]]
+                frame = frame.drop(columns=[c for c in ("index", "attempt") if c in frame.columns])
             columns, rows = _as_rows(frame)
             if rows is None or len(rows) == 0:
                 continue

@@ -168,3 +168,21 @@ def test_redraw_pacing_keeps_the_ui_cpu_share_under_budget(monkeypatch):
     assert app._redraw_due_in() < 0
     clock.update(wall=100.05, cpu=9.0)  # seconds of one-off work: still redrawn within MAX_WAIT_S
     assert abs(app._redraw_due_in() - (appmod.MAX_WAIT_S - 0.05)) < 1e-9
+
+
+def test_a_retried_attempt_does_not_count_as_finished():
+    """trial-stop with final=False (fault policy retry) leaves the trial open until its final attempt."""
+
+    def act(h):
+        h.run_start()
+        h.publish("trial-start", index=0, attempt=0, spec=h.schedule[0].to_dict())
+        h.publish("trial-stop", index=0, attempt=0, status="failed", success=None, outcome="fault", metrics={},
+                  notes="", data={}, final=False)
+
+    model, h = _model_after(act)
+    assert model.finished == 0 and model.current_number == 1
+    assert "attempt 0 failed: trying again" in model.events[-1].message
+    model.apply({"type": "trial-start", "run": "r", "t": 1.0, "index": 0, "attempt": 1, "spec": h.schedule[0].to_dict()})
+    model.apply({"type": "trial-stop", "run": "r", "t": 2.0, "index": 0, "attempt": 1, "status": "done",
+                 "success": True, "outcome": "", "final": True})
+    assert model.finished == 1

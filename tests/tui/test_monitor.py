@@ -40,7 +40,10 @@ async def test_monitor_shows_a_finished_run_from_the_store(tmp_path):
         # even indices succeed: training/extended_patch holds trials 0 and 4
         assert (rows[("training", "extended_patch [K7]")].successes, rows[("training", "extended_patch [K7]")].trials) == (2, 2)
         assert (rows[("training", "single_patch [Q2]")].successes, rows[("training", "single_patch [Q2]")].trials) == (0, 2)
-        assert "ft fx fy fz" in text  # the last samples, read back from the chunks
+        assert "ft fx fy fz [" in text  # the last trial's samples, read back from the chunks
+        plot = app.run_screen.query_one("#plot-ft")
+        assert plot.columns == ["t", "fx", "fy", "fz"]
+        assert plot.rows[0, 0] >= 14.0  # trial 7 runs from 14 s to 16 s of run clock
         # read-only: no control keys on screen, and pressing them reaches nothing
         assert "p pause" not in text and "E-STOP  !" not in text and "read-only: no engine link" in text
         assert "b view" in text and "q quit" in text
