@@ -80,3 +80,25 @@ def test_questionnaire_modal(snap_compare):
         await _refresh(pilot)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_monitor_of_a_finished_run_from_the_store(snap_compare, tmp_path):
+    """`softlab monitor` on a stored run: read-only banner, no control keys, the final table."""
+    from softlab.store.writer import Store
+    from softlab.tui.sources import StoreSource
+
+    path = tmp_path / "s.sqlite"
+    store = Store(path)
+    h = FakeHandle()
+    h.bus.subscribe(store.write)
+    h.run_start()
+    for i in range(len(h.schedule)):
+        h.trial(i, success=(i % 3 != 0))
+    h.run_stop("done")
+    store.close()
+    app = SoftlabApp(StoreSource(h.run_id, path), participant_view=False)
+
+    async def before(pilot):
+        await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
