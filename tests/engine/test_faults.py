@@ -5,7 +5,7 @@ import threading
 import fakes_engine
 from softlab.store.read import read_store
 
-from conftest import Box, final_rows
+from engine_helpers import Box, final_rows
 
 
 def _rows(tmp_path, run_id):

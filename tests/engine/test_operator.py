@@ -3,7 +3,7 @@
 import fakes_engine
 from softlab.store.read import read_store
 
-from conftest import Box, final_rows
+from engine_helpers import Box, final_rows
 
 QUESTIONNAIRES = """questionnaires:
   - name: effort
