@@ -228,3 +228,18 @@ async def test_samples_are_plotted_after_decimation():
         text = screen_text(app)
         assert "ft fx fy fz" in text
         assert any(0x2800 < ord(ch) <= 0x28FF for ch in text)
+
+
+async def test_emergency_stop_works_over_a_modal():
+    h, app = make(blinded=False)
+    async with app.run_test(size=SIZE) as pilot:
+        h.run_start()
+        h.trial(0, success=None)
+        h.event("verdict-needed", "judge", index=0, data={"index": 0})
+        await settle(pilot)
+        assert isinstance(app.screen, VerdictScreen)
+        await pilot.press("exclamation_mark")
+        await pilot.press("f12")
+        await pilot.pause()
+        assert isinstance(app.screen, VerdictScreen)  # the verdict is still to be given
+    assert h.calls == [("emergency_stop",), ("emergency_stop",)]

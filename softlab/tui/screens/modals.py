@@ -27,6 +27,9 @@ def _same(text: str) -> str:
 
 
 class _Modal(ModalScreen):
+    # a modal screen stops the app's ordinary bindings: `!` must still reach the E-STOP (F12 is a priority
+    # binding of the app); in a text field the field takes `!` first, so it can still be typed
+    BINDINGS = [Binding("exclamation_mark", "app.emergency_stop", "E-STOP", show=False)]
     DEFAULT_CSS = """
     _Modal { align: center middle; }
     _Modal > Vertical { width: 76; max-height: 22; height: auto; border: thick $accent; background: $surface;
