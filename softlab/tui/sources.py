@@ -63,7 +63,7 @@ class LiveSource:
 
             with read_store(path) as reader:
                 src = StoreSource(model.run_id, reader=reader)
-                docs = src._trial_docs(reader.trials(model.run_id))
+                docs = src._trial_docs(src._trial_rows())
         except Exception:  # nothing stored yet, or no store module: the bus brings the rest
             return
         model.apply_all(sorted(docs, key=lambda d: d["t"]))
@@ -154,7 +154,7 @@ class StoreSource:
                 }
             )
             self._streams = self._stream_names(run)
-        trials = self.reader.trials(self.run_id)
+        trials = self._trial_rows()
         batch = self._trial_docs(trials)
         for ev in self.reader.events(self.run_id, after_id=self._after):
             self._after = max(self._after, int(ev.get("id", self._after)))
@@ -188,21 +188,22 @@ class StoreSource:
                 names = []
         return [str(n) for n in names]
 
+    def _trial_rows(self) -> list[dict]:
+        """One dict per attempt; without pandas where the reader offers it (start-up stays light)."""
+        rows_fn = getattr(self.reader, "trial_rows", None)
+        if callable(rows_fn):
+            return rows_fn(self.run_id)
+        frame = self.reader.trials(self.run_id)
+        return frame.to_dict("records") if hasattr(frame, "to_dict") else list(frame)
+
     @staticmethod
-    def _t_last(trials) -> float:
-        try:
-            if len(trials) and "t_stop" in trials:
-                return float(trials["t_stop"].max())
-        except Exception:
-            pass
-        return 0.0
+    def _t_last(trials: list[dict]) -> float:
+        stops = [float(t) for t in (_clean(r.get("t_stop")) for r in trials) if t is not None]
+        return max(stops, default=0.0)
 
     def _trial_docs(self, trials) -> list[dict]:
         out = []
-        if trials is None or len(trials) == 0:
-            return out
-        records = trials.to_dict("records") if hasattr(trials, "to_dict") else list(trials)
-        for row in records:
+        for row in trials or []:
             row = {k: _clean(v) for k, v in row.items()}
             index = int(row.get("index", 0))
             attempt = int(row.get("attempt") or 0)
@@ -213,6 +214,7 @@ class StoreSource:
                 continue
             self._seen_trials[key] = sig
             levels = {k[len("level."):]: v for k, v in row.items() if k.startswith("level.") and v is not None}
+            levels = levels or dict(row.get("levels") or {})
             codes = {k[len("code."):]: v for k, v in row.items() if k.startswith("code.") and v is not None}
             codes = codes or row.get("codes") or {}
             if isinstance(codes, str):
@@ -233,7 +235,8 @@ class StoreSource:
                             "index": index, "attempt": attempt, "status": "cutoff" if cut else status,
                             "success": row.get("success"), "outcome": row.get("outcome") or "",
                             "final": bool(row.get("final", True)),
-                            "metrics": {k[2:]: v for k, v in row.items() if k.startswith("m.")}})
+                            "metrics": {k[2:]: v for k, v in row.items() if k.startswith("m.")}
+                            or dict(row.get("metrics") or {})})
         return out
 
     def _event_doc(self, ev: dict) -> dict:
