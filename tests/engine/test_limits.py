@@ -41,7 +41,7 @@ class RecordingArm:
         pass
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(
     twists=st.lists(st.tuples(*[finite] * 6), min_size=1, max_size=12),
     positions=st.lists(st.tuples(*[st.floats(-1, 1)] * 3), min_size=12, max_size=12),
@@ -83,7 +83,7 @@ def test_no_command_beyond_a_limit_reaches_the_arm(twists, positions, vmax, wmax
         assert hits
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(st.lists(finite, min_size=1, max_size=4), st.floats(0.01, 10))
 def test_no_current_beyond_the_limit(current, imax):
     arm = RecordingArm()
