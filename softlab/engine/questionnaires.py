@@ -2,10 +2,11 @@
 
 Virtual participants answer through the method's optional
 ``answer_questionnaire(questionnaire, participant) -> dict`` (item id ->
-answer); otherwise an operator answers through the prompt mechanism (an
-event of kind "questionnaire", answered with ``EngineControl.answer(id,
-{item: value})``). A headless run with nobody to answer records the
-questionnaire as unanswered. Every outcome is an event of kind
+answer), or the questionnaire is recorded unanswered. For human
+participants the operator enters the answers through the prompt mechanism
+(an event of kind "questionnaire", answered with ``EngineControl.answer(id,
+{item: value})``); a headless run, with nobody to answer, records it
+unanswered. Every outcome is an event of kind
 "questionnaire-answer" whose ``key`` (name:participant:phase) lets a resumed
 run skip the ones already given.
 """
@@ -50,9 +51,10 @@ def administer(engine: Any, q: Any, participant: str, phase: str | None, key: st
     state = engine.participant_state(probe)
     answers, source = None, "none"
     answerer = getattr(engine.method, "answer_questionnaire", None)
-    if engine.protocol.participants.kind == "virtual" and callable(answerer):
+    virtual = engine.protocol.participants.kind == "virtual"
+    if virtual and callable(answerer):
         answers, source = answerer(q, state), "virtual"
-    elif not engine.headless:
+    elif not virtual and not engine.headless:
         qid = f"questionnaire-{key}"
         from softlab.engine.documents import doc
 

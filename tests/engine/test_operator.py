@@ -194,3 +194,16 @@ def test_emergency_stop_while_waiting_for_a_verdict_pauses_not_fails(start, tmp_
     assert h.wait(30) == "done"
     rows = final_rows(tmp_path / "store.sqlite", h.run_id)
     assert [r["success"] for r in rows] == [True, None] + [True] * 6
+
+
+def test_virtual_participants_without_an_answerer_leave_questionnaires_unanswered(pm, start, tmp_path):
+    orig = fakes_engine.FakeMethod.answer_questionnaire
+    del fakes_engine.FakeMethod.answer_questionnaire
+    try:
+        h = start(extra=QUESTIONNAIRES, headless=False)  # an operator is there, but not asked for a virtual one
+        assert h.wait(30) == "done"
+    finally:
+        fakes_engine.FakeMethod.answer_questionnaire = orig
+    ev = _events(tmp_path, h.run_id, "questionnaire-answer")
+    assert len(ev) == 6 and not any(e["data"]["answered"] for e in ev)
+    assert not _events(tmp_path, h.run_id, "questionnaire")
