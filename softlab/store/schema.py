@@ -120,9 +120,13 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0) -> sqli
         uri = pathlib.Path(path).resolve().as_uri() + "?mode=ro"
         con = sqlite3.connect(uri, uri=True, timeout=timeout, check_same_thread=False)
     else:
-        con = sqlite3.connect(path, timeout=timeout, check_same_thread=False, isolation_level=None)
-    con.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
+        try:
+            con = sqlite3.connect(path, timeout=timeout, check_same_thread=False, isolation_level=None)
+        except sqlite3.Error as exc:
+            raise SoftlabError(f"cannot open the store {path}: {exc}",
+                               hint="--store (or SOFTLAB_STORE) must name a file in a writable directory") from None
     try:
+        con.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
         version = con.execute("PRAGMA user_version").fetchone()[0]
     except sqlite3.DatabaseError as exc:
         con.close()

@@ -68,8 +68,6 @@ class Store:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        if self.path.parent and not self.path.parent.exists():
-            self.path.parent.mkdir(parents=True, exist_ok=True)
         self._con = connect(str(self.path))
         self._lock = threading.RLock()
         self._chunks: dict[tuple, list] = {}  # (run, idx, attempt, stream, columns) -> [arrays]

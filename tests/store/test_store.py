@@ -183,3 +183,10 @@ def test_export(tmp_path, fmt):
     read = pd.read_csv if fmt == "csv" else pd.read_parquet
     assert len(read(tmp_path / "out" / f"trials.{fmt}")) == 3
     assert read(tmp_path / "out" / f"stream-s.{fmt}")["y"].sum() == 3 * sum(range(5))
+
+
+def test_a_store_path_that_cannot_be_opened_is_bad_input(tmp_path):
+    with pytest.raises(SoftlabError, match="cannot open the store"):
+        open_store(tmp_path)  # a directory
+    with pytest.raises(SoftlabError, match="cannot open the store"):
+        open_store(tmp_path / "missing-dir" / "s.sqlite")
