@@ -43,7 +43,7 @@ async def test_verdicts_and_questionnaires_reach_the_store(tmp_path, pm):
     from softlab.tui.sources import LiveSource
 
     path = tmp_path / "p.yaml"
-    path.write_text(tuifake.protocol_text(ticks=50, reps=1, operator=True, questionnaire=True))
+    path.write_text(tuifake.protocol_text(ticks=50, reps=1, operator=True, questionnaire=True, human=True))
     loaded = load_protocol(path, pm=pm)
     store = tmp_path / "s.sqlite"
     handle = runner.start_run(loaded, store=store, pm=pm, headless=False)

@@ -62,7 +62,7 @@ class RunStatus(Vertical):
         bar = self.query_one("#progress", ProgressBar)
         if (bar.total, bar.progress) != (max(total, 1), model.finished):
             bar.update(total=max(total, 1), progress=model.finished)
-        self._set("eta", f"elapsed {model.elapsed_text()}  ETA {model.eta_text()} (run clock)")
+        self._set("eta", f"run clock {model.elapsed_text()}  ETA {model.eta_text()}")
         state = model.method_state or "-"
         gate = "  [reverse] ready? press g [/reverse]" if model.gate_waiting else ""
         self._set("state", f"state [b]{escape(state)}[/b]{gate}")

@@ -175,7 +175,7 @@ world: {{plugin: tui_world}}
 method:
   plugin: tui_demo
   options: {{ticks: {ticks}, wall_s: {wall_s}}}
-participants: {{count: 2}}
+participants: {{kind: {kind}, count: 2}}
 variables:
   grasp: {{levels: [extended_patch, single_patch]}}
 blinding: {blinding}
@@ -198,8 +198,11 @@ questionnaires:
 """
 
 
-def protocol_text(ticks=200, wall_s=0.0, reps=2, blinded=False, operator=False, questionnaire=False) -> str:
+def protocol_text(ticks=200, wall_s=0.0, reps=2, blinded=False, operator=False, questionnaire=False,
+                  human=False) -> str:
+    """The test protocol; ``human`` participants get their questionnaires from the operator (the monitor)."""
     blinding = "{variables: [grasp]}" if blinded else "null"
     return PROTOCOL.format(ticks=ticks, wall_s=wall_s, reps=reps, blinding=blinding,
+                           kind="human" if human else "virtual",
                            success="operator" if operator else "result",
                            questionnaires=QUESTIONNAIRE if questionnaire else "")
