@@ -94,3 +94,14 @@ def test_a_fault_mid_trial_keeps_the_samples_recorded_before_it(start, tmp_path)
         pose = r.stream(h.run_id, "pose", index=2)
     counts = pose.groupby("attempt").size().to_dict()
     assert counts == {0: 7, 1: 20}  # the failed attempt's 7 rows are kept, apart from the retry's
+
+
+def test_an_aborted_run_resumes_after_the_failed_trial(pm, start, tmp_path):
+    from softlab.engine.runner import resume_run
+
+    h = start(method_options="{fail_trials: [3]}", policy="abort")
+    assert h.wait(30) == "aborted"
+    h2 = resume_run(h.run_id, store=tmp_path / "store.sqlite", pm=pm)
+    assert h2.wait(30) == "done"
+    rows = final_rows(tmp_path / "store.sqlite", h.run_id)
+    assert [r["status"] for r in rows] == ["done"] * 3 + ["failed"] + ["done"] * 4
