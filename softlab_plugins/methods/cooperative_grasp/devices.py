@@ -263,7 +263,10 @@ class SimNetFT:
         self.sigma = np.array([o.noise_force] * 3 + [o.noise_torque] * 3)
         self._frozen: tuple[np.ndarray, float] | None = None
         self._noise = self.rng.standard_normal((4096, 6))
+        self._rows = self._noise.tolist()
         self._k = 0
+        self._sig = self.sigma.tolist()
+        self._bias_minus_offset = (self.bias - self.offset).tolist()
 
     def read(self) -> tuple[np.ndarray, float]:
         t = self.sim.t
@@ -275,16 +278,21 @@ class SimNetFT:
         return self._sample(t)
 
     def _sample(self, t: float) -> tuple[np.ndarray, float]:
-        if self._k >= len(self._noise):
+        if self._k >= len(self._rows):
             self._noise = self.rng.standard_normal((4096, 6))
+            self._rows = self._noise.tolist()
             self._k = 0
-        n = self._noise[self._k]
+        n = self._rows[self._k]
         self._k += 1
-        return self.sim.wrench_plate + self.bias + self.sigma * n - self.offset, t
+        # plain floats: six numbers are cheaper in Python than through numpy's per-call overhead
+        w, b = self.sim._wrench, self._bias_minus_offset
+        sg = self._sig
+        return np.array([w[i] + b[i] + sg[i] * n[i] for i in range(6)]), t
 
     def tare(self) -> None:
         # a tare averages many samples: take the noise-free reading
         self.offset = self.sim.wrench_plate + self.bias
+        self._bias_minus_offset = (self.bias - self.offset).tolist()
 
     def safe_state(self) -> None:
         pass

@@ -260,6 +260,7 @@ class TransportSim:
         self._wrench = (0.0,) * 6
         self.hand_wrench = np.zeros(6)
         self._h = 1e-3
+        self._pose_cache = None
 
     # numpy views of the state, for observers (the method, the operator's planning, tests)
     x_b = property(lambda s: np.array(s._xb))
@@ -287,11 +288,14 @@ class TransportSim:
         self._cmd = tuple(tw)
 
     def plate_pose(self) -> np.ndarray:
-        T = np.empty((4, 4))
-        T[:3, :3] = np.array(self._Rp).reshape(3, 3)
-        T[:3, 3] = self._xp
-        T[3] = (0.0, 0.0, 0.0, 1.0)
-        return T
+        """The plate's pose (4x4, m); a fresh array, built at most once per step (the 1 kHz loop asks every cycle)."""
+        T = self._pose_cache
+        if T is None:
+            Rp, xp = self._Rp, self._xp
+            T = np.array(((Rp[0], Rp[1], Rp[2], xp[0]), (Rp[3], Rp[4], Rp[5], xp[1]),
+                          (Rp[6], Rp[7], Rp[8], xp[2]), (0.0, 0.0, 0.0, 1.0)))
+            self._pose_cache = T
+        return T.copy()
 
     def box_pose(self) -> np.ndarray:
         T = np.eye(4)
@@ -535,6 +539,7 @@ class TransportSim:
             self._qp = quat_integrate(self._qp, wp, h)
             self._Rp = _mat9(self._qp)
         self.t += h
+        self._pose_cache = None
 
     # -- observations ----------------------------------------------------------------
     def corner_contact(self) -> np.ndarray:
