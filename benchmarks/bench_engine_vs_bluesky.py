@@ -192,6 +192,10 @@ def main(argv=None) -> int:
         events = softlab_rate("events", a.trials, a.ticks, tmp)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    print("event (softlab): one sample row recorded with ctx.record (or one event document with ctx.event) in a "
+          "control-loop tick of a simulated run, written to the SQLite store (WAL) and fsynced with its trial's "
+          "result (synchronous=FULL) before the next trial; the whole run is timed, every commit included")
+    print("event (bluesky): one Event document of RunEngine(count([ophyd.sim.det])), no storage")
     print(f"softlab, sample rows (ctx.record per tick, durable in SQLite WAL): {rows['events']} in "
           f"{rows['seconds']:.3f} s = {rows['rate']:,.0f} events/s ({1e6 / rows['rate']:.1f} µs/event)")
     print(f"softlab, event documents (ctx.event per tick, durable in SQLite WAL): {events['events']} in "
