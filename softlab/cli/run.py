@@ -32,7 +32,11 @@ def _drive(handle, interactive: bool, printer) -> int:
         if interactive:
             from softlab.tui import launch_live
 
-            launch_live(handle)
+            try:
+                launch_live(handle)
+            except Exception as exc:  # a broken monitor must not leave the run unattended
+                sys.stderr.write(f"the monitor failed ({type(exc).__name__}: {exc}); stopping the run\n")
+                handle.stop()
             if handle.state not in ("done", "stopped", "aborted", "failed"):
                 printer.handle = handle
                 handle.bus.subscribe(printer)
