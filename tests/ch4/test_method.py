@@ -73,9 +73,6 @@ def test_stale_ft_data_gives_a_zero_twist_and_marks_the_trial():
     """The F/T freezes at 1 s: after the controller's stale_cycles the same cycle commands zero; the trial is marked."""
     commanded = []
 
-    class Recorder(VelocityArm):
-        pass
-
     def arm(world):
         inner = VelocityArm.build(VelocityArm.Options(), "sim", world, "arm")
 

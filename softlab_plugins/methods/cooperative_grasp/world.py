@@ -92,17 +92,6 @@ def quat_from_axis_angle(axis, angle: float):
     return (math.cos(angle / 2), ax[0] * s, ax[1] * s, ax[2] * s)
 
 
-def rotvec_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, rad) of a rotation matrix."""
-    c = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0))
-    ang = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = math.sin(ang)
-    if s < 1e-9:
-        return 0.5 * v  # small angle: v = 2 sin(a) axis ~ 2 a axis
-    return v * (ang / (2 * s))
-
-
 def detachment_angles(R_plate: np.ndarray, R_box: np.ndarray) -> tuple[float, float]:
     """Angles (rad) between the patch and the box face about the plate's x and y axes.
 
