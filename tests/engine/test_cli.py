@@ -120,3 +120,27 @@ def test_sigterm_stops_a_run_cleanly_and_it_resumes(pm, write_protocol, tmp_path
                           env=env, capture_output=True, text=True, timeout=120).returncode
     assert code == 0
     assert sorted(x["index"] for x in read_store(store).trial_rows(run_id) if x["final"]) == list(range(8))
+
+
+def test_run_on_a_terminal_hands_the_engine_to_the_monitor(pm, write_protocol, tmp_path, capsys, monkeypatch):
+    import softlab.cli.run as run_cli
+    import softlab.tui
+
+    seen = []
+
+    def fake_monitor(handle):  # what softlab.tui.launch_live gets: the running engine, in operator mode
+        seen.append((handle.run_id, handle.headless))
+        handle.wait(30)
+
+    monkeypatch.setattr(run_cli, "_interactive", lambda headless: not headless)
+    monkeypatch.setattr(softlab.tui, "launch_live", fake_monitor)
+    code, out, err = cli(capsys, "run", write_protocol(), "--store", tmp_path / "s.sqlite")
+    assert code == 0 and seen == [(out.strip(), False)]
+
+    def broken_monitor(handle):
+        raise RuntimeError("no terminal")
+
+    monkeypatch.setattr(softlab.tui, "launch_live", broken_monitor)
+    code, out, err = cli(capsys, "run", write_protocol(method_options="{sleep_s: 0.05}"), "--store",
+                         tmp_path / "s.sqlite")
+    assert code == 1 and "the monitor failed" in err and "softlab resume" in err
