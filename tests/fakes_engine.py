@@ -152,6 +152,7 @@ class FakeMethod(Method):
         ask: bool = Field(False, description="ask the operator a question each trial")
         checkpoints: int = Field(0, description="extra checkpoints (with 1 ms virtual waits)")
         record_rows: int = Field(1, description="rows per record() call")
+        step_sleep_s: float = Field(0.0, description="real seconds slept in every control-loop step")
 
     #: tests set this to ``fn(ctx, i)``: called before each extra checkpoint (to block, pause, abort ...)
     on_checkpoint = None
@@ -176,6 +177,8 @@ class FakeMethod(Method):
             ctx.clock.sleep(1e-3)
 
         def step(tick):
+            if o.step_sleep_s:
+                time.sleep(o.step_sleep_s)
             if failing and tick.index == o.fail_at_tick:
                 raise DeviceFault(f"injected fault at tick {tick.index}", device="ft")
             arm.command_twist([o.speed, 0, 0, 0, 0, 0])

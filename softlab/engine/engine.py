@@ -233,18 +233,22 @@ class Engine(OperatorControl):
                             should_stop=self._interrupt)
         try:
             stats = loop.run(step, rate_hz, duration=duration, max_ticks=max_ticks, on_fault=on_fault)
-        except BaseException:
-            stats = None
-            raise
-        finally:
+        except BaseException as exc:
             self._drain()
+            if getattr(exc, "loop_stats", None) is not None:
+                self._loop_event(exc.loop_stats, rate_hz)
+            raise
+        self._drain()
+        self._loop_event(stats, rate_hz)
+        return stats
+
+    def _loop_event(self, stats, rate_hz: float) -> None:
         cur = self._current
         self.emit_event("loop", f"{stats.ticks} ticks at {rate_hz:g} Hz, {stats.missed_deadlines} missed",
                         cur.index if cur else None, self._current_attempt, ticks=stats.ticks,
                         missed=stats.missed_deadlines, lateness_p50=stats.lateness_p50,
                         lateness_p99=stats.lateness_p99, max_lateness=stats.max_lateness,
                         stopped_by=stats.stopped_by)
-        return stats
 
     # -- running ------------------------------------------------------------------
     def start(self) -> "Engine":

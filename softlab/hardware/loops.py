@@ -225,5 +225,9 @@ class RealtimeLoop:
             if isinstance(exc, DeviceFault) and on_fault is not None:
                 on_fault(exc)
                 return stats
+            try:
+                exc.loop_stats = stats  # the engine records the timing of a loop that ended in a fault
+            except Exception:
+                pass
             raise exc
         return stats

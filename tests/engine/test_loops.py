@@ -139,3 +139,25 @@ def test_real_backend_engine_run_uses_the_wall_clock_loop(pm, write_protocol, tm
     assert h.clock.virtual is False and h.world is None
     loops = read_store(tmp_path / "s.sqlite").events(h.run_id, kind="loop")
     assert len(loops) == 2 and all(e["data"]["ticks"] == 3 for e in loops)
+
+
+def test_watchdog_in_a_real_run_is_a_fault_with_the_loop_recorded(pm, write_protocol, tmp_path):
+    """A step slower than its period on the wall clock: the watchdog trips after 5 misses, the rig goes
+    safe, the trial fails under the fault policy, and the loop's timing is recorded."""
+    import fakes_engine
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+    from softlab.store.read import read_store
+
+    loaded = load_protocol(write_protocol(method_options="{ticks: 40, rate_hz: 50, step_sleep_s: 0.03}",
+                                          participants=1, reps=1, policy="skip"), pm=pm, backend="real")
+    h = start_run(loaded, store=tmp_path / "s.sqlite", pm=pm)
+    assert h.wait(60) == "done"
+    with read_store(tmp_path / "s.sqlite") as r:
+        rows = r.trial_rows(h.run_id)
+        faults = r.events(h.run_id, kind="fault")
+        loops = r.events(h.run_id, kind="loop")
+    assert [x["status"] for x in rows] == ["failed", "failed"]
+    assert {f["data"]["fault_kind"] for f in faults} == {"watchdog"}
+    assert all(e["data"]["stopped_by"] == "watchdog" and e["data"]["missed"] >= 1 for e in loops)
+    assert len(loops) == 2 and fakes_engine.FakeArm.instances[-1].safe_calls >= 4
