@@ -220,3 +220,22 @@ def test_sparc_ratio_reading():
     r = sparc_ratios(df, "c")["x"]
     assert r["ep_over_sp"] == pytest.approx(1.2)
     assert r["smoother"] == "sp"
+
+
+def test_a_trial_does_not_depend_on_the_trials_before_it():
+    """Resume: trial B run after trial A on the same rig equals trial B run alone (same seed, same history)."""
+    def rig():
+        world = CooperativeTransportWorld(WorldOptions(), seed=0)
+        return world, {"arm": VelocityArm.build(VelocityArm.Options(), "sim", world, "arm"),
+                       "ft": NetFT.build(NetFT.Options(), "sim", world, "ft")}
+
+    part = ParticipantState(id="P01", kind="virtual", seed=5, model={"skill": "skilled"})
+    a = TrialSpec(index=0, phase="test", participant="P01", levels={"controller": "sp"}, codes={}, seed=11)
+    b = TrialSpec(index=1, phase="test", participant="P01", levels={"controller": "ep"}, codes={}, seed=12)
+    method = CooperativeTransport(CooperativeTransport.Options(tasks=SHORT, task="short"))
+    world, devices = rig()
+    method.run_trial(FakeTrialContext(trial=a, devices=devices, world=world, participant=part))
+    after_a = method.run_trial(FakeTrialContext(trial=b, devices=devices, world=world, participant=part))
+    world2, devices2 = rig()
+    alone = method.run_trial(FakeTrialContext(trial=b, devices=devices2, world=world2, participant=part))
+    assert after_a.metrics == alone.metrics

@@ -293,6 +293,12 @@ class SimNetFT:
         # a tare averages many samples: take the noise-free reading
         self.offset = self.sim.wrench_plate + self.bias
         self._bias_minus_offset = (self.bias - self.offset).tolist()
+        # the method tares at every trial start: restart the noise from the trial's seed, so that
+        # a trial's samples do not depend on how many trials this rig ran before (resume)
+        self.rng = np.random.default_rng([self.o.seed, getattr(self.sim, "trial_seed", 0) & 0xFFFFFFFFFFFFFFFF, 0x47])
+        self._noise = self.rng.standard_normal((4096, 6))
+        self._rows = self._noise.tolist()
+        self._k = 0
 
     def safe_state(self) -> None:
         pass

@@ -219,6 +219,7 @@ class TransportSim:
         self.m_box = m
         self.m_eff = m + self.o.hand_mass
         self.operator = None
+        self.trial_seed = 0  # set by the world's reset; seeds per-trial sensor noise
         self.reset()
 
     # -- state -------------------------------------------------------------------
@@ -563,6 +564,9 @@ class CooperativeTransportWorld(World):
     def reset(self, trial: Any = None, participant: Any = None, task: TaskPath | None = None, start=None) -> None:
         """Initial state for a trial; idempotent. The method passes its task; the engine may call it without."""
         self.sim.reset(box_position=start)
+        # per-trial randomness (operator noise, sensor noise) is seeded by the trial, so a resumed
+        # run replays exactly what an uninterrupted one would have done
+        self.sim.trial_seed = int(getattr(trial, "seed", self.seed) or 0) if trial is not None else int(self.seed)
         self.sim.operator = None
         self.operator = None
         if task is not None and participant is not None:
