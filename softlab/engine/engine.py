@@ -131,10 +131,6 @@ class Engine(OperatorControl):
             self.clock = WallClock()
         self.criterion = build_criterion(loaded, pm)
         self.metrics = build_metrics(loaded, pm)
-        self.rig = build_rig(loaded, pm=pm, roles=dict(getattr(reg.cls, "roles", {}) or {}), world=self.world,
-                             clock=self.clock, on_limit=self._on_limit)
-        self.info = RunInfo(run_id, self.protocol, loaded, schedule, loaded.backend, self.seed, self.store_path,
-                            self.resumed, self.rig, self.world, self.clock, headless)
         self._phases = {p.name: p for p in self.protocol.phases}
         self._last_in_phase: dict[tuple[str, str], int] = {}
         self._last_of_participant: dict[str, int] = {}
@@ -142,6 +138,11 @@ class Engine(OperatorControl):
             self._last_in_phase[(t.participant, t.phase)] = t.index
             self._last_of_participant[t.participant] = t.index
         self._load_prior(prior or [], prior_events or [])
+        # devices last: once built (a real rig connects here) nothing else can fail before start()
+        self.rig = build_rig(loaded, pm=pm, roles=dict(getattr(reg.cls, "roles", {}) or {}), world=self.world,
+                             clock=self.clock, on_limit=self._on_limit)
+        self.info = RunInfo(run_id, self.protocol, loaded, schedule, loaded.backend, self.seed, self.store_path,
+                            self.resumed, self.rig, self.world, self.clock, headless)
 
     # -- prior attempts (resume) ------------------------------------------------
     def _load_prior(self, rows: list[dict], events: list[dict]) -> None:
