@@ -229,7 +229,14 @@ class Operator:
         self.duration = max(eq_len / params.speed, 1.0)
         self.phase = 0.0
         self.phase_rate = 0.0
-        self.noise = np.zeros(6)
+        self._noise = (0.0,) * 6
+        self._normals: list = []
+        self._kn = 0
+        self._x0 = tuple(float(v) for v in self.x0)
+        self._delta = tuple(float(v) for v in self.delta)
+        self._length = L
+        self._axis = tuple(float(v) for v in self.axis)
+        self._R0 = tuple(float(v) for v in self.R0.ravel())
         self.started = False
         self.contact_time = 0.0
         self.t_start: float | None = None
@@ -258,32 +265,83 @@ class Operator:
         return x, R, v, w
 
     # -- planning (plan_rate_hz) -------------------------------------------------------
+    def _reference9(self) -> tuple:
+        """The reference as floats: x (3), R (9, row-major), v (3), w (3); Rodrigues for the rotation."""
+        s, ds = min_jerk(self.phase)
+        x0, d, R0 = self._x0, self._delta, self._R0
+        x = (x0[0] + s * d[0], x0[1] + s * d[1], x0[2] + s * d[2])
+        th = self.task.rotation
+        if th:
+            ax, ay, az = self._axis
+            phi = s * th
+            c, sn = math.cos(phi), math.sin(phi)
+            t = 1.0 - c
+            Q = (t * ax * ax + c, t * ax * ay - sn * az, t * ax * az + sn * ay,
+                 t * ax * ay + sn * az, t * ay * ay + c, t * ay * az - sn * ax,
+                 t * ax * az - sn * ay, t * ay * az + sn * ax, t * az * az + c)
+            R = tuple(Q[3 * i] * R0[j] + Q[3 * i + 1] * R0[3 + j] + Q[3 * i + 2] * R0[6 + j]
+                      for i in range(3) for j in range(3))
+        else:
+            R = R0
+        k = ds * self.phase_rate
+        v = (k * d[0], k * d[1], k * d[2])
+        kw = k * th
+        w = (kw * self._axis[0], kw * self._axis[1], kw * self._axis[2])
+        return x, R, v, w
+
+    @staticmethod
+    def _vee_error(Rr, Rb) -> tuple[float, float, float]:
+        """Small-angle rotation vector of R_ref R_b^T (the vee of its skew part; within 5 % up to 30°)."""
+        e21 = Rr[6] * Rb[3] + Rr[7] * Rb[4] + Rr[8] * Rb[5]
+        e12 = Rr[3] * Rb[6] + Rr[4] * Rb[7] + Rr[5] * Rb[8]
+        e02 = Rr[0] * Rb[6] + Rr[1] * Rb[7] + Rr[2] * Rb[8]
+        e20 = Rr[6] * Rb[0] + Rr[7] * Rb[1] + Rr[8] * Rb[2]
+        e10 = Rr[3] * Rb[0] + Rr[4] * Rb[1] + Rr[5] * Rb[2]
+        e01 = Rr[0] * Rb[3] + Rr[1] * Rb[4] + Rr[2] * Rb[5]
+        return 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)
+
     def _plan(self, sim: Any) -> None:
         p = self.p
-        x_ref, R_ref, v_ref, w_ref = self.reference()
-        self.x_ref, self.R_ref = x_ref, R_ref
-        x_ref = x_ref + self.place_bias
-        g = (R_ref[:, 2] * self.hz).tolist()
-        xr, vr, wr = x_ref.tolist(), v_ref.tolist(), w_ref.tolist()
-        self._xG = (xr[0] + g[0], xr[1] + g[1], xr[2] + g[2])
-        self._vG = (vr[0] + wr[1] * g[2] - wr[2] * g[1], vr[1] + wr[2] * g[0] - wr[0] * g[2],
-                    vr[2] + wr[0] * g[1] - wr[1] * g[0])
-        self._Rref = tuple(R_ref.ravel().tolist())
-        self._wref = tuple(wr)
+        x, R, v, w = self._reference9()
+        self._xref, self._Rref_plain = x, R
+        pb = self.place_bias.tolist()  # plain floats: numpy scalars would slow every impedance step
+        g = (R[2] * self.hz, R[5] * self.hz, R[8] * self.hz)
+        self._xG = (x[0] + pb[0] + g[0], x[1] + pb[1] + g[1], x[2] + pb[2] + g[2])
+        self._vG = (v[0] + w[1] * g[2] - w[2] * g[1], v[1] + w[2] * g[0] - w[0] * g[2],
+                    v[2] + w[0] * g[1] - w[1] * g[0])
+        self._Rref = R
+        self._wref = w
         # what the operator sees: the gap angle between patch and box; it makes them press harder
         ax, ay = sim.detachment()
         self.seen = math.hypot(ax, ay)
         self.push_factor = 1.0 + min(self.seen / p.tilt_scale, 2.0)
-        rot_err = _rotvec(R_ref @ sim.R_b.T)
-        tilt = float(np.linalg.norm(rot_err))
+        ex, ey, ez = self._vee_error(R, sim._Rb)
+        tilt = math.sqrt(ex * ex + ey * ey + ez * ez)
         # co-contraction: the arm stiffens against a tilt
         self.k_rot = p.rot_stiffness * (1.0 + p.tilt_gain * tilt / p.tilt_scale)
         # band-limited motor noise (Ornstein-Uhlenbeck), held between planning instants
+        if self._kn >= len(self._normals):
+            self._normals = self.rng.standard_normal((1024, 6)).tolist()
+            self._kn = 0
+        z = self._normals[self._kn]
+        self._kn += 1
         a = self._plan_dt / p.noise_tau
-        sig = np.array([1.0, 1.0, 1.0, 0.05, 0.05, 0.05]) * p.noise_force
-        self.noise = self.noise * (1.0 - a) + sig * math.sqrt(2.0 * a) * self.rng.standard_normal(6)
-        self._noise = tuple(self.noise.tolist())
+        keep, kick = 1.0 - a, math.sqrt(2.0 * a) * p.noise_force
+        n = self._noise
+        self._noise = tuple(n[i] * keep + (kick if i < 3 else 0.05 * kick) * z[i] for i in range(6))
         self._since_plan = 0.0
+
+    @property
+    def x_ref(self) -> np.ndarray:
+        return np.array(self._xref)
+
+    @property
+    def R_ref(self) -> np.ndarray:
+        return np.array(self._Rref_plain).reshape(3, 3)
+
+    @property
+    def noise(self) -> np.ndarray:
+        return np.array(self._noise)
 
     def after_step(self, sim: Any, dt: float) -> None:
         """Advance the operator's decisions after a world step of dt."""
@@ -302,12 +360,22 @@ class Operator:
             # progress along the path: slower when the box lags the reference, when it is seen
             # sliding on the patch (the robot is not keeping up) or the contact opening
             lag = 0.0
-            if self.u is not None:
-                progress = float((self.x_ref - self.x0) @ self.u)
-                lag = max(progress - float((sim.x_b - self.x0) @ self.u), 0.0)
-            lag += p.rot_radius * _angle_lag(self.R_ref, sim.R_b, self.axis, self.task.rotation)
-            rel = (sim.R_p.T @ (sim.v_b - sim.v_p))[:2]
-            slide = math.hypot(float(rel[0]), float(rel[1]))
+            u = self._u
+            if u is not None:
+                progress = min_jerk(self.phase)[0] * self._length
+                xb, x0 = sim._xb, self._x0
+                box = (xb[0] - x0[0]) * u[0] + (xb[1] - x0[1]) * u[1] + (xb[2] - x0[2]) * u[2]
+                lag = max(progress - box, 0.0)
+            th = self.task.rotation
+            if th:
+                ex, ey, ez = self._vee_error(self._Rref_plain, sim._Rb)
+                a0, a1, a2 = self._axis
+                lag += p.rot_radius * max((ex * a0 + ey * a1 + ez * a2) * math.copysign(1.0, th), 0.0)
+            vb, vp, Rp = sim._vb, sim._vp, sim._Rp
+            dx, dy, dz = vb[0] - vp[0], vb[1] - vp[1], vb[2] - vp[2]
+            rx = Rp[0] * dx + Rp[3] * dy + Rp[6] * dz
+            ry = Rp[1] * dx + Rp[4] * dy + Rp[7] * dz
+            slide = math.sqrt(rx * rx + ry * ry)
             g = 1.0 / ((1.0 + (lag / p.lag_scale) ** 2) * (1.0 + (self.seen / p.tilt_scale) ** 2)
                        * (1.0 + (slide / p.slide_scale) ** 2))
             self.phase_rate = g / self.duration
@@ -402,11 +470,3 @@ def _rotvec(R: np.ndarray) -> np.ndarray:
     v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     s = math.sin(ang)
     return 0.5 * v if s < 1e-9 else v * (ang / (2 * s))
-
-
-def _angle_lag(R_ref: np.ndarray, R: np.ndarray, axis: np.ndarray, total: float) -> float:
-    """How far (rad) the box's rotation about the task axis lags the reference's."""
-    if abs(total) < 1e-9:
-        return 0.0
-    lag = float(_rotvec(R_ref @ R.T) @ axis) * math.copysign(1.0, total)
-    return max(lag, 0.0)
