@@ -20,6 +20,7 @@ import asyncio
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -41,6 +42,8 @@ class Counter:
         self.mark_t = None
         self.mark_cpu = None
         self.cpu0 = self.cpu1 = None
+        self.engine_ident = None
+        self.threads0 = self.threads1 = None
         self.redraws = 0
 
     def __call__(self, doc: dict) -> None:
@@ -48,14 +51,38 @@ class Counter:
         if self.t0 is None:
             self.t0 = now
             self.cpu0 = time.process_time()
+        if self.engine_ident is None and doc["type"] == "trial-start":
+            # run-start is published on the caller's thread; trials on the engine's
+            self.engine_ident = threading.get_ident()
+            if self.mark_n is None:
+                self.threads0 = self._threads()
         self.t1 = now
         self.n += 1
         if doc["type"] == "run-stop":
             self.cpu1 = time.process_time()
+            self.threads1 = self._threads()
+
+    def _threads(self) -> tuple[float, float] | None:
+        """CPU seconds of the engine's thread and of the main (UI) thread, where the OS says (Linux)."""
+        if self.engine_ident is None:
+            return None
+        try:
+            return tuple(time.clock_gettime(time.pthread_getcpuclockid(i))
+                         for i in (self.engine_ident, threading.main_thread().ident))
+        except (AttributeError, OSError):
+            return None
 
     def mark(self) -> None:
         self.mark_n, self.mark_t = self.n, time.perf_counter()
         self.mark_cpu = time.process_time()
+        self.threads0 = self._threads()
+
+    def thread_cpu_per_doc(self) -> tuple[float, float] | None:
+        """(engine thread, main thread) CPU seconds per document from the mark (or the first document)."""
+        if not self.threads0 or not self.threads1:
+            return None
+        n = self.n - (self.mark_n or 0)
+        return tuple((b - a) / n for a, b in zip(self.threads0, self.threads1))
 
     @property
     def cpu_per_doc(self) -> float:
@@ -135,7 +162,7 @@ def main() -> None:
 
     run_headless(loaded, pm, tmp / "warm.sqlite")  # warm-up: imports, first store
     run_with_monitor(loaded, pm, tmp / "warm-m.sqlite")
-    head, mon, ratios, whole, cpu = [], [], [], [], []
+    head, mon, ratios, whole, cpu, threads = [], [], [], [], [], []
     for rep in range(args.reps):
         # back to back, order alternating: a shared machine's load drifts within seconds, so each pair
         # is compared with itself and the median of the pairs' ratios is the figure
@@ -150,6 +177,9 @@ def main() -> None:
         whole.append(m.rate / h.rate)
         ratios.append(m.steady_rate / h.rate)
         cpu.append(h.cpu_per_doc / m.cpu_per_doc)
+        ht, mt = h.thread_cpu_per_doc(), m.thread_cpu_per_doc()
+        if ht and mt:
+            threads.append((ht[0], mt[0], mt[1]))
         print(f"rep {rep + 1}: headless {h.rate:8.0f} docs/s   with monitor {m.steady_rate:8.0f} docs/s "
               f"(steady; {m.rate:6.0f} whole run)   ratio {ratios[-1]:5.3f}   "
               f"CPU/doc ratio {cpu[-1]:5.3f}   monitor redraws {m.redraws / (m.t1 - m.t0):4.1f}/s")
@@ -159,6 +189,12 @@ def main() -> None:
     print(f"median: headless {statistics.median(head):.0f} docs/s, with monitor {statistics.median(mon):.0f} docs/s")
     print(f"CPU per document, headless / with monitor (median of pairs; less sensitive to load): "
           f"{statistics.median(cpu):.3f}")
+    if threads:
+        eh = statistics.median(t[0] for t in threads) * 1e6
+        em = statistics.median(t[1] for t in threads) * 1e6
+        ui = statistics.median(t[2] for t in threads) * 1e6
+        print(f"CPU per document by thread (median): engine {eh:.1f} µs headless; with monitor engine {em:.1f} µs "
+              f"+ UI thread {ui:.1f} µs -> {eh / (em + ui):.3f}")
     print(f"ratio over whole runs, app start-up included (median of pairs): {statistics.median(whole):.3f}")
     print(f"ratio with/without monitor, steady state (median of pairs): {ratio:.3f}  (cost {100 * (1 - ratio):.1f} %; "
           f"goal: under 10 %) -> {'met' if ratio >= 0.9 else 'NOT met'}")

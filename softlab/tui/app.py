@@ -27,7 +27,7 @@ from softlab.tui.messages import EngineActivity
 from softlab.tui.model import RunModel
 from softlab.tui.screens import NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, VerdictScreen
 
-MAX_REDRAW_HZ = 10.0
+MAX_REDRAW_HZ = 4.0
 UI_CPU_BUDGET = 0.04  # share of wall time the UI thread may spend between redraws
 MAX_WAIT_S = 1.0  # the slowest redraw pace, whatever a redraw costs
 POLL_S = 0.5
@@ -90,13 +90,13 @@ class SoftlabApp(App):
     def on_engine_activity(self, message: EngineActivity) -> None:
         self._paced_refresh()
 
-    def _paced_refresh(self) -> None:
+    def _paced_refresh(self, rearm: bool = True) -> None:
         """Redraw now, or set one timer for when the pacing allows it (never more than one pending)."""
         wait = self._redraw_due_in()
         if wait <= 0:
             self.refresh_model()
         elif self._timer is None:
-            self._timer = self.set_timer(wait, self._timed_refresh)
+            self._timer = self.set_timer(wait, self._timed_refresh if rearm else self._final_refresh)
 
     def _redraw_due_in(self) -> float:
         """Seconds until the next redraw may start.
@@ -115,8 +115,13 @@ class SoftlabApp(App):
 
     def _timed_refresh(self) -> None:
         self._timer = None
-        # the estimate made when the timer was set did not see the drawing that followed it: check again
-        self._paced_refresh()
+        # the estimate made when the timer was set did not see the drawing that followed it: check once
+        # more (once only: each check costs CPU that would push the next one later again)
+        self._paced_refresh(rearm=False)
+
+    def _final_refresh(self) -> None:
+        self._timer = None
+        self.refresh_model()
 
     def refresh_model(self) -> None:
         """Apply new documents, redraw, and open the next modal request if any."""

@@ -61,24 +61,31 @@ def braille_grid(
     span_t = (t1 - t0) or 1.0
     nx, ny = 2 * width, 4 * height
     xs = np.clip(((t - t0) / span_t * (nx - 1)).round().astype(int), 0, nx - 1)
+    code_arr = np.zeros((height, width), dtype=np.int64)
+    owner_arr = np.full((height, width), -1, dtype=np.int64)
+    bit = np.array(_DOTS, dtype=np.int64)  # bit[x % 2, y % 4]
     for k, s in enumerate(series):
         s = np.asarray(s, dtype=float)
         ok = np.isfinite(s)
         # dot row 0 is the top: high values map to small row numbers
-        ys = np.clip(((y1 - s) / (y1 - y0) * (ny - 1)).round(), 0, ny - 1)
-        prev = None
-        for x, y, good in zip(xs.tolist(), ys.tolist(), ok.tolist()):
-            if not good:
-                prev = None
+        ys = np.clip(np.nan_to_num((y1 - s) / (y1 - y0) * (ny - 1)).round(), 0, ny - 1).astype(int)
+        lo, hi = ys.copy(), ys.copy()
+        # join each point to the previous one by a vertical run when they are adjacent in x and both finite
+        if ys.size > 1:
+            joined = ok[1:] & ok[:-1] & ((xs[1:] - xs[:-1]) <= 1)
+            lo[1:] = np.where(joined, np.minimum(ys[1:], ys[:-1]), ys[1:])
+            hi[1:] = np.where(joined, np.maximum(ys[1:], ys[:-1]), ys[1:])
+        xk, lo, hi = xs[ok], lo[ok], hi[ok]
+        mine = np.zeros((height, width), dtype=bool)
+        for yy in range(ny):  # one vector pass per dot row: cost grows with the widget, not the samples
+            sel = (lo <= yy) & (yy <= hi)
+            if not sel.any():
                 continue
-            y = int(y)
-            lo, hi = (y, y) if prev is None or prev[0] != x - 1 and prev[0] != x else sorted((prev[1], y))
-            for yy in range(lo, hi + 1):
-                r, c = yy // 4, x // 2
-                codes[r][c] |= _DOTS[x % 2][yy % 4]
-                owner[r][c] = k
-            prev = (x, y)
-    return codes, owner, y_range
+            x_sel = xk[sel]
+            np.bitwise_or.at(code_arr[yy // 4], x_sel // 2, bit[x_sel % 2, yy % 4])
+            mine[yy // 4, x_sel // 2] = True
+        owner_arr[mine] = k
+    return code_arr.tolist(), owner_arr.tolist(), y_range
 
 
 def braille_text(codes: list[list[int]]) -> list[str]:

@@ -77,6 +77,7 @@ class CellRow:
     judged: int
     trials: int
     planned: int
+    current: bool = False  # the trial in progress belongs to this cell
 
     @property
     def rate(self) -> float | None:
@@ -405,6 +406,11 @@ class RunModel:
                 rows[key] = CellRow(key[0], label_of(key[1], _levels_key(spec.get("codes") or {})), 0, 0, 0, 0)
             if not spec.get("optional"):
                 rows[key].planned += 1
+        cur = self.trials.get(self.index) if self.index is not None else None
+        if cur is not None and cur.status not in FINAL_TRIAL:
+            key = (cur.phase, cur.cell)
+            if key in rows:
+                rows[key].current = True
         for rec in sorted(self.trials.values(), key=lambda r: r.index):
             key = (rec.phase, rec.cell)
             if key not in rows:

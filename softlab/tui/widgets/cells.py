@@ -1,38 +1,75 @@
-"""The success table: one row per (phase, cell), filling in as trials end."""
+"""The success table: one row per (phase, cell), filling in as trials end; the current cell highlighted.
+
+Drawn with the line API (a DataTable re-measures and re-renders far more on
+every change); when there are more cells than lines, the window follows the
+cell in progress.
+"""
 
 from __future__ import annotations
 
-from textual.widgets import DataTable
+from rich.segment import Segment
+from rich.style import Style
+from textual.strip import Strip
+from textual.widget import Widget
+
+_HEAD = Style(bold=True, underline=True)
+_CURRENT = Style(reverse=True)
+_ODD = Style(dim=True)
 
 
-class SuccessTable(DataTable):
+def _fit(text: str, width: int) -> str:
+    if width <= 0:
+        return ""
+    return text if len(text) <= width else text[: max(0, width - 1)] + "…"
+
+
+class SuccessTable(Widget):
     DEFAULT_CSS = """
-    SuccessTable { height: 1fr; }
+    SuccessTable { height: 1fr; padding: 0 1; }
     """
 
-    def on_mount(self) -> None:
-        self.cursor_type = "none"
-        self.zebra_stripes = True
-        self.add_columns("phase", "cell", "ok", "done")
-
-    _shown: tuple = ()
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._rows: tuple = ()  # (phase, label, ok, done, current)
 
     def show(self, rows) -> None:
-        # successes of the judged trials; trials without a verdict yet are not in the denominator
+        # ok = successes of the judged trials; trials without a verdict yet are not in the denominator
         table = tuple(
-            (row.phase, row.label, f"{row.successes}/{row.judged}" if row.judged else "-", f"{row.trials}/{row.planned}")
+            (row.phase, row.label, f"{row.successes}/{row.judged}" if row.judged else "-",
+             f"{row.trials}/{row.planned}", row.current)
             for row in rows
         )
-        if table == self._shown:
-            return  # a redraw with nothing new must not rebuild the table
-        same_rows = [r[:2] for r in table] == [r[:2] for r in self._shown]
-        if same_rows:
-            for i, (new, old) in enumerate(zip(table, self._shown)):
-                for j in (2, 3):
-                    if new[j] != old[j]:
-                        self.update_cell_at((i, j), new[j])
-        else:
-            self.clear()
-            for r in table:
-                self.add_row(*r)
-        self._shown = table
+        if table != self._rows:  # a redraw with nothing new draws nothing
+            self._rows = table
+            self.refresh()
+
+    @property
+    def rows(self) -> tuple:
+        return self._rows
+
+    def _widths(self, width: int) -> tuple[int, int, int, int]:
+        phase = min(10, max([5] + [len(r[0]) for r in self._rows]))
+        ok = max([2] + [len(r[2]) for r in self._rows])
+        done = max([4] + [len(r[3]) for r in self._rows])
+        cell = max(4, width - phase - ok - done - 3)
+        return phase, cell, ok, done
+
+    def _line(self, cols: tuple[str, str, str, str], widths, style) -> Strip:
+        p, c, o, d = widths
+        text = f"{_fit(cols[0], p):<{p}} {_fit(cols[1], c):<{c}} {cols[2]:>{o}} {cols[3]:>{d}}"
+        return Strip([Segment(text, style)]).crop_extend(0, self.size.width, None)
+
+    def render_line(self, y: int) -> Strip:
+        width, height = self.size.width, self.size.height
+        widths = self._widths(width)
+        if y == 0:
+            return self._line(("phase", "cell", "ok", "done"), widths, _HEAD)
+        body = max(1, height - 1)
+        current = next((i for i, r in enumerate(self._rows) if r[4]), 0)
+        start = 0 if len(self._rows) <= body else min(max(0, current - body // 2), len(self._rows) - body)
+        i = start + y - 1
+        if i >= len(self._rows):
+            return Strip.blank(width)
+        row = self._rows[i]
+        style = _CURRENT if row[4] else (_ODD if i % 2 else None)
+        return self._line(row[:4], widths, style)

@@ -5,9 +5,19 @@ from __future__ import annotations
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.markup import escape
-from textual.widgets import ProgressBar, Static
+from textual.widgets import Static
 
 from softlab.tui.widgets.estop import EStopBanner
+
+
+BAR_WIDTH = 26
+
+
+def progress_bar(done: int, total: int, width: int = BAR_WIDTH) -> str:
+    """A one-line bar in markup: finished trials in the accent colour, then the percentage."""
+    frac = min(1.0, done / total) if total else 0.0
+    full = int(round(frac * width))
+    return f"[$accent]{'━' * full}[/][dim]{'━' * (width - full)}[/] {100 * frac:3.0f}%"
 
 
 class TitleBar(Horizontal):
@@ -35,14 +45,13 @@ class RunStatus(Vertical):
     DEFAULT_CSS = """
     RunStatus { height: auto; padding: 0 1; }
     RunStatus > Static { height: 1; text-wrap: nowrap; text-overflow: ellipsis; }
-    RunStatus > ProgressBar { height: 1; }
     """
 
     def compose(self) -> ComposeResult:
         yield Static("", id="where")
         yield Static("", id="trial")
         yield Static("", id="cond")
-        yield ProgressBar(total=1, show_eta=False, show_percentage=True, id="progress")
+        yield Static("", id="progress")
         yield Static("", id="eta")
         yield Static("", id="state")
 
@@ -59,9 +68,7 @@ class RunStatus(Vertical):
         self._set("where", f"phase [b]{escape(model.phase or '-')}[/b]  participant [b]{escape(model.participant or '-')}[/b]")
         self._set("trial", f"trial [b]{model.current_number}[/b] of [b]{total}[/b]")
         self._set("cond", escape(cond))
-        bar = self.query_one("#progress", ProgressBar)
-        if (bar.total, bar.progress) != (max(total, 1), model.finished):
-            bar.update(total=max(total, 1), progress=model.finished)
+        self._set("progress", progress_bar(model.finished, total))
         self._set("eta", f"run clock {model.elapsed_text()}  ETA {model.eta_text()}")
         state = model.method_state or "-"
         gate = "  [reverse] ready? press g [/reverse]" if model.gate_waiting else ""
