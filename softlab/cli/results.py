@@ -68,6 +68,7 @@ def summary(reader, run_id: str, pm=None) -> dict:
         "metrics": metric_summary(trials),
         "limit_hits": len(reader.events(info["id"], kind="limit")),
         "control_loops": _loop_summary(reader.events(info["id"], kind="loop")),
+        "questionnaires": _questionnaires(info, reader),
         "method": {},
     }
     try:
@@ -75,6 +76,19 @@ def summary(reader, run_id: str, pm=None) -> dict:
     except Exception as exc:  # a method's optional summary must not hide the run's own tables
         out["method"] = {"error": f"{type(exc).__name__}: {exc}"}
     return out
+
+
+def _questionnaires(info: dict, reader) -> list[dict]:
+    """Percentages per item of the protocol's questionnaires, from the run's answer events."""
+    import yaml
+
+    from softlab.analysis.questionnaires import summarize_questionnaires
+
+    doc = yaml.safe_load(info["protocol_text"]) or {}
+    qs = doc.get("questionnaires") or []
+    if not qs:
+        return []
+    return summarize_questionnaires(reader.events(info["id"], kind="questionnaire-answer"), qs)
 
 
 def _loop_summary(events: list[dict]) -> dict:
@@ -156,6 +170,12 @@ def render(s: dict) -> str:
         for x in s["metrics"]:
             lines.append(f"  {x['phase']:<{wp}}  {x['cell']:<{wc}}  {x['metric']:<{wm}}  {_fmt(x['mean']):>10} ± "
                          f"{_fmt(x['std']):<10} n={x['n']}")
+    if s.get("questionnaires"):
+        lines.append("")
+        lines.append("questionnaires (% of participants per answer)")
+        for x in s["questionnaires"]:
+            shares = ", ".join(f"{k} {v:.0f}%" for k, v in x["percent"].items() if v == v)
+            lines.append(f"  {x['questionnaire']}.{x['item']:<6} n={x['n']:<3} {shares}")
     if s["method"]:
         lines.append("")
         lines.append("method")

@@ -128,26 +128,13 @@ def virtual_answers(items: Iterable[Any], state: Any, postures: tuple[str, str],
 
 
 def summarize_answers(answers: Iterable[Mapping[str, Any]], items: Iterable[Any]) -> dict[str, dict[str, float]]:
-    """Percentages of participants per choice (categorical) or score (bipolar, likert), per item."""
-    rows = list(answers)
-    n = len(rows)
-    out: dict[str, dict[str, float]] = {}
-    for raw in items:
-        it = _item(raw)
-        iid = it["id"]
-        if it["type"] == "categorical":
-            keys = list(it["choices"])
-        elif it["type"] in ("bipolar", "likert"):
-            keys = [str(k) for k in range(1, int(it["points"]) + 1)]
-        else:
-            continue
-        counts = {k: 0 for k in keys}
-        for r in rows:
-            v = r.get(iid)
-            if v is not None and str(v) in counts:
-                counts[str(v)] += 1
-        out[iid] = {k: (100.0 * c / n if n else float("nan")) for k, c in counts.items()}
-    return out
+    """Percentages of participants per choice (categorical) or score (bipolar, likert), per item.
+
+    The same table `softlab show` prints for any protocol's questionnaires.
+    """
+    from softlab.analysis.questionnaires import item_percentages
+
+    return item_percentages(answers, [_item(raw) for raw in items])
 
 
 def answers_from_events(events: Iterable[Mapping[str, Any]], questionnaire: str | None = None) -> list[dict]:
