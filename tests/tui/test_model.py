@@ -150,8 +150,8 @@ def test_feed_wakes_once_per_drain_and_strands_nothing():
 def test_redraw_pacing_keeps_the_ui_cpu_share_under_budget(monkeypatch):
     """Due time = max(1/MAX_REDRAW_HZ, UI CPU since the last redraw / budget) − wall time since it.
 
-    With the clocks replaced, this checks the arithmetic (no timing): 8 ms of UI CPU at a 4 % budget
-    means 200 ms between redraws; a cheap UI is held to the 10 Hz cap instead.
+    With the clocks replaced, this checks the arithmetic (no timing): 16 ms of UI CPU at a 4 % budget
+    means 400 ms between redraws; a cheap UI is held to the MAX_REDRAW_HZ cap instead.
     """
     import softlab.tui.app as appmod
 
@@ -160,8 +160,9 @@ def test_redraw_pacing_keeps_the_ui_cpu_share_under_budget(monkeypatch):
     monkeypatch.setattr(appmod.time, "monotonic", lambda: clock["wall"])
     monkeypatch.setattr(appmod.time, "thread_time", lambda: clock["cpu"])
     app._last_redraw, app._cpu_at_redraw = 100.0, 5.0
-    clock.update(wall=100.05, cpu=5.008)
-    assert abs(app._redraw_due_in() - (0.008 / appmod.UI_CPU_BUDGET - 0.05)) < 1e-9
+    clock.update(wall=100.05, cpu=5.016)
+    assert 0.016 / appmod.UI_CPU_BUDGET > 1 / appmod.MAX_REDRAW_HZ  # the budget, not the cap, decides here
+    assert abs(app._redraw_due_in() - (0.016 / appmod.UI_CPU_BUDGET - 0.05)) < 1e-9
     clock.update(wall=100.05, cpu=5.0001)
     assert abs(app._redraw_due_in() - (1 / appmod.MAX_REDRAW_HZ - 0.05)) < 1e-9
     clock.update(wall=101.0)
