@@ -20,19 +20,6 @@ from softlab.plugins import KINDS
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]{1,40}$")
 
-# kind -> (hook, base import, base class, protocol name for devices)
-_HOOKS = {
-    "hand": "register_hands",
-    "gripper": "register_grippers",
-    "arm": "register_arms",
-    "sensor": "register_sensors",
-    "world": "register_worlds",
-    "method": "register_methods",
-    "criterion": "register_criteria",
-    "metric": "register_metrics",
-    "executor": "register_executors",
-}
-
 _PYPROJECT = Template('''[build-system]
 requires = ["setuptools>=61"]
 build-backend = "setuptools.build_meta"
@@ -434,7 +421,7 @@ def scaffold(kind: str, name: str, directory: Path, force: bool = False) -> Path
     (target / "README.md").write_text(_README.substitute(subs))
     (pkg / "__init__.py").write_text(f'"""softlab plugin package for {name}."""\n')
     (pkg / "plugin.py").write_text(
-        _PLUGIN.substitute(subs, imports=imports, body=body.strip("\n") + "\n", hook=_HOOKS[kind])
+        _PLUGIN.substitute(subs, imports=imports, body=body.strip("\n") + "\n", hook=KINDS[kind])
     )
     extra = Template(_EXTRA_TESTS.get(kind, "")).substitute(cls=cls)
     (target / "tests" / f"test_{name}.py").write_text(_TEST.substitute(subs, extra=extra))
