@@ -196,6 +196,9 @@ class CooperativeTransport(Method):
         decim = max(1, int(round(o.rate_hz / o.record_rate_hz)))
         buf = _Buffers(ctx, with_box=sim is not None)
         operator = getattr(world, "operator", None)
+        # the box's goal pose, for the placement errors recorded at 100 Hz
+        goal = ((operator.task.target(), operator.task.target_rotation() @ operator.R0)
+                if operator is not None else None)
         target = np.asarray(task.displacement, float)
         st: dict[str, Any] = {
             "state": "approach", "t_contact": None, "t_start": None, "t_end": None, "faults": 0,
@@ -276,12 +279,11 @@ class CooperativeTransport(Method):
                 if sim is not None:
                     ax, ay = sim.detachment()
                     err, ang = (math.nan, math.nan)
-                    if operator is not None:
-                        err = float(np.linalg.norm(sim.x_b - operator.task.target()))
-                        Rt = operator.task.target_rotation() @ operator.R0
-                        ang = math.sqrt(sum(c * c for c in _rotvec(Rt @ sim.R_b.T)))
-                    rows["box"] = (sim.x_b[0], sim.x_b[1], sim.x_b[2], ax, ay, err, ang,
-                                   float(sim.corner_contact().sum()))
+                    xb = sim.x_b
+                    if goal is not None:
+                        err = float(np.linalg.norm(xb - goal[0]))
+                        ang = math.sqrt(sum(c * c for c in _rotvec(goal[1] @ sim.R_b.T)))
+                    rows["box"] = (xb[0], xb[1], xb[2], ax, ay, err, ang, float(sum(sim.in_contact)))
                 buf.add(t, **rows)
             return not st["done"]
 
