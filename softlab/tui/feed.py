@@ -88,6 +88,9 @@ class StreamTap:
             rate = (self.rows_seen - 1) / span
             self.stride = max(1, int(rate * self.window_s / self.max_points))
             self._calibrated = True
+            # the rows kept one by one while measuring would break the even spacing: start afresh
+            self._chunks.clear()
+            self._skip = 0
 
     def window(self) -> tuple[list[str], np.ndarray]:
         """Columns and the decimated rows of the last ``window_s`` (run clock)."""

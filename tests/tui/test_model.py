@@ -187,3 +187,28 @@ def test_a_retried_attempt_does_not_count_as_finished():
     model.apply({"type": "trial-stop", "run": "r", "t": 2.0, "index": 0, "attempt": 1, "status": "done",
                  "success": True, "outcome": "", "final": True})
     assert model.finished == 1
+
+
+def test_samples_never_wake_the_ui_and_skipped_rows_cost_no_array_work():
+    """A 1 kHz stream, one row per document: no wake-ups at all, and only every stride-th row is kept."""
+    wakes = []
+    feed = LiveFeed(wake=lambda: wakes.append(1), window_s=5.0, max_points=250)
+
+    class Rows(list):
+        """A one-row chunk that records whether anything beyond len() looked at it."""
+
+        touched = 0
+
+        def __array__(self, dtype=None, copy=None):
+            Rows.touched += 1
+            return np.array(list(self), dtype=float)
+
+    for i in range(5000):
+        feed({"type": "samples", "stream": "ft", "index": 0, "columns": ["t", "f"], "data": Rows([[i * 1e-3, 1.0]])})
+    tap = feed.taps["ft"]
+    assert wakes == []
+    assert tap.stride == 20 and tap.rows_seen == 5000
+    # calibration looks at the first 32 rows; after that only the kept rows (every 20th) are converted
+    assert Rows.touched <= 32 + 5000 // 20 + 1
+    cols, rows = feed.windows()["ft"]
+    assert np.allclose(np.diff(rows[:, 0]), 0.020)
