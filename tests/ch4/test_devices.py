@@ -307,3 +307,77 @@ def test_sim_backend_needs_the_world():
 
     with pytest.raises(SoftlabError, match="cooperative_transport_world"):
         NetFT.build(NetFT.Options(), "sim", None, "ft")
+
+
+def test_method_on_the_real_backends_over_loopback():
+    """The method with the real devices: RDT over UDP in, MoveIt Servo twists over rosbridge out, wall clock.
+
+    The loopback Net F/T reports (as counts on the wire) the box pressing 8 N
+    on the plate, inside [f_min, f_max] = [5, 25] N so e_n = 0, and dragging it
+    6 N along +x, beyond the cone μ_s f_n = 0.7·0.8·8 = 4.48 N: Alg. 1 asks the
+    robot to follow along +x at k_f (6 − 4.48) = 0.076 m/s, and rosbridge must
+    carry that twist. Then the F/T falls silent; the same cycle that finds it
+    stale commands a zero twist, which rosbridge carries too, and the trial is
+    marked.
+    """
+    from softlab.engine.api import ParticipantState, TrialSpec
+    from softlab.hardware.clock import WallClock
+    from softlab.hardware.loops import RealtimeLoop
+    from softlab.testing import FakeTrialContext
+    from softlab_plugins.methods.cooperative_grasp.method import CooperativeTransport
+
+    # the load on the plate: pressing 8 N (the plate pushed along -z), dragged 6 N along +x
+    sim = RdtSimulator([6000000, 0, -8000000, 0, 0, 0])
+    sim.sent = -10**9  # stream until paused
+    srv = RosbridgeServer()
+    arm = RosbridgeVelocityArm(RosbridgeArmOptions(url=f"ws://127.0.0.1:{srv.port}", publish_rate_hz=200,
+                                                   command_timeout_s=1.0))
+    ft = NetFTReal(NetFTRealOptions(host="127.0.0.1", port=sim.port, stale_timeout_s=0.05))
+
+    class WallContext(FakeTrialContext):
+        def control_loop(self, step, rate_hz, duration=None, max_ticks=None, on_fault=None):
+            return RealtimeLoop(WallClock(), miss_limit=10**6).run(step, rate_hz, duration=duration,
+                                                                    max_ticks=max_ticks, on_fault=on_fault)
+
+    try:
+        assert wait_for(lambda: ft.received > 5)
+        method = CooperativeTransport(CooperativeTransport.Options(rate_hz=200, controller={"rate_hz": 200},
+                                                                   timeout_s=30.0))
+        trial = TrialSpec(index=0, phase="test", participant="P01", levels={"controller": "ep"}, codes={}, seed=1)
+        ctx = WallContext(trial=trial, devices={"arm": arm, "ft": ft}, world=None,
+                          participant=ParticipantState("P01", "human", 1, {}))
+        # the method tares at the start; here the box is already pressed, so keep the true load
+        orig_tare = ft.tare
+
+        def tare():
+            orig_tare()
+            ft.offset = np.zeros(6)
+
+        ft.tare = tare
+        orig_read, reads = ft.read, [0]
+
+        def read():
+            reads[0] += 1
+            if reads[0] == 100:  # the sensor falls silent after 100 cycles (0.5 s at 200 Hz)
+                sim.pause.set()
+            return orig_read()
+
+        ft.read = read
+        res = method.run_trial(ctx)
+        assert res.outcome == "fault: stale" and res.success is False
+        assert res.metrics["fault_latency_cycles"] == 0.0
+        assert "contact" in ctx.states  # 8 N of pressing was seen as contact
+        pubs = srv.publishes()
+        assert pubs, "twists were published over rosbridge"
+        lin = [p["msg"]["twist"]["linear"] for p in pubs]
+        k_f = method.options.controller.k_f
+        expected = k_f * (6.0 - 0.7 * 0.8 * 8.0)
+        vx = max(v["x"] for v in lin)
+        assert vx == pytest.approx(expected, rel=0.1)  # following the drag, along +x
+        assert max(abs(v["z"]) + abs(v["y"]) for v in lin) < 0.1 * expected  # nothing else
+        assert wait_for(lambda: srv.publishes()[-1]["msg"]["twist"]["linear"]["x"] == 0.0)
+    finally:
+        arm.close()
+        ft.close()
+        srv.close()
+        sim.close()
