@@ -243,3 +243,17 @@ async def test_emergency_stop_works_over_a_modal():
         await pilot.pause()
         assert isinstance(app.screen, VerdictScreen)  # the verdict is still to be given
     assert h.calls == [("emergency_stop",), ("emergency_stop",)]
+
+
+async def test_user_text_with_brackets_is_shown_as_written():
+    """Codes, prompts and notes are plain text: "[Q2]" or "[b]" must not be taken for markup."""
+    h, app = make(blinded=True)
+    async with app.run_test(size=SIZE) as pilot:
+        h.run_start()
+        h.publish("trial-start", index=1, attempt=0, spec=h.schedule[1].to_dict())
+        await settle(pilot)
+        assert "method=single_patch [Q2]" in screen_text(app)
+        h.event("prompt", "Press [b] now?", id="p-3", prompt="Press [b] now?", choices=["[ok]", "no"])
+        await settle(pilot)
+        text = screen_text(app)
+        assert "Press [b] now?" in text and "1 [ok]" in text

@@ -15,7 +15,7 @@ from typing import Callable
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
-from textual.markup import escape
+from textual.content import Content
 from textual.screen import ModalScreen
 from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
 
@@ -58,7 +58,7 @@ class VerdictScreen(_Modal):
         with Vertical():
             yield Label(f"Verdict for trial #{self.index}", classes="title")
             if self.what:
-                yield Static(escape(self.what))
+                yield Static(Content(self.what))
             yield Static("Did the trial succeed?  [b]y[/b] yes · [b]n[/b] no · [b]esc[/b] later")
             with Horizontal():
                 yield Button("Yes (y)", id="yes", variant="success")
@@ -89,12 +89,12 @@ class PromptScreen(_Modal):
 
     def compose(self) -> ComposeResult:
         with Vertical():
-            yield Label(escape(self.prompt), classes="title")
+            yield Label(Content(self.prompt), classes="title")
             if self.choices:
                 with Horizontal():
                     for i, choice in enumerate(self.choices):
                         variant = "primary" if choice == self.default else "default"
-                        yield Button(f"{i + 1} {self.scrub(choice)}", id=f"choice-{i}", variant=variant)
+                        yield Button(Content(f"{i + 1} {self.scrub(choice)}"), id=f"choice-{i}", variant=variant)
             else:
                 yield Input(value=self.default or "", placeholder="answer, then Enter", id="answer")
 
@@ -138,21 +138,21 @@ class QuestionnaireScreen(_Modal):
     def compose(self) -> ComposeResult:
         with Vertical():
             who = f" — participant {self.participant}" if self.participant else ""
-            yield Label(escape(f"{self.scrub(self.qname)}{who}"), classes="title")
+            yield Label(Content(f"{self.scrub(self.qname)}{who}"), classes="title")
             with VerticalScroll():
                 for k, item in enumerate(self.items):
-                    yield Static(escape(f"{k + 1}. {self.scrub(str(item.get('text', '')))}"), classes="item")
+                    yield Static(Content(f"{k + 1}. {self.scrub(str(item.get('text', '')))}"), classes="item")
                     kind = item.get("type")
                     if kind == "text":
                         yield Input(placeholder="answer", id=f"q{k}")
                         continue
                     anchors = [self.scrub(str(a)) for a in (item.get("anchors") or [])]
                     if kind in ("likert", "bipolar") and len(anchors) >= 2:
-                        yield Static(escape(f"1 = {anchors[0]}  …  {item.get('points')} = {anchors[-1]}"),
+                        yield Static(Content(f"1 = {anchors[0]}  …  {item.get('points')} = {anchors[-1]}"),
                                      classes="anchors")
                     with RadioSet(id=f"q{k}"):
                         for j, label in enumerate(self._options(item)):
-                            yield RadioButton(escape(label), id=f"q{k}-{j}")
+                            yield RadioButton(Content(label), id=f"q{k}-{j}")
             yield Static("", id="missing")
             with Horizontal():
                 yield Button("Submit", id="submit", variant="primary")

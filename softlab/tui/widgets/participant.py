@@ -7,7 +7,7 @@ for every level name of every blinded variable.
 
 from __future__ import annotations
 
-from textual.markup import escape
+from textual.content import Content
 from textual.widgets import Static
 
 
@@ -17,23 +17,24 @@ class ParticipantPanel(Static):
     """
 
     def show(self, model) -> None:
-        lines = [f"[b]Participant {escape(model.participant or '-')}[/b]"]
+        # plain Content throughout: ids, codes and instructions are never parsed as markup
+        lines: list = [Content.styled(f"Participant {model.participant or '-'}", "bold")]
         if model.total:
-            lines.append(f"Trial {model.current_number} of {model.total}")
+            lines.append(Content(f"Trial {model.current_number} of {model.total}"))
         cond = model.participant_condition()
         if cond:
-            lines.append(escape(cond))
-        lines.append("")
+            lines.append(Content(cond))
+        lines.append(Content(""))
         instructions = model.scrub(model.instructions())
         if instructions:
-            lines.append(escape(instructions))
+            lines.append(Content(instructions))
         if model.status == "paused":
-            lines.append("\n[reverse] Paused — please wait [/reverse]")
+            lines += [Content(""), Content.styled(" Paused — please wait ", "reverse")]
         elif model.run_over:
-            lines.append("\nThe session is over. Thank you!")
+            lines += [Content(""), Content("The session is over. Thank you!")]
         elif model.gate_waiting:
-            lines.append("\nPlease wait for the experimenter.")
-        text = "\n".join(lines)
-        if getattr(self, "_last", None) != text:
-            self._last = text
+            lines += [Content(""), Content("Please wait for the experimenter.")]
+        text = Content("\n").join(lines)
+        if getattr(self, "_last", None) != text.plain:
+            self._last = text.plain
             self.update(text, layout=False)

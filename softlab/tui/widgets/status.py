@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
-from textual.markup import escape
+from textual.content import Content
 from textual.widgets import Static
 
 from softlab.tui.widgets.estop import EStopBanner
@@ -36,7 +36,7 @@ class TitleBar(Horizontal):
         w = self.query_one("#title", Static)
         if getattr(w, "_last", None) != text:
             w._last = text
-            w.update(text, layout=False)
+            w.update(Content(text), layout=False)
 
 
 class RunStatus(Vertical):
@@ -55,21 +55,25 @@ class RunStatus(Vertical):
         yield Static("", id="eta")
         yield Static("", id="state")
 
-    def _set(self, wid: str, text: str) -> None:
+    def _set(self, wid: str, text) -> None:
         # fixed one-line statics: no relayout, and nothing at all when the text is the same
         w = self.query_one(f"#{wid}", Static)
-        if getattr(w, "_last", None) != text:
-            w._last = text
+        key = text if isinstance(text, str) else (text.plain, tuple(text.spans))
+        if getattr(w, "_last", None) != key:
+            w._last = key
             w.update(text, layout=False)
 
     def show(self, model, participant_view: bool = False) -> None:
         total = model.total
         cond = model.participant_condition() if participant_view else model.operator_condition()
-        self._set("where", f"phase [b]{escape(model.phase or '-')}[/b]  participant [b]{escape(model.participant or '-')}[/b]")
-        self._set("trial", f"trial [b]{model.current_number}[/b] of [b]{total}[/b]")
-        self._set("cond", escape(cond))
+        # user text (phases, ids, levels, states) as plain Content: never parsed as markup
+        self._set("where", Content.assemble("phase ", (model.phase or "-", "bold"), "  participant ",
+                                            (model.participant or "-", "bold")))
+        self._set("trial", Content.assemble("trial ", (str(model.current_number), "bold"), " of ",
+                                            (str(total), "bold")))
+        self._set("cond", Content(cond))
         self._set("progress", progress_bar(model.finished, total))
         self._set("eta", f"run clock {model.elapsed_text()}  ETA {model.eta_text()}")
         state = model.method_state or "-"
-        gate = "  [reverse] ready? press g [/reverse]" if model.gate_waiting else ""
-        self._set("state", f"state [b]{escape(state)}[/b]{gate}")
+        gate = ("  ready? press g ", "reverse") if model.gate_waiting else ""
+        self._set("state", Content.assemble("state ", (state, "bold"), gate))
