@@ -76,7 +76,7 @@ class RdtSimulator:
                     self.peer = peer
             except socket.timeout:
                 pass
-            while self.streaming and not self.pause.is_set() and self.sent < 200:
+            while self.streaming and not self.pause.is_set() and not self.stop.is_set() and self.sent < 200:
                 seq += 1
                 if seq in self.skip:
                     continue
