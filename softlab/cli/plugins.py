@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+_PLURAL = {"criterion": "criteria"}
+
 app = typer.Typer(add_completion=False, invoke_without_command=True, no_args_is_help=False)
 
 
@@ -41,7 +43,7 @@ def plugins(
     for item in items:
         if item.kind != current:
             current = item.kind
-            typer.echo(f"\n{current}s:")
+            typer.echo(f"\n{_PLURAL.get(current, current + 's')}:")
         version = f" {item.version}" if item.version else ""
         typer.echo(f"  {item.name:<28} {item.summary}  [{item.origin}{version}]")
         props = item.options_schema().get("properties", {})
