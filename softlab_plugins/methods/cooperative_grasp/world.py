@@ -85,6 +85,28 @@ def quat_integrate(q, omega, dt: float):
     return (a * k, b * k, c * k, d * k)
 
 
+def _rotate(q, wx: float, wy: float, wz: float, dt: float) -> tuple[tuple, tuple]:
+    """:func:`quat_integrate` on floats, with the new rotation matrix (:func:`_mat9`): the substep's form."""
+    n = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if n * dt < 1e-15:
+        return q, _mat9(q)
+    half = 0.5 * n * dt
+    s = math.sin(half) / n
+    dw, dx, dy, dz = math.cos(half), wx * s, wy * s, wz * s
+    w, x, y, z = q
+    a = dw * w - dx * x - dy * y - dz * z
+    b = dw * x + dx * w + dy * z - dz * y
+    c = dw * y - dx * z + dy * w + dz * x
+    d = dw * z + dx * y - dy * x + dz * w
+    k = 1.0 / math.sqrt(a * a + b * b + c * c + d * d)
+    w, x, y, z = a * k, b * k, c * k, d * k
+    return (w, x, y, z), (
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    )
+
+
 def quat_from_axis_angle(axis, angle: float):
     ax = np.asarray(axis, float)
     ax = ax / np.linalg.norm(ax)
@@ -154,25 +176,24 @@ def clip_polygon(poly, c0: float, cx: float, cy: float):
     if max(vals) <= 0.0:
         return ()
     out = []
-    n = len(poly)
-    for i in range(n):
-        a, b = poly[i], poly[(i + 1) % n]
-        fa, fb = vals[i], vals[(i + 1) % n]
+    # each edge a -> b: a if kept, then the edge's crossing of the line
+    for (ax, ay), fa, (bx, by), fb in zip(poly, vals, poly[1:] + poly[:1], vals[1:] + vals[:1]):
         if fa >= 0.0:
-            out.append(a)
-        if (fa >= 0.0) != (fb >= 0.0):
+            out.append((ax, ay))
+            if fb < 0.0:
+                t = fa / (fa - fb)
+                out.append((ax + t * (bx - ax), ay + t * (by - ay)))
+        elif fb >= 0.0:
             t = fa / (fa - fb)
-            out.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+            out.append((ax + t * (bx - ax), ay + t * (by - ay)))
     return tuple(out)
 
 
 def polygon_moments(poly) -> tuple[float, float, float, float, float, float]:
     """Area and first/second moments (A, ∫x, ∫y, ∫x², ∫y², ∫xy) of a counter-clockwise polygon (Green's theorem)."""
     A = Sx = Sy = Ixx = Iyy = Ixy = 0.0
-    n = len(poly)
-    for i in range(n):
-        x0, y0 = poly[i]
-        x1, y1 = poly[(i + 1) % n]
+    x0, y0 = poly[0]
+    for x1, y1 in poly[1:] + poly[:1]:
         c = x0 * y1 - x1 * y0
         A += c
         Sx += (x0 + x1) * c
@@ -180,10 +201,15 @@ def polygon_moments(poly) -> tuple[float, float, float, float, float, float]:
         Ixx += (x0 * x0 + x0 * x1 + x1 * x1) * c
         Iyy += (y0 * y0 + y0 * y1 + y1 * y1) * c
         Ixy += (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0) * c
+        x0, y0 = x1, y1
     return A / 2, Sx / 6, Sy / 6, Ixx / 12, Iyy / 12, Ixy / 24
 
 
 # -- the simulator -----------------------------------------------------------------
+_ZERO3 = (0.0, 0.0, 0.0)
+_ZERO6 = (0.0,) * 6
+
+
 def _mat9(q) -> tuple:
     """Row-major rotation matrix entries of a unit quaternion, as 9 floats."""
     w, x, y, z = q
@@ -218,6 +244,15 @@ class TransportSim:
         self._I = tuple(float(x) for x in self.I_body)
         self.m_box = m
         self.m_eff = m + self.o.hand_mass
+        # the options as plain floats, read once: the 1 kHz path would otherwise look them up
+        # through the pydantic models every substep
+        p = self.o.patch
+        self._ke, self._de = float(p.foundation_modulus), float(p.foundation_damping)
+        self._kt, self._ct = float(p.tangential_modulus), float(p.tangential_damping)
+        self._mu_s, self._mu_k = float(p.mu_static), float(p.mu_kinetic)
+        self._tau = float(self.o.ee_time_constant)
+        self._weight = m * self.o.gravity
+        self._substeps = int(self.o.substeps)
         self.operator = None
         self.trial_seed = 0  # set by the world's reset; seeds per-trial sensor noise
         self.reset()
@@ -227,27 +262,27 @@ class TransportSim:
         c2 = self.half[2]
         gap = self.o.initial_gap if plate_gap is None else plate_gap
         xb = [float(v) for v in (box_position if box_position is not None else (0.0, 0.0, c2))]
-        self._xb = xb
         self._qb = tuple(float(v) for v in box_quat)
         self._Rb = _mat9(self._qb)
-        self._vb = [0.0, 0.0, 0.0]
-        self._wb = [0.0, 0.0, 0.0]
+        self._vb = _ZERO3
+        self._wb = _ZERO3
         # the plate faces the box's -z face, parallel to it, `gap` away
         Rb = self._Rb
         off = c2 + gap
-        self._xp = [xb[0] - Rb[2] * off, xb[1] - Rb[5] * off, xb[2] - Rb[8] * off]
+        self._xp = (xb[0] - Rb[2] * off, xb[1] - Rb[5] * off, xb[2] - Rb[8] * off)
+        self._xb = tuple(xb)
         self._qp = self._qb
         self._Rp = self._Rb
-        self._vp = [0.0, 0.0, 0.0]
-        self._wp = [0.0, 0.0, 0.0]
-        self._cmd = (0.0,) * 6
-        self._z = [0.0, 0.0, 0.0]  # bristle: tangential (m, box face axes) and torsional (rad) deflection
+        self._vp = _ZERO3
+        self._wp = _ZERO3
+        self._cmd = _ZERO6
+        self._z = _ZERO3  # bristle: tangential (m, box face axes) and torsional (rad) deflection
         self.slipping = False
         self.t = 0.0
         self.normal_force = 0.0
         self.contact_area = 0.0
-        self.in_contact = [False] * 4  # the patch corners (-,-), (-,+), (+,-), (+,+) touching the box
-        self._wrench = (0.0,) * 6
+        self._corner_fields = None  # the last contact's affine fields, for in_contact
+        self._wrench = _ZERO6
         self.hand_wrench = np.zeros(6)
         self._h = 1e-3
         self._pose_cache = None
@@ -272,10 +307,13 @@ class TransportSim:
     # -- commands ------------------------------------------------------------------
     def command_twist(self, twist) -> None:
         """Commanded twist of the contact frame C, base (world) frame: [v (m/s), omega (rad/s)]."""
-        tw = [float(v) for v in twist]
-        if len(tw) != 6:
-            raise ValueError("a twist has 6 components")
-        self._cmd = tuple(tw)
+        # an array's tolist() gives Python floats in one call (iterating it makes numpy scalars)
+        tw = tuple(twist.tolist() if type(twist) is np.ndarray else [float(v) for v in twist])
+        if len(tw) != 6 or type(tw[0]) is not float:
+            tw = tuple(float(v) for v in np.asarray(twist, float).reshape(-1))
+            if len(tw) != 6:
+                raise ValueError("a twist has 6 components")
+        self._cmd = tw
 
     def plate_pose(self) -> np.ndarray:
         """The plate's pose (4x4, m); a fresh array, built at most once per step (the 1 kHz loop asks every cycle)."""
@@ -294,6 +332,26 @@ class TransportSim:
         return T
 
     # -- physics -------------------------------------------------------------------
+    @property
+    def in_contact(self) -> list[bool]:
+        """Which patch corners (-,-), (-,+), (+,-), (+,+) touched the box at the last contact evaluation.
+
+        Computed on demand from the affine fields the contact left behind: the
+        1 kHz loop needs only whether the patch is cut, which it decides from
+        the fields' extremes without visiting the corners.
+        """
+        cc = self._corner_fields
+        if cc is None:
+            return [False] * 4
+        d0, a00, a10, d1, a01, a11, dep0, depx, depy, p0, px, py = cc
+        hx, hy = self.half[0], self.half[1]
+        out = []
+        for x, y in self._rect_corners:
+            qx, qy = d0 + a00 * x + a10 * y, d1 + a01 * x + a11 * y
+            out.append(dep0 + depx * x + depy * y > 0.0 and p0 + px * x + py * y > 0.0
+                       and -hx < qx < hx and -hy < qy < hy)
+        return out
+
     def _contact(self) -> tuple[tuple, tuple]:
         """Contact force and moment on the box in the box frame (moment about the box centre); updates the bristle.
 
@@ -303,107 +361,110 @@ class TransportSim:
         pressed face is z = -c/2, so the penetration q_z + c/2 and the
         pressure are affine too.
         """
-        p = self.o.patch
-        h = self._h
-        Rb, Rp = self._Rb, self._Rp
+        # unpacked once: indexing the 9-tuples in every product costs more than the arithmetic
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = self._Rb
+        s0, s1, s2, s3, s4, s5, s6, s7, s8 = self._Rp
         # R_rel = R_b^T R_p: entry (i, j) = column i of R_b . column j of R_p
-        a00 = Rb[0] * Rp[0] + Rb[3] * Rp[3] + Rb[6] * Rp[6]
-        a01 = Rb[1] * Rp[0] + Rb[4] * Rp[3] + Rb[7] * Rp[6]
-        a02 = Rb[2] * Rp[0] + Rb[5] * Rp[3] + Rb[8] * Rp[6]
-        a10 = Rb[0] * Rp[1] + Rb[3] * Rp[4] + Rb[6] * Rp[7]
-        a11 = Rb[1] * Rp[1] + Rb[4] * Rp[4] + Rb[7] * Rp[7]
-        a12 = Rb[2] * Rp[1] + Rb[5] * Rp[4] + Rb[8] * Rp[7]
-        a20 = Rb[0] * Rp[2] + Rb[3] * Rp[5] + Rb[6] * Rp[8]
-        a21 = Rb[1] * Rp[2] + Rb[4] * Rp[5] + Rb[7] * Rp[8]
-        a22 = Rb[2] * Rp[2] + Rb[5] * Rp[5] + Rb[8] * Rp[8]
-        ex, ey, ez = self._xp[0] - self._xb[0], self._xp[1] - self._xb[1], self._xp[2] - self._xb[2]
-        d0 = Rb[0] * ex + Rb[3] * ey + Rb[6] * ez
-        d1 = Rb[1] * ex + Rb[4] * ey + Rb[7] * ez
-        d2 = Rb[2] * ex + Rb[5] * ey + Rb[8] * ez
-        wp, wb, vp, vb = self._wp, self._wb, self._vp, self._vb
-        wpx = Rb[0] * wp[0] + Rb[3] * wp[1] + Rb[6] * wp[2]
-        wpy = Rb[1] * wp[0] + Rb[4] * wp[1] + Rb[7] * wp[2]
-        wpz = Rb[2] * wp[0] + Rb[5] * wp[1] + Rb[8] * wp[2]
-        Ox = wpx - (Rb[0] * wb[0] + Rb[3] * wb[1] + Rb[6] * wb[2])
-        Oy = wpy - (Rb[1] * wb[0] + Rb[4] * wb[1] + Rb[7] * wb[2])
-        Oz = wpz - (Rb[2] * wb[0] + Rb[5] * wb[1] + Rb[8] * wb[2])
-        gx, gy, gz = vp[0] - vb[0], vp[1] - vb[1], vp[2] - vb[2]
+        a00 = r0 * s0 + r3 * s3 + r6 * s6
+        a01 = r1 * s0 + r4 * s3 + r7 * s6
+        a02 = r2 * s0 + r5 * s3 + r8 * s6
+        a10 = r0 * s1 + r3 * s4 + r6 * s7
+        a11 = r1 * s1 + r4 * s4 + r7 * s7
+        a12 = r2 * s1 + r5 * s4 + r8 * s7
+        a20 = r0 * s2 + r3 * s5 + r6 * s8
+        a21 = r1 * s2 + r4 * s5 + r7 * s8
+        a22 = r2 * s2 + r5 * s5 + r8 * s8
+        xp0, xp1, xp2 = self._xp
+        xb0, xb1, xb2 = self._xb
+        ex, ey, ez = xp0 - xb0, xp1 - xb1, xp2 - xb2
+        d0 = r0 * ex + r3 * ey + r6 * ez
+        d1 = r1 * ex + r4 * ey + r7 * ez
+        d2 = r2 * ex + r5 * ey + r8 * ez
+        wp0, wp1, wp2 = self._wp
+        wb0, wb1, wb2 = self._wb
+        vp0, vp1, vp2 = self._vp
+        vb0, vb1, vb2 = self._vb
+        wpx = r0 * wp0 + r3 * wp1 + r6 * wp2
+        wpy = r1 * wp0 + r4 * wp1 + r7 * wp2
+        wpz = r2 * wp0 + r5 * wp1 + r8 * wp2
+        Ox = wpx - (r0 * wb0 + r3 * wb1 + r6 * wb2)
+        Oy = wpy - (r1 * wb0 + r4 * wb1 + r7 * wb2)
+        Oz = wpz - (r2 * wb0 + r5 * wb1 + r8 * wb2)
+        gx, gy, gz = vp0 - vb0, vp1 - vb1, vp2 - vb2
         # v_rel(q) = R^T (v_p - v_b) + ω_p,B × (q - d) - ω_b,B × q = V + Ω × q
-        Vx = Rb[0] * gx + Rb[3] * gy + Rb[6] * gz - (wpy * d2 - wpz * d1)
-        Vy = Rb[1] * gx + Rb[4] * gy + Rb[7] * gz - (wpz * d0 - wpx * d2)
-        Vz = Rb[2] * gx + Rb[5] * gy + Rb[8] * gz - (wpx * d1 - wpy * d0)
+        Vx = r0 * gx + r3 * gy + r6 * gz - (wpy * d2 - wpz * d1)
+        Vy = r1 * gx + r4 * gy + r7 * gz - (wpz * d0 - wpx * d2)
+        Vz = r2 * gx + r5 * gy + r8 * gz - (wpx * d1 - wpy * d0)
         # affine fields f(x, y) = f0 + fx x + fy y
         # q: q = x A0 + y A1 + d with A0 = (a00, a01, a02), A1 = (a10, a11, a12)
         hx, hy, hz = self.half
-        ke, de = p.foundation_modulus, p.foundation_damping
-        v0x, v0y, v0z = Vx + Oy * d2 - Oz * d1, Vy + Oz * d0 - Ox * d2, Vz + Ox * d1 - Oy * d0
-        vxx, vxy, vxz = Oy * a02 - Oz * a01, Oz * a00 - Ox * a02, Ox * a01 - Oy * a00  # Ω × A0
-        vyx, vyy, vyz = Oy * a12 - Oz * a11, Oz * a10 - Ox * a12, Ox * a11 - Oy * a10  # Ω × A1
+        ke, de = self._ke, self._de
+        v0z = Vz + Ox * d1 - Oy * d0
+        vxz, vyz = Ox * a01 - Oy * a00, Ox * a11 - Oy * a10  # z of Ω × A0, Ω × A1
         dep0, depx, depy = d2 + hz, a02, a12
         p0, px, py = ke * dep0 + de * v0z, ke * depx + de * vxz, ke * depy + de * vyz
-        # corner flags (what a participant keeps "in contact"), and which half-planes cut the patch:
-        # a convex patch lies inside a half-plane when all its corners do, so only the others are clipped
-        corners = []
-        cut_dep = cut_p = cut_face = False
-        for x, y in self._rect_corners:
-            qx, qy = d0 + a00 * x + a10 * y, d1 + a01 * x + a11 * y
-            in_dep = dep0 + depx * x + depy * y > 0.0
-            in_p = p0 + px * x + py * y > 0.0
-            in_face = -hx < qx < hx and -hy < qy < hy
-            cut_dep = cut_dep or not in_dep
-            cut_p = cut_p or not in_p
-            cut_face = cut_face or not in_face
-            corners.append(in_dep and in_p and in_face)
-        self.in_contact = corners
+        self._corner_fields = (d0, a00, a10, d1, a01, a11, dep0, depx, depy, p0, px, py)
+        # which half-planes cut the patch: a convex patch lies inside a half-plane when all its
+        # corners do, i.e. when the affine field's smallest corner value (its extremes over the
+        # rectangle |x| <= lx, |y| <= ly) is positive; only the others are clipped
+        lx, ly = self._lh
+        cut_dep = not (dep0 - abs(depx) * lx - abs(depy) * ly > 0.0)
+        cut_p = not (p0 - abs(px) * lx - abs(py) * ly > 0.0)
+        ux, vx_ = abs(a00) * lx, abs(a10) * ly
+        uy, vy_ = abs(a01) * lx, abs(a11) * ly
+        cut_face = not (d0 + ux + vx_ < hx and d0 - ux - vx_ > -hx and d1 + uy + vy_ < hy and d1 - uy - vy_ > -hy)
         if not (cut_dep or cut_p or cut_face):
-            moments = self._rect_moments  # the whole patch presses (the common case)
+            A, Sx, Sy, Ixx, Iyy, Ixy = self._rect_moments  # the whole patch presses (the common case)
         else:
             # the contact region: patch ∩ {depth > 0} ∩ {p > 0} ∩ face
-            planes = []
-            if cut_dep:
-                planes.append((dep0, depx, depy))
-            if cut_p:
-                planes.append((p0, px, py))
-            if cut_face:
-                planes += [(hx - d0, -a00, -a10), (hx + d0, a00, a10), (hy - d1, -a01, -a11), (hy + d1, a01, a11)]
             poly = self._rect
-            for c0, cx, cy in planes:
-                poly = clip_polygon(poly, c0, cx, cy)
-                if not poly:
-                    break
+            if cut_dep:
+                poly = clip_polygon(poly, dep0, depx, depy)
+            if cut_p and poly:
+                poly = clip_polygon(poly, p0, px, py)
+            if cut_face:
+                for c0, cx, cy in ((hx - d0, -a00, -a10), (hx + d0, a00, a10),
+                                   (hy - d1, -a01, -a11), (hy + d1, a01, a11)):
+                    if not poly:
+                        break
+                    poly = clip_polygon(poly, c0, cx, cy)
             if not poly:
                 self.normal_force = 0.0
                 self.contact_area = 0.0
-                self._z = [0.0, 0.0, 0.0]
+                self._z = (0.0, 0.0, 0.0)
                 self.slipping = False
-                self._wrench = (0.0,) * 6
-                return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-            moments = polygon_moments(poly)
-        A, Sx, Sy, Ixx, Iyy, Ixy = moments
+                self._wrench = _ZERO6
+                return _ZERO3, _ZERO3
+            A, Sx, Sy, Ixx, Iyy, Ixy = polygon_moments(poly)
         N = p0 * A + px * Sx + py * Sy  # ∫ p dA
         Px = p0 * Sx + px * Ixx + py * Ixy  # ∫ p x dA
         Py = p0 * Sy + px * Ixy + py * Iyy  # ∫ p y dA
         self.normal_force = N
         self.contact_area = A
         if N <= 1e-12 or A <= 1e-12:
-            self._wrench = (0.0,) * 6
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+            self._wrench = _ZERO6
+            return _ZERO3, _ZERO3
         xc, yc = Px / N, Py / N  # centre of pressure, plate coordinates
         # ∫ q p dA for the normal pressure's moment (q_x, q_y affine; q_z = -c/2 on the face)
         Qx = d0 * N + a00 * Px + a10 * Py
         Qy = d1 * N + a01 * Px + a11 * Py
-        # the lumped bristle, driven by the relative motion at the centre of pressure
-        vtx = v0x + vxx * xc + vyx * yc
-        vty = v0y + vxy * xc + vyy * yc
+        # the lumped bristle, driven by the relative motion at the centre of pressure:
+        # the tangential relative velocity there, (V + Ω × q)_x,y with q = d + xc A0 + yc A1
+        vtx = Vx + Oy * d2 - Oz * d1 + (Oy * a02 - Oz * a01) * xc + (Oy * a12 - Oz * a11) * yc
+        vty = Vy + Oz * d0 - Ox * d2 + (Oz * a00 - Ox * a02) * xc + (Oz * a10 - Ox * a12) * yc
         ax_, ay_ = Sx / A, Sy / A
-        J = max(Ixx + Iyy - A * (ax_ * ax_ + ay_ * ay_), 1e-12)  # polar moment of the region about its centroid
+        J = Ixx + Iyy - A * (ax_ * ax_ + ay_ * ay_)  # polar moment of the region about its centroid
+        if J < 1e-12:
+            J = 1e-12
         rho = 0.94 * math.sqrt(J / A)  # torsional friction radius (0.937 square, 0.943 disk: 2R/3)
-        z = self._z
-        z0, z1, z2 = z[0] + vtx * h, z[1] + vty * h, z[2] + Oz * h
-        kt = p.tangential_modulus
+        z0, z1, z2 = self._z
+        h = self._h
+        z0, z1, z2 = z0 + vtx * h, z1 + vty * h, z2 + Oz * h
+        kt = self._kt
         Kt, Kr = kt * A, kt * J
         Fe0, Fe1, Me = Kt * z0, Kt * z1, Kr * z2
-        mu = p.mu_kinetic if self.slipping else p.mu_static
+        slipping = self.slipping
+        mu = self._mu_k if slipping else self._mu_s
         fmax, mmax = mu * N, mu * rho * N
         s2 = (Fe0 * Fe0 + Fe1 * Fe1) / (fmax * fmax) + (Me * Me) / (mmax * mmax)
         if s2 > 1.0:
@@ -412,18 +473,17 @@ class TransportSim:
             Ft0, Ft1, Mn = Fe0 * k, Fe1 * k, Me * k
             self.slipping = True
         else:
-            ct = p.tangential_damping
+            ct = self._ct
             Ft0, Ft1, Mn = Fe0 + ct * A * vtx, Fe1 + ct * A * vty, Me + ct * J * Oz
-            if self.slipping:
-                fk, mk = p.mu_kinetic * N, p.mu_kinetic * rho * N
+            if slipping:
+                fk, mk = self._mu_k * N, self._mu_k * rho * N
                 self.slipping = (Fe0 * Fe0 + Fe1 * Fe1) / (fk * fk) + (Me * Me) / (mk * mk) >= 1.0
-        self._z = [z0, z1, z2]
+        self._z = (z0, z1, z2)
         # resultants on the box, frame B, moments about the box centre
         qcx, qcy = d0 + a00 * xc + a10 * yc, d1 + a01 * xc + a11 * yc
-        qcz = -hz
         F0, F1, F2 = Ft0, Ft1, N
-        M0 = Qy - qcz * Ft1  # ∫ q_y p  +  (q_c × F_t)_x
-        M1 = -Qx + qcz * Ft0
+        M0 = Qy + hz * Ft1  # ∫ q_y p  +  (q_c × F_t)_x, q_c,z = -c/2
+        M1 = -Qx - hz * Ft0
         M2 = qcx * Ft1 - qcy * Ft0 + Mn
         # the plate feels the opposite wrench; about C: -(M - d × F), then in plate axes (R_rel^T)
         mx = -(M0 - (d1 * F2 - d2 * F1))
@@ -464,70 +524,75 @@ class TransportSim:
         return Rb @ np.array(F), Rb @ np.array(M)
 
     def step(self, dt: float) -> None:
-        n = self.o.substeps
-        h = dt / n
-        self._h = h
-        for _ in range(n):
-            self._substep(h)
-        if self.operator is not None:
-            self.operator.after_step(self, dt)
+        n = self._substeps
+        if n == 1:
+            self._h = dt
+            self._substep(dt)
+        else:
+            h = dt / n
+            self._h = h
+            for _ in range(n):
+                self._substep(h)
+        op = self.operator
+        if op is not None:
+            op.after_step(self, dt)
 
     def _substep(self, h: float) -> None:
         # end-effector: first-order lag towards the commanded twist
-        a = h / (self.o.ee_time_constant + h)
+        a = h / (self._tau + h)
         c0, c1, c2, c3, c4, c5 = self._cmd
         v0, v1, v2 = self._vp
         w0, w1, w2 = self._wp
-        vp = [v0 + a * (c0 - v0), v1 + a * (c1 - v1), v2 + a * (c2 - v2)]
-        wp = [w0 + a * (c3 - w0), w1 + a * (c4 - w1), w2 + a * (c5 - w2)]
-        self._vp, self._wp = vp, wp
-        FB, MB = self._contact()
-        Rb = self._Rb
+        v0, v1, v2 = v0 + a * (c0 - v0), v1 + a * (c1 - v1), v2 + a * (c2 - v2)
+        w0, w1, w2 = w0 + a * (c3 - w0), w1 + a * (c4 - w1), w2 + a * (c5 - w2)
+        self._vp = (v0, v1, v2)
+        self._wp = (w0, w1, w2)
+        (f0, f1, f2), (M0, M1, M2) = self._contact()
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = self._Rb
         # contact force to world
-        F = [Rb[0] * FB[0] + Rb[1] * FB[1] + Rb[2] * FB[2],
-             Rb[3] * FB[0] + Rb[4] * FB[1] + Rb[5] * FB[2] - self.m_box * self.o.gravity,
-             Rb[6] * FB[0] + Rb[7] * FB[1] + Rb[8] * FB[2]]
+        Fx = r0 * f0 + r1 * f1 + r2 * f2
+        Fy = r3 * f0 + r4 * f1 + r5 * f2 - self._weight
+        Fz = r6 * f0 + r7 * f1 + r8 * f2
         # moments in the box frame (the rotational dynamics are integrated there)
-        Mb = list(MB)
-        if self.operator is not None:
-            Fh, Mh = self.operator.impedance(self)
-            F[0] += Fh[0]
-            F[1] += Fh[1]
-            F[2] += Fh[2]
+        op = self.operator
+        if op is not None:
+            (hx, hy, hzf), (mx, my, mz) = op.impedance(self)
+            Fx += hx
+            Fy += hy
+            Fz += hzf
             # hand moment and the hand force's moment about the centre (the grasp point is
             # on the box's z axis, at +c/2): in B, r = (0, 0, c/2)
             hz = self.half[2]
-            fbx = Rb[0] * Fh[0] + Rb[3] * Fh[1] + Rb[6] * Fh[2]
-            fby = Rb[1] * Fh[0] + Rb[4] * Fh[1] + Rb[7] * Fh[2]
-            Mb[0] += Rb[0] * Mh[0] + Rb[3] * Mh[1] + Rb[6] * Mh[2] - hz * fby
-            Mb[1] += Rb[1] * Mh[0] + Rb[4] * Mh[1] + Rb[7] * Mh[2] + hz * fbx
-            Mb[2] += Rb[2] * Mh[0] + Rb[5] * Mh[1] + Rb[8] * Mh[2]
+            fbx = r0 * hx + r3 * hy + r6 * hzf
+            fby = r1 * hx + r4 * hy + r7 * hzf
+            M0 += r0 * mx + r3 * my + r6 * mz - hz * fby
+            M1 += r1 * mx + r4 * my + r7 * mz + hz * fbx
+            M2 += r2 * mx + r5 * my + r8 * mz
         # semi-implicit Euler: velocities first, then positions with the new velocities
         k = h / self.m_eff
         vb0, vb1, vb2 = self._vb
-        vb = [vb0 + F[0] * k, vb1 + F[1] * k, vb2 + F[2] * k]
-        wb = self._wb
-        wx = Rb[0] * wb[0] + Rb[3] * wb[1] + Rb[6] * wb[2]
-        wy = Rb[1] * wb[0] + Rb[4] * wb[1] + Rb[7] * wb[2]
-        wz = Rb[2] * wb[0] + Rb[5] * wb[1] + Rb[8] * wb[2]
+        vb0, vb1, vb2 = vb0 + Fx * k, vb1 + Fy * k, vb2 + Fz * k
+        wb0, wb1, wb2 = self._wb
+        wx = r0 * wb0 + r3 * wb1 + r6 * wb2
+        wy = r1 * wb0 + r4 * wb1 + r7 * wb2
+        wz = r2 * wb0 + r5 * wb1 + r8 * wb2
         I0, I1, I2 = self._I
         # Euler's equations in the body frame: I dw/dt = M - w x I w
-        wx += h * (Mb[0] - (wy * I2 * wz - wz * I1 * wy)) / I0
-        wy += h * (Mb[1] - (wz * I0 * wx - wx * I2 * wz)) / I1
-        wz += h * (Mb[2] - (wx * I1 * wy - wy * I0 * wx)) / I2
-        wb = [Rb[0] * wx + Rb[1] * wy + Rb[2] * wz,
-              Rb[3] * wx + Rb[4] * wy + Rb[5] * wz,
-              Rb[6] * wx + Rb[7] * wy + Rb[8] * wz]
-        self._vb, self._wb = vb, wb
-        xb = self._xb
-        self._xb = [xb[0] + vb[0] * h, xb[1] + vb[1] * h, xb[2] + vb[2] * h]
-        self._qb = quat_integrate(self._qb, wb, h)
-        self._Rb = _mat9(self._qb)
-        xp = self._xp
-        self._xp = [xp[0] + vp[0] * h, xp[1] + vp[1] * h, xp[2] + vp[2] * h]
-        if wp[0] != 0.0 or wp[1] != 0.0 or wp[2] != 0.0:
-            self._qp = quat_integrate(self._qp, wp, h)
-            self._Rp = _mat9(self._qp)
+        wx += h * (M0 - (wy * I2 * wz - wz * I1 * wy)) / I0
+        wy += h * (M1 - (wz * I0 * wx - wx * I2 * wz)) / I1
+        wz += h * (M2 - (wx * I1 * wy - wy * I0 * wx)) / I2
+        wb0 = r0 * wx + r1 * wy + r2 * wz
+        wb1 = r3 * wx + r4 * wy + r5 * wz
+        wb2 = r6 * wx + r7 * wy + r8 * wz
+        self._vb = (vb0, vb1, vb2)
+        self._wb = (wb0, wb1, wb2)
+        xb0, xb1, xb2 = self._xb
+        self._xb = (xb0 + vb0 * h, xb1 + vb1 * h, xb2 + vb2 * h)
+        self._qb, self._Rb = _rotate(self._qb, wb0, wb1, wb2, h)
+        xp0, xp1, xp2 = self._xp
+        self._xp = (xp0 + v0 * h, xp1 + v1 * h, xp2 + v2 * h)
+        if w0 != 0.0 or w1 != 0.0 or w2 != 0.0:
+            self._qp, self._Rp = _rotate(self._qp, w0, w1, w2, h)
         self.t += h
         self._pose_cache = None
 
