@@ -77,6 +77,9 @@ def merge_limits(*sources, where: Location | None = None):
 
 
 def _norm(v) -> float:
+    if len(v) == 3:
+        x, y, z = v
+        return math.sqrt(x * x + y * y + z * z)
     return math.sqrt(sum(float(x) * float(x) for x in v))
 
 
@@ -95,8 +98,49 @@ def _clip_magnitude(value, bound: float):
     return clipped, bool(np.any(np.abs(a) > bound))
 
 
+# numpy, imported by the first guard rather than with this module (the CLI imports it at start-up);
+# held here because an import statement in the per-cycle path costs more than the check it serves
+_np: Any = None
+_F8: Any = None
+
+
+def _numpy():
+    global _np, _F8
+    if _np is None:
+        import numpy
+
+        _np, _F8 = numpy, numpy.dtype(numpy.float64)
+    return _np
+
+
+def _floats(value: Any) -> list[float]:
+    """A command or reading as a flat list of Python floats.
+
+    A 1-D float64 array's ``tolist()`` is one call; a list or tuple of numbers
+    is converted element by element; anything else goes through numpy (nested
+    sequences are flattened, as ``np.asarray(value, float).reshape(-1)`` does).
+    """
+    np = _np or _numpy()
+    t = type(value)
+    if t is np.ndarray:
+        if value.ndim == 1 and value.dtype is _F8:
+            return value.tolist()
+    elif t is list or t is tuple:
+        try:
+            return [float(x) for x in value]
+        except TypeError:  # nested: flatten like numpy
+            pass
+    return np.asarray(value, dtype=float).reshape(-1).tolist()
+
+
 class LimitGuard:
-    """The checks for one device. Stateless except for the last command (acceleration) and the latch."""
+    """The checks for one device. Stateless except for the last command (acceleration) and the latch.
+
+    The checks run on plain floats: a 6-vector costs less in Python scalars
+    than in numpy's per-call overhead, and the guard stands in every 1 kHz
+    cycle of a control loop. The limits are read once into floats when they
+    are set (``guard.limits = ...`` re-reads them).
+    """
 
     def __init__(self, device: Any, role: str, limits, clock: Any, on_limit: OnLimit | None = None):
         self.device = device
@@ -111,6 +155,24 @@ class LimitGuard:
         self.lock = threading.RLock()
         self.reset()
 
+    @property
+    def limits(self):
+        return self._limits
+
+    @limits.setter
+    def limits(self, lim) -> None:
+        self._limits = lim
+
+        def num(name: str) -> float | None:
+            v = getattr(lim, name, None)
+            return None if v is None else float(v)
+
+        self._vmax, self._wmax, self._amax = num("max_linear_velocity"), num("max_angular_velocity"), num(
+            "max_linear_acceleration")
+        self._fmax, self._mmax = num("max_force"), num("max_torque")
+        lo, hi = getattr(lim, "workspace_min", None), getattr(lim, "workspace_max", None)
+        self._box = None if lo is None else (tuple(float(x) for x in lo), tuple(float(x) for x in hi))
+
     def latch(self, timeout: float = 0.05) -> None:
         """Refuse every further command. Waits briefly for a command in flight; never blocks for long
         (a device stuck in a write must not delay the safe state)."""
@@ -123,7 +185,7 @@ class LimitGuard:
 
     def reset(self) -> None:
         """A new trial: the arm is at rest now (safe state), the latch is released."""
-        self._v_last = [0.0, 0.0, 0.0]
+        self._v_last = (0.0, 0.0, 0.0)
         self._t_last = self.clock.now() if self.clock is not None else 0.0
         self.latched = False
 
@@ -144,49 +206,62 @@ class LimitGuard:
             return self._command_twist(*a, **k)
 
     def _command_twist(self, twist: Any) -> None:
-        import numpy as np
-
-        self._check_latch()
-        requested = np.asarray(twist, dtype=float).reshape(-1)
-        if requested.shape[0] != 6:
-            raise ValueError(f"a twist has 6 components [vx, vy, vz, wx, wy, wz], got {requested.shape[0]}")
-        if not np.all(np.isfinite(requested)):
-            raise DeviceFault(f"non-finite twist command {requested.tolist()}", device=self.role, kind="limit")
-        tw = requested.copy()
-        lim = self.limits
-        v = tw[:3]
-        if lim.max_linear_velocity is not None:
-            n = _norm(v)
-            if n > lim.max_linear_velocity:
-                v *= lim.max_linear_velocity / n
-                self._hit("max_linear_velocity", n, lim.max_linear_velocity)
-        if lim.max_angular_velocity is not None:
-            n = _norm(tw[3:])
-            if n > lim.max_angular_velocity:
-                tw[3:] *= lim.max_angular_velocity / n
-                self._hit("max_angular_velocity", n, lim.max_angular_velocity)
+        np = _np or _numpy()
+        if self.latched:
+            self._check_latch()
+        tw = _floats(twist)
+        if len(tw) != 6:
+            raise ValueError(f"a twist has 6 components [vx, vy, vz, wx, wy, wz], got {len(tw)}")
+        v0, v1, v2, w0, w1, w2 = tw
+        # x * 0 is 0 for every finite x and nan for inf and nan: one test for all six
+        if v0 * 0.0 + v1 * 0.0 + v2 * 0.0 + w0 * 0.0 + w1 * 0.0 + w2 * 0.0 != 0.0:
+            raise DeviceFault(f"non-finite twist command {tw}", device=self.role, kind="limit")
+        vmax = self._vmax
+        if vmax is not None:
+            n = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            if n > vmax:
+                k = vmax / n
+                v0, v1, v2 = v0 * k, v1 * k, v2 * k
+                self._hit("max_linear_velocity", n, self._limits.max_linear_velocity)
+        wmax = self._wmax
+        if wmax is not None:
+            n = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+            if n > wmax:
+                k = wmax / n
+                w0, w1, w2 = w0 * k, w1 * k, w2 * k
+                self._hit("max_angular_velocity", n, self._limits.max_angular_velocity)
         now = self.clock.now() if self.clock is not None else 0.0
-        if lim.max_linear_acceleration is not None:
-            dt = max(0.0, now - self._t_last)
-            dv = v - np.asarray(self._v_last)
-            n = _norm(dv)
-            allowed = lim.max_linear_acceleration * dt
+        amax = self._amax
+        if amax is not None:
+            dt = now - self._t_last
+            if dt < 0.0:
+                dt = 0.0
+            l0, l1, l2 = self._v_last
+            d0, d1, d2 = v0 - l0, v1 - l1, v2 - l2
+            n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            allowed = amax * dt
             if n > allowed + _EPS:
-                v[:] = np.asarray(self._v_last) + (dv * (allowed / n) if n > 0 else 0.0)
-                self._hit("max_linear_acceleration", n / dt if dt > 0 else math.inf, lim.max_linear_acceleration)
-        if lim.workspace_min is not None:
-            pose = np.asarray(self.device.pose(), dtype=float)
-            p = pose[:3, 3]
+                k = allowed / n
+                v0, v1, v2 = l0 + d0 * k, l1 + d1 * k, l2 + d2 * k
+                self._hit("max_linear_acceleration", n / dt if dt > 0 else math.inf, self._limits.max_linear_acceleration)
+        box = self._box
+        if box is not None:
+            pose = self.device.pose()
+            P = pose.tolist() if type(pose) is np.ndarray else np.asarray(pose, dtype=float).tolist()
+            p = [float(P[0][3]), float(P[1][3]), float(P[2][3])]
+            lo, hi = box
+            v = [v0, v1, v2]
             zeroed = []
             for i in range(3):
-                if (p[i] <= lim.workspace_min[i] and v[i] < 0) or (p[i] >= lim.workspace_max[i] and v[i] > 0):
+                if (p[i] <= lo[i] and v[i] < 0) or (p[i] >= hi[i] and v[i] > 0):
                     v[i] = 0.0
                     zeroed.append("xyz"[i])
             if zeroed:
-                self._hit("workspace", {"position": p.tolist(), "axes": zeroed}, v.tolist())
-        self._v_last = v.tolist()
+                v0, v1, v2 = v
+                self._hit("workspace", {"position": p, "axes": zeroed}, v)
+        self._v_last = (v0, v1, v2)
         self._t_last = now
-        self.device.command_twist(tw)
+        self.device.command_twist(np.array((v0, v1, v2, w0, w1, w2)))
 
     def set_current(self, *a, **k) -> None:
         with self.lock:
@@ -217,20 +292,27 @@ class LimitGuard:
     def read(self):
         out = self.device.read()
         wrench, _ = out
-        lim = self.limits
-        if lim.max_force is not None:
-            f = _norm(list(wrench)[:3])
-            if f > lim.max_force:
-                self._hit("max_force", f, lim.max_force)
+        fmax, mmax = self._fmax, self._mmax
+        if fmax is None and mmax is None:
+            return out
+        w = _floats(wrench)
+        if len(w) < 6:
+            w = w + [0.0] * (6 - len(w))  # a short reading: the missing components add nothing to a norm
+        if fmax is not None:
+            f0, f1, f2 = w[0], w[1], w[2]
+            f = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+            if f > fmax:
+                self._hit("max_force", f, self._limits.max_force)
                 raise DeviceFault(
-                    f"force {f:.3g} N beyond the limit {lim.max_force:.3g} N", device=self.role, kind="limit"
+                    f"force {f:.3g} N beyond the limit {fmax:.3g} N", device=self.role, kind="limit"
                 )
-        if lim.max_torque is not None:
-            m = _norm(list(wrench)[3:6])
-            if m > lim.max_torque:
-                self._hit("max_torque", m, lim.max_torque)
+        if mmax is not None:
+            m0, m1, m2 = w[3], w[4], w[5]
+            m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            if m > mmax:
+                self._hit("max_torque", m, self._limits.max_torque)
                 raise DeviceFault(
-                    f"torque {m:.3g} N·m beyond the limit {lim.max_torque:.3g} N·m", device=self.role, kind="limit"
+                    f"torque {m:.3g} N·m beyond the limit {mmax:.3g} N·m", device=self.role, kind="limit"
                 )
         return out
 
@@ -293,10 +375,12 @@ def guard_device(device: Any, role: str, limits, clock: Any, on_limit: OnLimit |
             continue
         if not callable(value) or isinstance(value, type):
             continue
+        # each proxy has its own class, so its methods can hold the guard's bound methods
+        # directly (no attribute lookups per call: they run in every control cycle)
         if name in _GUARDED:
-            ns[name] = _method(lambda self, *a, _n=name, **k: getattr(self._guard, _n)(*a, **k), name)
+            ns[name] = _calling(getattr(guard, "_" + name), name, guard.lock)
         elif name == "read" and ft:
-            ns[name] = _method(lambda self: self._guard.read(), name)
+            ns[name] = _calling(guard.read, name)
         elif name.startswith(("set_", "command_", "move")):
             ns[name] = _method(lambda self, *a, _n=name, **k: self._guard.forward_command(_n)(*a, **k), name)
         else:
@@ -305,6 +389,20 @@ def guard_device(device: Any, role: str, limits, clock: Any, on_limit: OnLimit |
     proxy = object.__new__(cls)
     object.__setattr__(proxy, "_guard", guard)
     return proxy
+
+
+def _calling(target: Callable, name: str, lock: Any = None):
+    """A method named ``name`` that calls ``target`` (a bound method of the guard), holding ``lock`` if given."""
+    if lock is None:
+        def call(self, *a, **k):
+            return target(*a, **k)
+    else:
+        def call(self, *a, **k):
+            with lock:
+                return target(*a, **k)
+
+    call.__name__ = name
+    return call
 
 
 def _method(fn, name: str):

@@ -40,6 +40,7 @@ from softlab_plugins.methods.cooperative_grasp.contact import (
 )
 
 Method = Literal["sp", "ep"]
+_ZERO6 = (0.0,) * 6
 
 #: the smoother aims at this fraction of the velocity bounds: a target that changes while the
 #: twist is still accelerating curves its path in velocity space, and the margin keeps that
@@ -170,20 +171,31 @@ def steady_state_gain(dt: float, noise: float, accel: float) -> tuple[float, flo
 
 
 class Diagnostics:
-    """What the last step saw and decided (plain attributes, refreshed every step)."""
+    """What the last step saw and decided (refreshed every step).
 
-    __slots__ = ("wrench", "e_c", "xi_d", "twist", "p_min", "f_n", "f_t", "m_n", "fault")
+    The vectors are kept as the step's tuples and become arrays when read:
+    the 1 kHz loop reads only the scalars, so it never pays for four arrays
+    a cycle.
+    """
+
+    __slots__ = ("_wrench", "_e_c", "_xi_d", "_twist", "p_min", "f_n", "f_t", "m_n", "fault")
 
     def __init__(self) -> None:
-        self.wrench = np.zeros(6)  # filtered contact wrench, plate on object (N, N·m)
-        self.e_c = np.zeros(6)  # correction [e_f, e_m]
-        self.xi_d = np.zeros(6)  # K_c e_c before limits
-        self.twist = np.zeros(6)  # commanded twist after limits and smoothing
+        self._wrench = self._e_c = self._xi_d = self._twist = (0.0,) * 6
         self.p_min = math.nan  # smallest vertex pressure (Pa); also computed for SP
         self.f_n = 0.0
         self.f_t = 0.0
         self.m_n = 0.0
         self.fault = ""
+
+    # filtered contact wrench, plate on object (N, N·m)
+    wrench = property(lambda s: np.array(s._wrench), lambda s, v: setattr(s, "_wrench", tuple(v)))
+    # correction [e_f, e_m]
+    e_c = property(lambda s: np.array(s._e_c), lambda s, v: setattr(s, "_e_c", tuple(v)))
+    # K_c e_c before limits
+    xi_d = property(lambda s: np.array(s._xi_d), lambda s, v: setattr(s, "_xi_d", tuple(v)))
+    # commanded twist after limits and smoothing
+    twist = property(lambda s: np.array(s._twist), lambda s, v: setattr(s, "_twist", tuple(v)))
 
 
 class ForceController:
@@ -225,8 +237,12 @@ class ForceController:
         self._stale_cycles = int(opts.stale_cycles)
         kf = steady_state_gain(self.dt, float(opts.ft_noise_force), float(opts.filter_accel_force))
         km = steady_state_gain(self.dt, float(opts.ft_noise_torque), float(opts.filter_accel_torque))
-        self._gain_pos = (kf[0],) * 3 + (km[0],) * 3
-        self._gain_rate = (kf[1],) * 3 + (km[1],) * 3
+        self._gf, self._gfr = kf  # position and rate gains of the force channels
+        self._gm, self._gmr = km  # and of the torque channels
+        self._ep = method == "ep"
+        self._vaim, self._waim = self._vmax * TARGET_MARGIN, self._wmax * TARGET_MARGIN
+        self._normal_in: tuple | None = None  # the last normal given as a tuple, and its unit vector
+        self._normal_unit = (0.0, 0.0, 1.0)
         self.filter_gains = {"force": kf, "torque": km}
         self._bias = [0.0] * 6
         # ruckig: 6 axes, velocity interface, one cycle per step
@@ -274,8 +290,12 @@ class ForceController:
     # -- one cycle -----------------------------------------------------------
     def step(self, raw_wrench, normal, stamp: float | None = None) -> np.ndarray:
         """One control cycle: raw F/T wrench (6) and contact normal (3) in, commanded twist (6) out."""
+        return np.array(self.step_floats(raw_wrench, normal, stamp))
+
+    def step_floats(self, raw_wrench, normal, stamp: float | None = None) -> tuple:
+        """:meth:`step` with the twist as a tuple of 6 floats (the 1 kHz loop's form: no array per cycle)."""
         if self._faulted:
-            return np.zeros(6)
+            return _ZERO6
         if stamp is not None:
             if self._last_stamp is not None and stamp <= self._last_stamp:
                 self._same += 1
@@ -291,51 +311,76 @@ class ForceController:
             else:
                 self._same = 0
                 self._last_stamp = stamp
-        sign, bias = self._sign, self._bias
-        z = [sign * (float(raw_wrench[i]) - bias[i]) for i in range(6)]
-        for v in z:
-            if not math.isfinite(v):  # a corrupt sample must not poison the filter state
-                self._faulted = True
-                self._halt()
-                self.last.fault = "wrench"
-                raise DeviceFault(f"F/T sample is not finite: {z}", device="ft", kind="fault")
-        x, xd = self._x, self._xd
-        if not self._started:
-            for i in range(6):
-                x[i] = z[i]
-                xd[i] = 0.0
-            self._started = True
-        else:
-            dt, gp, gr = self.dt, self._gain_pos, self._gain_rate
-            for i in range(6):
-                pred = x[i] + dt * xd[i]
-                r = z[i] - pred
-                x[i] = pred + gp[i] * r
-                xd[i] += gr[i] * r
-        nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
-        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        if not nn > 1e-12:
+        # an array's tolist() gives the six Python floats in one call
+        w = raw_wrench.tolist() if type(raw_wrench) is np.ndarray and raw_wrench.ndim == 1 else raw_wrench
+        w0, w1, w2, w3, w4, w5 = float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]), float(w[5])
+        sign = self._sign
+        b0, b1, b2, b3, b4, b5 = self._bias
+        z0, z1, z2 = sign * (w0 - b0), sign * (w1 - b1), sign * (w2 - b2)
+        z3, z4, z5 = sign * (w3 - b3), sign * (w4 - b4), sign * (w5 - b5)
+        # x * 0 is 0 for every finite x and nan for inf and nan: one test for all six channels
+        if z0 * 0.0 + z1 * 0.0 + z2 * 0.0 + z3 * 0.0 + z4 * 0.0 + z5 * 0.0 != 0.0:
+            # a corrupt sample must not poison the filter state
+            z = [z0, z1, z2, z3, z4, z5]
             self._faulted = True
             self._halt()
-            self.last.fault = "normal"
-            raise DeviceFault("contact normal is zero or not finite", device="normal", kind="fault")
-        nx, ny, nz = nx / nn, ny / nn, nz / nn
+            self.last.fault = "wrench"
+            raise DeviceFault(f"F/T sample is not finite: {z}", device="ft", kind="fault")
+        if not self._started:
+            x0, x1, x2, x3, x4, x5 = z0, z1, z2, z3, z4, z5
+            self._xd = (0.0,) * 6
+            self._started = True
+        else:
+            # the fixed-gain (alpha-beta) filter, unrolled: force channels share one gain pair,
+            # torque channels the other
+            dt, gf, gfr, gm, gmr = self.dt, self._gf, self._gfr, self._gm, self._gmr
+            x0, x1, x2, x3, x4, x5 = self._x
+            d0, d1, d2, d3, d4, d5 = self._xd
+            p = x0 + dt * d0
+            r = z0 - p
+            x0, d0 = p + gf * r, d0 + gfr * r
+            p = x1 + dt * d1
+            r = z1 - p
+            x1, d1 = p + gf * r, d1 + gfr * r
+            p = x2 + dt * d2
+            r = z2 - p
+            x2, d2 = p + gf * r, d2 + gfr * r
+            p = x3 + dt * d3
+            r = z3 - p
+            x3, d3 = p + gm * r, d3 + gmr * r
+            p = x4 + dt * d4
+            r = z4 - p
+            x4, d4 = p + gm * r, d4 + gmr * r
+            p = x5 + dt * d5
+            r = z5 - p
+            x5, d5 = p + gm * r, d5 + gmr * r
+            self._xd = (d0, d1, d2, d3, d4, d5)
+        self._x = x = (x0, x1, x2, x3, x4, x5)
+        if type(normal) is tuple and normal is self._normal_in:
+            nx, ny, nz = self._normal_unit  # the same (immutable) normal as last cycle
+        else:
+            nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if not nn > 1e-12:
+                self._faulted = True
+                self._halt()
+                self.last.fault = "normal"
+                raise DeviceFault("contact normal is zero or not finite", device="normal", kind="fault")
+            nx, ny, nz = nx / nn, ny / nn, nz / nn
+            self._normal_in, self._normal_unit = normal, (nx, ny, nz)
         out = _ep_kernel(
-            x[0], x[1], x[2], x[3], x[4], x[5], nx, ny, nz,
+            x0, x1, x2, x3, x4, x5, nx, ny, nz,
             self._f_min, self._f_max, self._mu_s, self._mu_t, self._k_mb, self._ginv, self._verts,
         )
         # e_f is the same for both (Alg. 2 line 2); SP's e_m = -m_c (Alg. 1 line 18)
-        e = out if self.method == "ep" else (out[0], out[1], out[2], -x[3], -x[4], -x[5])
+        e = out[:6] if self._ep else (out[0], out[1], out[2], -x3, -x4, -x5)
         kf, km = self._k_f, self._k_m
         xi = (kf * e[0], kf * e[1], kf * e[2], km * e[3], km * e[4], km * e[5])
-        twist = self._smooth(xi)
+        twist = tuple(self._smooth(xi))
         last = self.last
-        last.wrench = np.array(x)
-        last.e_c = np.array(e[:6])
-        last.xi_d = np.array(xi)
-        last.twist = twist
+        last._wrench, last._e_c, last._xi_d, last._twist = x, e, xi, twist
         last.p_min, last.f_n, last.f_t, last.m_n = out[9], out[6], out[7], out[8]
-        return twist.copy()
+        return twist
 
     # -- limits and smoothing ------------------------------------------------
     def _halt(self) -> None:
@@ -345,16 +390,17 @@ class ForceController:
         self._inp.current_velocity = [0.0] * 6
         self._inp.current_acceleration = [0.0] * 6
 
-    def _smooth(self, xi) -> np.ndarray:
+    def _smooth(self, xi) -> list:
         """Bound |v|, |ω| on the target, then one jerk-limited ruckig step with direction-scaled axis limits.
 
         ruckig's limits are per axis; scaling them by |Δv_i| / |Δv| (per
         linear and angular group) makes the limits act on the norm of the
-        acceleration and jerk of a straight change in velocity.
+        acceleration and jerk of a straight change in velocity. Returns the
+        new twist as a list of 6 floats.
         """
         vx, vy, vz, wx, wy, wz = xi
         s = math.sqrt(vx * vx + vy * vy + vz * vz)
-        vaim, waim = self._vmax * TARGET_MARGIN, self._wmax * TARGET_MARGIN
+        vaim, waim = self._vaim, self._waim
         if s > vaim:
             k = vaim / s
             vx, vy, vz = vx * k, vy * k, vz * k
@@ -364,23 +410,15 @@ class ForceController:
             wx, wy, wz = wx * k, wy * k, wz * k
         target = [vx, vy, vz, wx, wy, wz]
         v, acur = self._v, self._a
-        amax, jmax = [0.0] * 6, [0.0] * 6
-        for lo, a_lim, j_lim in ((0, self._amax, self._jmax), (3, self._aamax, self._jjmax)):
-            d0, d1, d2 = target[lo] - v[lo], target[lo + 1] - v[lo + 1], target[lo + 2] - v[lo + 2]
-            dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            for i, d in ((lo, d0), (lo + 1, d1), (lo + 2, d2)):
-                frac = abs(d) / dn if dn > 1e-12 else 0.0
-                frac = frac if frac > 1e-3 else 1e-3  # ruckig refuses zero limits
-                a_i = a_lim * frac
-                # never below the axis's present acceleration: ruckig's synchronisation can fail
-                # when a limit sits an ulp under it (the norm was already within the bound)
-                floor = abs(acur[i]) * (1.0 + 1e-9) + 1e-12
-                amax[i] = a_i if a_i > floor else floor
-                jmax[i] = j_lim * frac
+        a0, a1, a2, j0, j1, j2 = _axis_limits(vx - v[0], vy - v[1], vz - v[2], acur[0], acur[1], acur[2],
+                                              self._amax, self._jmax)
+        a3, a4, a5, j3, j4, j5 = _axis_limits(wx - v[3], wy - v[4], wz - v[5], acur[3], acur[4], acur[5],
+                                              self._aamax, self._jjmax)
+        amax = [a0, a1, a2, a3, a4, a5]
         inp, out = self._inp, self._out
         inp.target_velocity = target
         inp.max_acceleration = amax
-        inp.max_jerk = jmax
+        inp.max_jerk = [j0, j1, j2, j3, j4, j5]
         try:
             result = int(self._otg.update(inp, out))
         except self._ruckig_error:
@@ -405,25 +443,56 @@ class ForceController:
         else:
             out.pass_to_input(inp)
             nv = out.new_velocity
-            acc = list(out.new_acceleration)
+            acc = out.new_acceleration
         # a change of target mid-transition curves the path in velocity space, which can
         # poke out of the norm ball by a fraction of a percent: clip it back on the norm
         # and drop the outward part of the acceleration so the next cycle does not push out again
-        clipped = False
-        for lo, lim in ((0, self._vmax), (3, self._wmax)):
-            s = math.sqrt(nv[lo] ** 2 + nv[lo + 1] ** 2 + nv[lo + 2] ** 2)
-            if s > lim:
-                k = lim / s
-                nv[lo], nv[lo + 1], nv[lo + 2] = nv[lo] * k, nv[lo + 1] * k, nv[lo + 2] * k
-                radial = (acc[lo] * nv[lo] + acc[lo + 1] * nv[lo + 1] + acc[lo + 2] * nv[lo + 2]) / (lim * lim)
-                if radial > 0.0:
-                    for i in (lo, lo + 1, lo + 2):
-                        acc[i] -= radial * nv[i]
-                clipped = True
-        if clipped:
-            self.clip_count += 1
-            inp.current_velocity = nv
-            inp.current_acceleration = acc
+        n0, n1, n2, n3, n4, n5 = nv
+        vmax, wmax = self._vmax, self._wmax
+        # a cheap screen first (squared norms, with a margin so that it never misses a case the
+        # exact test below catches): the clip is rare
+        if (n0 * n0 + n1 * n1 + n2 * n2 > vmax * vmax * (1.0 - 1e-9)
+                or n3 * n3 + n4 * n4 + n5 * n5 > wmax * wmax * (1.0 - 1e-9)):
+            nv, acc = list(nv), list(acc)
+            clipped = False
+            for lo, lim in ((0, vmax), (3, wmax)):
+                s = math.sqrt(nv[lo] ** 2 + nv[lo + 1] ** 2 + nv[lo + 2] ** 2)
+                if s > lim:
+                    k = lim / s
+                    nv[lo], nv[lo + 1], nv[lo + 2] = nv[lo] * k, nv[lo + 1] * k, nv[lo + 2] * k
+                    radial = (acc[lo] * nv[lo] + acc[lo + 1] * nv[lo + 1] + acc[lo + 2] * nv[lo + 2]) / (lim * lim)
+                    if radial > 0.0:
+                        for i in (lo, lo + 1, lo + 2):
+                            acc[i] -= radial * nv[i]
+                    clipped = True
+            if clipped:
+                self.clip_count += 1
+                inp.current_velocity = nv
+                inp.current_acceleration = acc
         self._v = nv
         self._a = acc
-        return np.array(self._v)
+        return nv
+
+
+def _axis_limits(d0: float, d1: float, d2: float, c0: float, c1: float, c2: float, a_lim: float, j_lim: float):
+    """Per-axis acceleration and jerk limits of one group (linear or angular) for a change d in velocity.
+
+    Each axis gets the norm bound times |d_i| / |d| (at least 1e-3 of it: ruckig
+    refuses zero limits), and never an acceleration limit below the axis's
+    present acceleration |c_i|: ruckig's synchronisation can fail when a limit
+    sits an ulp under it (the norm was already within the bound).
+    """
+    dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if dn > 1e-12:
+        f0, f1, f2 = abs(d0) / dn, abs(d1) / dn, abs(d2) / dn
+        f0 = f0 if f0 > 1e-3 else 1e-3
+        f1 = f1 if f1 > 1e-3 else 1e-3
+        f2 = f2 if f2 > 1e-3 else 1e-3
+    else:
+        f0 = f1 = f2 = 1e-3
+    a0, a1, a2 = a_lim * f0, a_lim * f1, a_lim * f2
+    g0 = abs(c0) * (1.0 + 1e-9) + 1e-12
+    g1 = abs(c1) * (1.0 + 1e-9) + 1e-12
+    g2 = abs(c2) * (1.0 + 1e-9) + 1e-12
+    return (a0 if a0 > g0 else g0, a1 if a1 > g1 else g1, a2 if a2 > g2 else g2,
+            j_lim * f0, j_lim * f1, j_lim * f2)

@@ -64,6 +64,9 @@ class SimVelocityArm:
 
     def __init__(self, sim: Any):
         self.sim = sim
+        # the 1 kHz loop calls these every cycle: bound straight to the world's methods
+        self.command_twist = sim.command_twist
+        self.pose = sim.plate_pose
 
     def command_twist(self, twist: Any) -> None:
         self.sim.command_twist(twist)
@@ -262,15 +265,19 @@ class SimNetFT:
         self.offset = np.zeros(6)
         self.sigma = np.array([o.noise_force] * 3 + [o.noise_torque] * 3)
         self._frozen: tuple[np.ndarray, float] | None = None
-        self._noise = self.rng.standard_normal((4096, 6))
-        self._rows = self._noise.tolist()
-        self._k = 0
-        self._sig = self.sigma.tolist()
+        self._stall = o.stall_at_s
+        self._draw_noise()
         self._bias_minus_offset = (self.bias - self.offset).tolist()
+
+    def _draw_noise(self) -> None:
+        """The next 4096 samples of white noise, scaled by the channels' sigma, as rows of Python floats."""
+        self._noise = self.rng.standard_normal((4096, 6))
+        self._rows = (self._noise * self.sigma).tolist()
+        self._k = 0
 
     def read(self) -> tuple[np.ndarray, float]:
         t = self.sim.t
-        if self.o.stall_at_s is not None and t >= self.o.stall_at_s:
+        if self._stall is not None and t >= self._stall:
             if self._frozen is None:
                 self._frozen = self._sample(t)
             return self._frozen
@@ -278,16 +285,16 @@ class SimNetFT:
         return self._sample(t)
 
     def _sample(self, t: float) -> tuple[np.ndarray, float]:
-        if self._k >= len(self._rows):
-            self._noise = self.rng.standard_normal((4096, 6))
-            self._rows = self._noise.tolist()
-            self._k = 0
-        n = self._rows[self._k]
-        self._k += 1
+        k = self._k
+        if k >= 4096:
+            self._draw_noise()
+            k = 0
+        n0, n1, n2, n3, n4, n5 = self._rows[k]
+        self._k = k + 1
         # plain floats: six numbers are cheaper in Python than through numpy's per-call overhead
-        w, b = self.sim._wrench, self._bias_minus_offset
-        sg = self._sig
-        return np.array([w[i] + b[i] + sg[i] * n[i] for i in range(6)]), t
+        w0, w1, w2, w3, w4, w5 = self.sim._wrench
+        b0, b1, b2, b3, b4, b5 = self._bias_minus_offset
+        return np.array((w0 + b0 + n0, w1 + b1 + n1, w2 + b2 + n2, w3 + b3 + n3, w4 + b4 + n4, w5 + b5 + n5)), t
 
     def tare(self) -> None:
         # a tare averages many samples: take the noise-free reading
@@ -296,9 +303,7 @@ class SimNetFT:
         # the method tares at every trial start: restart the noise from the trial's seed, so that
         # a trial's samples do not depend on how many trials this rig ran before (resume)
         self.rng = np.random.default_rng([self.o.seed, getattr(self.sim, "trial_seed", 0) & 0xFFFFFFFFFFFFFFFF, 0x47])
-        self._noise = self.rng.standard_normal((4096, 6))
-        self._rows = self._noise.tolist()
-        self._k = 0
+        self._draw_noise()
 
     def safe_state(self) -> None:
         pass

@@ -136,13 +136,25 @@ class _Buffers:
         return out
 
 
-def _rotvec(R: np.ndarray) -> tuple[float, float, float]:
-    c = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0))
+def _rotvec9(r0, r1, r2, r3, r4, r5, r6, r7, r8) -> tuple[float, float, float]:
+    """Rotation vector of a rotation matrix given as its 9 entries, row-major."""
+    c = max(-1.0, min(1.0, (r0 + r4 + r8 - 1.0) / 2.0))
     ang = math.acos(c)
-    v = (R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])
     s = math.sin(ang)
     k = 0.5 if s < 1e-9 else ang / (2 * s)
-    return (v[0] * k, v[1] * k, v[2] * k)
+    return ((r7 - r5) * k, (r2 - r6) * k, (r3 - r1) * k)
+
+
+def _rotvec(R: np.ndarray) -> tuple[float, float, float]:
+    """Rotation vector of a 3x3 rotation matrix."""
+    return _rotvec9(*(float(x) for x in np.asarray(R, float).reshape(9)))
+
+
+def _pose_floats(pose: Any) -> tuple:
+    """A 4x4 pose as (rotation, 9 floats row-major; position, 3 floats): one tolist() instead of 12 indexings."""
+    P = pose.tolist() if type(pose) is np.ndarray else np.asarray(pose, float).tolist()
+    (r0, r1, r2, x), (r3, r4, r5, y), (r6, r7, r8, z) = P[0], P[1], P[2]
+    return (r0, r1, r2, r3, r4, r5, r6, r7, r8), (x, y, z)
 
 
 class CooperativeTransport(Method):
@@ -191,101 +203,112 @@ class CooperativeTransport(Method):
         arm.command_twist(np.zeros(6))
         ft.tare()
         controller = ForceController(o.controller, ctrl_name, rate_hz=o.rate_hz)
-        normal = np.asarray(o.normal, float)
+        control = controller.step_floats
+        diag = controller.last
+        # a tuple: the controller normalises it once and reuses it while the same tuple comes back
+        normal = tuple(float(v) for v in o.normal)
         contact_force = o.contact_force or o.controller.f_min / 2.0
         decim = max(1, int(round(o.rate_hz / o.record_rate_hz)))
         buf = _Buffers(ctx, with_box=sim is not None)
         operator = getattr(world, "operator", None)
-        # the box's goal pose, for the placement errors recorded at 100 Hz
-        goal = ((operator.task.target(), operator.task.target_rotation() @ operator.R0)
+        # the box's goal pose, for the placement errors recorded at 100 Hz (floats: 9 entries row-major)
+        goal = ((tuple(operator.task.target().tolist()),
+                 tuple((operator.task.target_rotation() @ operator.R0).reshape(9).tolist()))
                 if operator is not None else None)
-        target = np.asarray(task.displacement, float)
-        st: dict[str, Any] = {
-            "state": "approach", "t_contact": None, "t_start": None, "t_end": None, "faults": 0,
-            "fault_kind": "", "fault_cycle": None, "zero_cycle": None, "p0": None, "rest": 0.0, "done": False,
-        }
+        tx, ty, tz = (float(v) for v in task.displacement)
+        # the trial's state, in the closure's cells (cheaper than a dict in the 1 kHz step)
+        state = "approach"
+        t_contact = t_start = t_end = fault_cycle = zero_cycle = p0 = None
+        faults, fault_kind, rest, done = 0, "", 0.0, False
         ctx.state("approach")
         zero = np.zeros(6)
         dt = 1.0 / o.rate_hz
+        place_tol, place_hold = o.place_tolerance, o.place_hold_s
 
         def set_state(name: str) -> None:
-            st["state"] = name
+            nonlocal state
+            state = name
             ctx.state(name)
 
         def step(tick: Any) -> bool:
+            nonlocal state, t_contact, t_start, t_end, fault_cycle, zero_cycle, p0, faults, fault_kind, rest, done
             t = tick.t
-            pose = arm.pose()
-            R = pose[:3, :3]
+            (r0, r1, r2, r3, r4, r5, r6, r7, r8), pos = _pose_floats(arm.pose())
             try:
                 wrench, stamp = ft.read()
-                twist = controller.step(wrench, normal, stamp)
-                # both halves into the base frame in one product: R [v w]
-                cmd = (R @ twist.reshape(2, 3).T).T.ravel()
-                arm.command_twist(cmd)
+                v0, v1, v2, w0, w1, w2 = control(wrench, normal, stamp)
+                # both halves into the base frame: R [v w]
+                cmd_t = (r0 * v0 + r1 * v1 + r2 * v2, r3 * v0 + r4 * v1 + r5 * v2, r6 * v0 + r7 * v1 + r8 * v2,
+                         r0 * w0 + r1 * w1 + r2 * w2, r3 * w0 + r4 * w1 + r5 * w2, r6 * w0 + r7 * w1 + r8 * w2)
+                arm.command_twist(np.array(cmd_t))
             except DeviceFault as exc:
                 # the same cycle commands a zero twist, then the trial stops
                 try:
                     arm.command_twist(zero)
                 except DeviceFault:
                     pass
-                st["faults"] += 1
-                st["fault_kind"] = exc.kind
-                st["fault_cycle"] = tick.index
-                st["zero_cycle"] = tick.index
+                faults += 1
+                fault_kind = exc.kind
+                fault_cycle = zero_cycle = tick.index
                 ctx.event("fault", str(exc), fault_kind=exc.kind, device=exc.device, cycle=tick.index,
-                          zero_twist_cycle=tick.index, state=st["state"])
-                wrench, cmd = np.zeros(6), zero
-                st["done"] = True
-            diag = controller.last
+                          zero_twist_cycle=tick.index, state=state)
+                wrench, cmd_t = zero, (0.0,) * 6
+                done = True
             f_n = diag.f_n
-            if st["p0"] is None:
-                st["p0"] = pose[:3, 3].copy()
+            if p0 is None:
+                p0 = pos
             # the state machine
-            s = st["state"]
-            if s == "approach" and f_n >= contact_force:
-                st["t_contact"] = t
-                set_state("contact")
-            elif s == "contact":
+            if state == "approach":
+                if f_n >= contact_force:
+                    t_contact = t
+                    set_state("contact")
+            elif state == "contact":
                 started = operator.started if operator is not None else (
-                    float(np.linalg.norm(pose[:3, 3] - st["p0"])) > 0.005)
+                    math.dist(pos, p0) > 0.005)
                 if started:
-                    st["t_start"] = operator.t_start if operator is not None and operator.t_start is not None else t
+                    t_start = operator.t_start if operator is not None and operator.t_start is not None else t
                     set_state("transport")
-            elif s == "transport":
-                if operator is not None and operator.phase >= 1.0:
+            elif state == "transport":
+                if operator is not None:
+                    if operator.phase >= 1.0:
+                        set_state("place")
+                elif math.dist(pos, (p0[0] + tx, p0[1] + ty, p0[2] + tz)) < place_tol:
                     set_state("place")
-                elif operator is None and float(np.linalg.norm(pose[:3, 3] - st["p0"] - target)) < o.place_tolerance:
-                    set_state("place")
-            elif s == "place":
+            elif state == "place":
                 if operator is not None:
                     if operator.done:
-                        st["t_end"] = t
-                        st["done"] = True
+                        t_end = t
+                        done = True
                 else:
-                    speed = float(np.linalg.norm(cmd[:3]))
-                    st["rest"] = st["rest"] + dt if speed < 0.002 else 0.0
-                    if st["rest"] >= o.place_hold_s:
-                        st["t_end"] = t
-                        st["done"] = True
-            if tick.index % decim == 0 or st["done"]:
-                moving = 1.0 if st["state"] in ("transport", "place") and st["t_end"] is None else 0.0
-                rv = _rotvec(R)
+                    speed = math.sqrt(cmd_t[0] * cmd_t[0] + cmd_t[1] * cmd_t[1] + cmd_t[2] * cmd_t[2])
+                    rest = rest + dt if speed < 0.002 else 0.0
+                    if rest >= place_hold:
+                        t_end = t
+                        done = True
+            if tick.index % decim == 0 or done:
+                moving = 1.0 if state in ("transport", "place") and t_end is None else 0.0
+                rv = _rotvec9(r0, r1, r2, r3, r4, r5, r6, r7, r8)
                 rows = {
                     "wrench": tuple(wrench),
-                    "twist": tuple(cmd),
-                    "plate": (pose[0, 3], pose[1, 3], pose[2, 3], rv[0], rv[1], rv[2]),
-                    "status": (moving, f_n, diag.p_min, float(st["faults"])),
+                    "twist": cmd_t,
+                    "plate": (pos[0], pos[1], pos[2], rv[0], rv[1], rv[2]),
+                    "status": (moving, f_n, diag.p_min, float(faults)),
                 }
                 if sim is not None:
                     ax, ay = sim.detachment()
                     err, ang = (math.nan, math.nan)
-                    xb = sim.x_b
+                    xb, (b0, b1, b2, b3, b4, b5, b6, b7, b8) = sim.box_state()
                     if goal is not None:
-                        err = float(np.linalg.norm(xb - goal[0]))
-                        ang = math.sqrt(sum(c * c for c in _rotvec(goal[1] @ sim.R_b.T)))
+                        err = math.dist(xb, goal[0])
+                        # G R_b^T: entry (i, j) = row i of G . row j of R_b
+                        g0, g1, g2, g3, g4, g5, g6, g7, g8 = goal[1]
+                        e = _rotvec9(g0 * b0 + g1 * b1 + g2 * b2, g0 * b3 + g1 * b4 + g2 * b5, g0 * b6 + g1 * b7 + g2 * b8,
+                                     g3 * b0 + g4 * b1 + g5 * b2, g3 * b3 + g4 * b4 + g5 * b5, g3 * b6 + g4 * b7 + g5 * b8,
+                                     g6 * b0 + g7 * b1 + g8 * b2, g6 * b3 + g7 * b4 + g8 * b5, g6 * b6 + g7 * b7 + g8 * b8)
+                        ang = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
                     rows["box"] = (xb[0], xb[1], xb[2], ax, ay, err, ang, float(sum(sim.in_contact)))
                 buf.add(t, **rows)
-            return not st["done"]
+            return not done
 
         max_ticks = int(math.ceil(o.timeout_s * o.rate_hz))
         stats = ctx.control_loop(step, rate_hz=o.rate_hz, max_ticks=max_ticks)
@@ -296,17 +319,16 @@ class CooperativeTransport(Method):
         buf.flush()
         streams = buf.streams()
         metrics = transport_metrics(streams)
-        t_start, t_end = st["t_start"], st["t_end"]
         if t_start is not None and t_end is not None:
             metrics["completion_time"] = float(t_end - t_start)
-        metrics["faults"] = float(st["faults"])
-        if st["fault_cycle"] is not None:
-            metrics["fault_latency_cycles"] = float(st["zero_cycle"] - st["fault_cycle"])
+        metrics["faults"] = float(faults)
+        if fault_cycle is not None:
+            metrics["fault_latency_cycles"] = float(zero_cycle - fault_cycle)
         metrics["missed_deadlines"] = float(getattr(stats, "missed_deadlines", 0) or 0)
-        timed_out = not st["done"]
+        timed_out = not done
         contact_kept = metrics.get("min_corners_in_contact", 1.0) >= 1.0
-        if st["faults"]:
-            outcome, success = f"fault: {st['fault_kind']}", False
+        if faults:
+            outcome, success = f"fault: {fault_kind}", False
         elif timed_out:
             outcome, success = "timeout", False
         elif not contact_kept:

@@ -249,6 +249,9 @@ class Operator:
         self._plan_dt = 1.0 / self.plan_rate_hz
         self.push_factor = 1.0
         self.k_rot = params.rot_stiffness
+        # the parameters the impedance reads every physics step, as plain attributes
+        self._tolerance, self._push, self._grip_load = params.tolerance, params.push, params.grip_load
+        self._carried = params.weight_share * self.weight  # the weight share carried as feed-forward
         self._plan(sim)
 
     @property
@@ -390,59 +393,63 @@ class Operator:
     # -- impedance (every physics step) ---------------------------------------------------
     def impedance(self, sim: Any) -> tuple[tuple, tuple]:
         """Hand force and moment on the box (world frame; the force acts at the grasp point)."""
-        p = self.p
-        Rb = sim._Rb
+        # every physics step: the state comes unpacked into locals (cheaper than indexing)
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = sim._Rb
         hz = self.hz
         # grasp point r = R_b (0, 0, c/2) and its velocity
-        rx, ry, rz = Rb[2] * hz, Rb[5] * hz, Rb[8] * hz
-        xb, vb, wb = sim._xb, sim._vb, sim._wb
+        rx, ry, rz = r2 * hz, r5 * hz, r8 * hz
+        xb0, xb1, xb2 = sim._xb
+        vb0, vb1, vb2 = sim._vb
+        wb0, wb1, wb2 = sim._wb
         tau = self._since_plan
-        xG, vG = self._xG, self._vG
-        ex = xG[0] + vG[0] * tau - (xb[0] + rx)
-        ey = xG[1] + vG[1] * tau - (xb[1] + ry)
-        ez = xG[2] + vG[2] * tau - (xb[2] + rz)
-        dvx = vG[0] - (vb[0] + wb[1] * rz - wb[2] * ry)
-        dvy = vG[1] - (vb[1] + wb[2] * rx - wb[0] * rz)
-        dvz = vG[2] - (vb[2] + wb[0] * ry - wb[1] * rx)
+        xG0, xG1, xG2 = self._xG
+        vG0, vG1, vG2 = self._vG
+        ex = xG0 + vG0 * tau - (xb0 + rx)
+        ey = xG1 + vG1 * tau - (xb1 + ry)
+        ez = xG2 + vG2 * tau - (xb2 + rz)
+        dvx = vG0 - (vb0 + wb1 * rz - wb2 * ry)
+        dvy = vG1 - (vb1 + wb2 * rx - wb0 * rz)
+        dvz = vG2 - (vb2 + wb0 * ry - wb1 * rx)
         # comfort: deviations off the path are only corrected beyond the tolerance
         u = self._u
         if u is not None:
-            s = ex * u[0] + ey * u[1] + ez * u[2]
-            ax_, ay_, az_ = s * u[0], s * u[1], s * u[2]
+            u0, u1, u2 = u
+            s = ex * u0 + ey * u1 + ez * u2
+            ax_, ay_, az_ = s * u0, s * u1, s * u2
         else:
             ax_ = ay_ = az_ = 0.0
         px, py, pz = ex - ax_, ey - ay_, ez - az_
         n_perp = math.sqrt(px * px + py * py + pz * pz)
-        k = max(n_perp - p.tolerance, 0.0) / n_perp if n_perp > 1e-12 else 0.0
+        k = max(n_perp - self._tolerance, 0.0) / n_perp if n_perp > 1e-12 else 0.0
         ex, ey, ez = ax_ + k * px, ay_ + k * py, az_ + k * pz
-        K, D = self._K, self._D
-        Fx = K[0] * ex + K[1] * ey + K[2] * ez + D[0] * dvx + D[1] * dvy + D[2] * dvz
-        Fy = K[3] * ex + K[4] * ey + K[5] * ez + D[3] * dvx + D[4] * dvy + D[5] * dvz
-        Fz = K[6] * ex + K[7] * ey + K[8] * ez + D[6] * dvx + D[7] * dvy + D[8] * dvz
+        K0, K1, K2, K3, K4, K5, K6, K7, K8 = self._K
+        D0, D1, D2, D3, D4, D5, D6, D7, D8 = self._D
+        Fx = K0 * ex + K1 * ey + K2 * ez + D0 * dvx + D1 * dvy + D2 * dvz
+        Fy = K3 * ex + K4 * ey + K5 * ez + D3 * dvx + D4 * dvy + D5 * dvz
+        Fz = K6 * ex + K7 * ey + K8 * ez + D6 * dvx + D7 * dvy + D8 * dvz
         # grip-load coupling: the operator presses harder the more load they put along the patch
-        nx, ny, nz = Rb[2], Rb[5], Rb[8]
-        fn = Fx * nx + Fy * ny + Fz * nz
-        tx, ty, tz = Fx - fn * nx, Fy - fn * ny, Fz - fn * nz
-        push = (p.push + p.grip_load * math.sqrt(tx * tx + ty * ty + tz * tz)) * self.push_factor
-        nse = self._noise
-        Fx += -push * nx + nse[0]
-        Fy += -push * ny + p.weight_share * self.weight + nse[1]
-        Fz += -push * nz + nse[2]
+        fn = Fx * r2 + Fy * r5 + Fz * r8
+        tx, ty, tz = Fx - fn * r2, Fy - fn * r5, Fz - fn * r8
+        push = (self._push + self._grip_load * math.sqrt(tx * tx + ty * ty + tz * tz)) * self.push_factor
+        n0, n1, n2, n3, n4, n5 = self._noise
+        Fx += -push * r2 + n0
+        Fy += -push * r5 + self._carried + n1
+        Fz += -push * r8 + n2
         # rotational impedance: rotvec(R_ref R_b^T), small-angle (vee of the skew part) form
-        Rr = self._Rref
+        q0, q1, q2, q3, q4, q5, q6, q7, q8 = self._Rref
         # only the off-diagonal entries of E = R_ref R_b^T are needed: E_ij = row i of R_ref . row j of R_b
-        e21 = Rr[6] * Rb[3] + Rr[7] * Rb[4] + Rr[8] * Rb[5]
-        e12 = Rr[3] * Rb[6] + Rr[4] * Rb[7] + Rr[5] * Rb[8]
-        e02 = Rr[0] * Rb[6] + Rr[1] * Rb[7] + Rr[2] * Rb[8]
-        e20 = Rr[6] * Rb[0] + Rr[7] * Rb[1] + Rr[8] * Rb[2]
-        e10 = Rr[3] * Rb[0] + Rr[4] * Rb[1] + Rr[5] * Rb[2]
-        e01 = Rr[0] * Rb[3] + Rr[1] * Rb[4] + Rr[2] * Rb[5]
-        kr, dr, wr = 0.5 * self.k_rot, self.D_r, self._wref
-        Mx = kr * (e21 - e12) + dr * (wr[0] - wb[0]) + nse[3]
-        My = kr * (e02 - e20) + dr * (wr[1] - wb[1]) + nse[4]
-        Mz = kr * (e10 - e01) + dr * (wr[2] - wb[2]) + nse[5]
+        e21 = q6 * r3 + q7 * r4 + q8 * r5
+        e12 = q3 * r6 + q4 * r7 + q5 * r8
+        e02 = q0 * r6 + q1 * r7 + q2 * r8
+        e20 = q6 * r0 + q7 * r1 + q8 * r2
+        e10 = q3 * r0 + q4 * r1 + q5 * r2
+        e01 = q0 * r3 + q1 * r4 + q2 * r5
+        kr, dr = 0.5 * self.k_rot, self.D_r
+        wr0, wr1, wr2 = self._wref
         F = (Fx, Fy, Fz)
-        M = (Mx, My, Mz)
+        M = (kr * (e21 - e12) + dr * (wr0 - wb0) + n3,
+             kr * (e02 - e20) + dr * (wr1 - wb1) + n4,
+             kr * (e10 - e01) + dr * (wr2 - wb2) + n5)
         sim.hand_wrench = (F, M)
         return F, M
 

@@ -597,6 +597,10 @@ class TransportSim:
         self._pose_cache = None
 
     # -- observations ----------------------------------------------------------------
+    def box_state(self) -> tuple[tuple, tuple]:
+        """The box centre (m) and its rotation matrix (9 floats, row-major), as plain floats."""
+        return self._xb, self._Rb
+
     def corner_contact(self) -> np.ndarray:
         """Which of the patch's four corners press on the box: (-,-), (-,+), (+,-), (+,+) in plate x, y."""
         return np.array(self.in_contact, bool)
