@@ -384,11 +384,21 @@ def guard_device(device: Any, role: str, limits, clock: Any, on_limit: OnLimit |
         elif name.startswith(("set_", "command_", "move")):
             ns[name] = _method(lambda self, *a, _n=name, **k: self._guard.forward_command(_n)(*a, **k), name)
         else:
-            ns[name] = _method(lambda self, *a, _n=name, **k: getattr(self._guard.device, _n)(*a, **k), name)
+            ns[name] = _passing(guard, name)
     cls = type(f"Guarded{type(device).__name__}", (GuardedDevice,), ns)
     proxy = object.__new__(cls)
     object.__setattr__(proxy, "_guard", guard)
     return proxy
+
+
+def _passing(guard: LimitGuard, name: str):
+    """A method named ``name`` that calls the guarded device's method of that name (looked up per call)."""
+
+    def call(self, *a, **k):
+        return getattr(guard.device, name)(*a, **k)
+
+    call.__name__ = name
+    return call
 
 
 def _calling(target: Callable, name: str, lock: Any = None):

@@ -69,16 +69,16 @@ def run_sim_loop(
         raise ValueError(f"control loop rate must be a positive number of Hz, got {rate_hz}")
     dt = 1.0 / rate_hz
     stats = LoopStats()
+    # the tick at which the loop ends and why, found once: _limits_reached is monotonic in the
+    # tick count, so its first true tick is the end (the per-tick call would cost every cycle)
+    end, why = _first_stop(dt, duration, max_ticks)
+    now, advance = clock.now, clock.advance
     n = 0
-    while True:
-        why = _limits_reached(n, dt, duration, max_ticks)
-        if why:
-            stats.stopped_by = why
-            break
+    while n < end:
         if checkpoint is not None:
             checkpoint()
         try:
-            r = step(Tick(n, clock.now(), dt))
+            r = step(Tick(n, now(), dt))
         except DeviceFault as exc:
             stats.faults += 1
             stats.ticks = n
@@ -93,9 +93,24 @@ def run_sim_loop(
         if r is False:
             stats.stopped_by = "step"
             break
-        clock.advance(dt)
+        advance(dt)
+    else:
+        stats.stopped_by = why
     stats.ticks = n
     return stats
+
+
+def _first_stop(dt: float, duration: float | None, max_ticks: int | None) -> tuple[float, str]:
+    """The first tick count n at which :func:`_limits_reached` is true, and its reason (inf, "" for none)."""
+    end, why = math.inf, ""
+    if duration is not None:
+        n = max(0, int(round(duration / dt - 1e-9)))
+        while not _limits_reached(n, dt, duration, None):
+            n += 1
+        end, why = n, "duration"
+    if max_ticks is not None and max(0, max_ticks) <= end:
+        end, why = max(0, max_ticks), "max_ticks"
+    return end, why
 
 
 class RealtimeLoop:

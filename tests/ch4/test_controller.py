@@ -277,3 +277,21 @@ def test_ruckig_synchronisation_failure_is_survived():
     tw = c._smooth((-0.0004446085718129991, 0.1526836397072764, 0, 0, 0, 0))
     assert np.all(np.isfinite(tw)) and np.linalg.norm(tw[:3]) <= c.options.max_linear_velocity
     assert abs(tw[1] - v[1]) <= c.options.max_linear_acceleration * 1e-3 * 1.01
+
+
+def test_float_step_equals_the_array_step_and_the_normal_is_never_stale():
+    """``step_floats`` (the method's 1 kHz form) gives ``step``'s twist; a normal passed as tuples, switched
+    between two directions, gives what a controller fed fresh arrays gives (its unit vector is cached per tuple)."""
+    rng = np.random.default_rng(11)
+    a, b = make(), make()
+    n1, n2 = (0.0, 0.0, 2.0), (0.0, 0.6, 0.8)
+    for i in range(600):
+        w = np.concatenate([rng.normal(size=3) * 4 + [0, 0, -10], rng.normal(size=3) * 0.2])
+        normal = n1 if (i // 50) % 2 == 0 else n2
+        ta = a.step(w, np.array(normal), stamp=i * 1e-3)
+        tb = b.step_floats(w.tolist(), normal, stamp=i * 1e-3)
+        assert type(tb) is tuple and len(tb) == 6
+        np.testing.assert_array_equal(ta, np.array(tb))
+        np.testing.assert_array_equal(a.last.twist, ta)
+        np.testing.assert_array_equal(b.last.wrench, a.last.wrench)
+    assert isinstance(a.last.e_c, np.ndarray) and a.last.e_c.shape == (6,)

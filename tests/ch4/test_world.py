@@ -226,3 +226,29 @@ def test_substeps_converge():
         out.append((sim.x_b.copy(), sim.wrench_plate.copy()))
     np.testing.assert_allclose(out[0][0], out[1][0], atol=2e-5)
     np.testing.assert_allclose(out[0][1], out[1][1], atol=5e-3)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_corner_flags_and_contact_region_agree_with_the_pointwise_pressure(seed):
+    """Random tilts, penetrations and lateral offsets (some past the box face's edge): the corner flags are
+    the pointwise pressure at the corners (> 0), and the normal force is a fine numerical integral of it.
+
+    The contact decides which half-planes cut the patch from the affine fields' extremes over the
+    rectangle; this checks that screen (and the lazily computed flags) against a pointwise evaluation.
+    """
+    rng = np.random.default_rng(seed)
+    sim = static_sim(gap=-rng.uniform(0.0001, 0.001), tilt_x=rng.uniform(-0.015, 0.015),
+                     tilt_y=rng.uniform(-0.015, 0.015))
+    # shift the plate along its face so that, for some seeds, the patch overhangs the face's edge
+    shift = rng.uniform(-0.15, 0.15), rng.uniform(-0.1, 0.1)
+    sim._xp = (sim._xp[0] + shift[0], sim._xp[1] + shift[1], sim._xp[2])
+    sim._contact()
+    l1, l2 = sim.o.patch.size
+    corners = np.array([(-l1 / 2, -l2 / 2), (-l1 / 2, l2 / 2), (l1 / 2, -l2 / 2), (l1 / 2, l2 / 2)])
+    assert sim.in_contact == [bool(p > 0) for p in sim.pressure_at(corners[:, 0], corners[:, 1])]
+    n = 300
+    xs = (np.arange(n) + 0.5) / n * l1 - l1 / 2
+    ys = (np.arange(n) + 0.5) / n * l2 - l2 / 2
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    numeric = sim.pressure_at(X, Y).sum() * (l1 * l2 / n**2)
+    assert sim.normal_force == pytest.approx(numeric, rel=5e-3, abs=1e-3)

@@ -143,3 +143,79 @@ def test_limit_hits_are_events_and_counted_in_a_run(start, tmp_path):
     assert len(ev) == 8 * 5 == h.limit_hits
     assert ev[0]["data"]["limit"] == "max_linear_velocity" and ev[0]["data"]["device"] == "arm"
     assert h.rig.limit_counts == {"arm.max_linear_velocity": 40}
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(tw=st.tuples(*[finite] * 6), form=st.sampled_from(["list", "tuple", "f64", "f32", "int", "2x3"]),
+       vmax=st.floats(0.01, 2), wmax=st.floats(0.01, 3))
+def test_any_form_of_twist_arrives_as_the_float64_command_numpy_would_give(tw, form, vmax, wmax):
+    """The guard checks plain floats; whatever form the twist has, the device gets a float64 array equal to
+    the norm clamping done here with numpy on ``np.asarray(twist, float).reshape(-1)`` (the reference)."""
+    given_tw = {
+        "list": list(tw), "tuple": tuple(tw), "f64": np.array(tw), "f32": np.array(tw, np.float32),
+        "int": [int(round(x)) for x in tw], "2x3": np.array(tw).reshape(2, 3),
+    }[form]
+    ref = np.asarray(given_tw, dtype=float).reshape(-1).copy()
+    for lo, bound in ((0, vmax), (3, wmax)):
+        n = np.linalg.norm(ref[lo:lo + 3])
+        if n > bound:
+            ref[lo:lo + 3] *= bound / n
+    arm = RecordingArm()
+    g = guard_device(arm, "arm", Limits(max_linear_velocity=vmax, max_angular_velocity=wmax), VirtualClock())
+    g.command_twist(given_tw)
+    sent = arm.commands[-1]
+    assert sent.dtype == np.float64 and sent.shape == (6,)
+    np.testing.assert_allclose(sent, ref, rtol=1e-12, atol=1e-300)
+
+
+def test_a_twist_of_the_wrong_length_is_refused():
+    arm = RecordingArm()
+    g = guard_device(arm, "arm", Limits(max_linear_velocity=1), VirtualClock())
+    with pytest.raises(ValueError):
+        g.command_twist([0.1, 0, 0])
+    with pytest.raises(DeviceFault):
+        g.command_twist(np.array([0, 0, 0, 0, math.inf, 0]))
+    assert arm.commands == []
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(w=st.tuples(*[finite] * 6), form=st.sampled_from(["list", "tuple", "f64", "f32"]),
+       fmax=st.floats(1, 80), mmax=st.floats(0.1, 80))
+def test_a_reading_beyond_max_force_or_torque_never_passes(w, form, fmax, mmax):
+    """Whatever form the sensor returns, a force (torque) norm beyond the limit faults; below it the sensor's
+    own reading object is returned untouched."""
+    reading = {"list": list(w), "tuple": tuple(w), "f64": np.array(w), "f32": np.array(w, np.float32)}[form]
+
+    class FT:
+        def read(self):
+            return reading, 1.5
+
+        def tare(self):
+            pass
+
+        def safe_state(self):
+            pass
+
+        def close(self):
+            pass
+
+    g = guard_device(FT(), "ft", Limits(max_force=fmax, max_torque=mmax), VirtualClock())
+    a = np.asarray(reading, dtype=float)
+    beyond = np.linalg.norm(a[:3]) > fmax or np.linalg.norm(a[3:]) > mmax
+    if beyond:
+        with pytest.raises(DeviceFault):
+            g.read()
+    else:
+        out, stamp = g.read()
+        assert out is reading and stamp == 1.5
+
+
+def test_new_limits_on_a_guard_are_read_again():
+    """``guard.limits = ...`` (the guard caches its limits as floats) takes effect on the next command."""
+    arm = RecordingArm()
+    g = guard_device(arm, "arm", Limits(max_linear_velocity=1.0), VirtualClock())
+    g.command_twist([0.8, 0, 0, 0, 0, 0])
+    assert arm.commands[-1][0] == pytest.approx(0.8)
+    g._guard.limits = Limits(max_linear_velocity=0.5)
+    g.command_twist([0.8, 0, 0, 0, 0, 0])
+    assert arm.commands[-1][0] == pytest.approx(0.5)
