@@ -202,3 +202,21 @@ def test_effective_friction_and_bad_values():
         alg.extended_patch([0] * 6, Z, 5, 25, 0.5, -0.01, l1=0.1, l2=0.1)
     with pytest.raises(SoftlabError):
         alg.extended_patch([0] * 6, Z, 5, 25, 0.5, 0.01, l1=0.1, l2=0.0)
+
+
+def test_ep_kernel_has_alg_1s_force_correction():
+    """Alg. 2 line 2: e_f is Alg. 1's. The EP kernel computes it inline (hot path); it must equal the SP
+    kernel's for random wrenches, normals and bands, including pulling and band-crossing cases."""
+    rng = np.random.default_rng(4)
+    ginv, verts = alg.patch_kernel_data(rectangle_patch(0.1, 0.08))
+    for _ in range(500):
+        f = rng.normal(size=3) * rng.choice([0.5, 5.0, 40.0])
+        m = rng.normal(size=3) * 0.3
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        f_min = rng.uniform(1, 10)
+        f_max = f_min + rng.uniform(1, 20)
+        mu_s = rng.uniform(0.1, 1.0)
+        sp = alg._sp_kernel(*f, *m, *n, f_min, f_max, mu_s)
+        ep = alg._ep_kernel(*f, *m, *n, f_min, f_max, mu_s, 0.01, 1e-4, ginv, verts)
+        assert ep[:3] == sp[:3] and ep[6:9] == sp[6:9]

@@ -135,7 +135,24 @@ def _ep_kernel(fx, fy, fz, mx, my, mz, nx, ny, nz, f_min, f_max, mu_s, mu_t, k_m
 
     Returns (efx, efy, efz, emx, emy, emz, f_n, f_t, m_n, p_min).
     """
-    efx, efy, efz, _, _, _, f_n, f_t, m_n = _sp_kernel(fx, fy, fz, mx, my, mz, nx, ny, nz, f_min, f_max, mu_s)
+    # Alg. 1's e_f, inline (the controller calls this every cycle): see _sp_kernel
+    f_n = fx * nx + fy * ny + fz * nz
+    tx, ty, tz = fx - f_n * nx, fy - f_n * ny, fz - f_n * nz
+    f_t = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if f_n <= f_min:
+        s = f_min - f_n
+    elif f_n >= f_max:
+        s = f_max - f_n
+    else:
+        s = 0.0
+    efx, efy, efz = s * nx, s * ny, s * nz
+    limit = mu_s * f_n if f_n > 0.0 else 0.0
+    if f_t > limit and f_t >= TANGENTIAL_EPS:
+        k = -(f_t - limit) / f_t
+        efx += k * tx
+        efy += k * ty
+        efz += k * tz
+    m_n = mx * nx + my * ny + mz * nz
     # pressure law p = p0 + a x + b y from [∫p, ∫p x, ∫p y] = [f_z, -m_y, m_x] (Eqs. 4.5-4.8, corrected)
     r0, r1, r2 = fz, -my, mx
     p0 = ginv[0] * r0 + ginv[1] * r1 + ginv[2] * r2

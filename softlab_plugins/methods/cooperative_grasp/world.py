@@ -319,9 +319,10 @@ class TransportSim:
         """The plate's pose (4x4, m); a fresh array, built at most once per step (the 1 kHz loop asks every cycle)."""
         T = self._pose_cache
         if T is None:
-            Rp, xp = self._Rp, self._xp
-            T = np.array(((Rp[0], Rp[1], Rp[2], xp[0]), (Rp[3], Rp[4], Rp[5], xp[1]),
-                          (Rp[6], Rp[7], Rp[8], xp[2]), (0.0, 0.0, 0.0, 1.0)))
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = self._Rp
+            x, y, z = self._xp
+            # from a flat tuple: cheaper for numpy than nested rows
+            T = np.array((r0, r1, r2, x, r3, r4, r5, y, r6, r7, r8, z, 0.0, 0.0, 0.0, 1.0)).reshape(4, 4)
             self._pose_cache = T
         return T.copy()
 
@@ -625,6 +626,8 @@ class CooperativeTransportWorld(World):
     def __init__(self, options: WorldOptions | None = None, seed: int = 0):
         super().__init__(options, seed)
         self.sim = TransportSim(self.options)
+        # the clock calls step once per control cycle: bound straight to the simulator's
+        self.step = self.sim.step
         self.operator: Operator | None = None
         self.params: OperatorParams | None = None
         self.task: TaskPath | None = None
