@@ -76,13 +76,6 @@ def merge_limits(*sources, where: Location | None = None):
     return Limits(**out)
 
 
-def _norm(v) -> float:
-    if len(v) == 3:
-        x, y, z = v
-        return math.sqrt(x * x + y * y + z * z)
-    return math.sqrt(sum(float(x) * float(x) for x in v))
-
-
 def _clip_magnitude(value, bound: float):
     """Clip a scalar or each element of an array to |x| <= bound, keeping the sign."""
     import numpy as np

@@ -323,3 +323,44 @@ def section_modulus(patch: Patch) -> float:
     wx = patch.jyy / float(np.max(np.abs(patch.vertices[:, 1])))
     wy = patch.jxx / float(np.max(np.abs(patch.vertices[:, 0])))
     return min(wx, wy)
+
+
+# --------------------------------------------------------------------------
+# polygon geometry on plain floats (the transport world's contact region, clipped every physics step)
+
+
+def clip_polygon(poly, c0: float, cx: float, cy: float):
+    """The part of a convex polygon where c0 + cx x + cy y >= 0 (Sutherland-Hodgman, one half-plane)."""
+    vals = [c0 + cx * x + cy * y for x, y in poly]
+    if min(vals) >= 0.0:
+        return poly
+    if max(vals) <= 0.0:
+        return ()
+    out = []
+    # each edge a -> b: a if kept, then the edge's crossing of the line
+    for (ax, ay), fa, (bx, by), fb in zip(poly, vals, poly[1:] + poly[:1], vals[1:] + vals[:1]):
+        if fa >= 0.0:
+            out.append((ax, ay))
+            if fb < 0.0:
+                t = fa / (fa - fb)
+                out.append((ax + t * (bx - ax), ay + t * (by - ay)))
+        elif fb >= 0.0:
+            t = fa / (fa - fb)
+            out.append((ax + t * (bx - ax), ay + t * (by - ay)))
+    return tuple(out)
+
+
+def polygon_moments(poly) -> tuple[float, float, float, float, float, float]:
+    """Area and first/second moments (A, ∫x, ∫y, ∫x², ∫y², ∫xy) of a counter-clockwise polygon (Green's theorem)."""
+    A = Sx = Sy = Ixx = Iyy = Ixy = 0.0
+    x0, y0 = poly[0]
+    for x1, y1 in poly[1:] + poly[:1]:
+        c = x0 * y1 - x1 * y0
+        A += c
+        Sx += (x0 + x1) * c
+        Sy += (y0 + y1) * c
+        Ixx += (x0 * x0 + x0 * x1 + x1 * x1) * c
+        Iyy += (y0 * y0 + y0 * y1 + y1 * y1) * c
+        Ixy += (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0) * c
+        x0, y0 = x1, y1
+    return A / 2, Sx / 6, Sy / 6, Ixx / 12, Iyy / 12, Ixy / 24

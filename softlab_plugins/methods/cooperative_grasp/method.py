@@ -145,11 +145,6 @@ def _rotvec9(r0, r1, r2, r3, r4, r5, r6, r7, r8) -> tuple[float, float, float]:
     return ((r7 - r5) * k, (r2 - r6) * k, (r3 - r1) * k)
 
 
-def _rotvec(R: np.ndarray) -> tuple[float, float, float]:
-    """Rotation vector of a 3x3 rotation matrix."""
-    return _rotvec9(*(float(x) for x in np.asarray(R, float).reshape(9)))
-
-
 def _pose_floats(pose: Any) -> tuple:
     """A 4x4 pose as (rotation, 9 floats row-major; position, 3 floats): one tolist() instead of 12 indexings."""
     P = pose.tolist() if type(pose) is np.ndarray else np.asarray(pose, float).tolist()

@@ -45,6 +45,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from softlab.engine.api import World
 
+from .contact import clip_polygon, polygon_moments  # noqa: F401 (the contact region's geometry, re-exported)
 from .operator import Operator, OperatorParams, TaskPath, operator_params
 
 G = 9.81
@@ -65,28 +66,12 @@ def quat_to_matrix(q) -> np.ndarray:
 
 def quat_integrate(q, omega, dt: float):
     """Advance quaternion q by the world-frame angular velocity omega over dt (exact for constant omega)."""
-    wx, wy, wz = float(omega[0]), float(omega[1]), float(omega[2])
-    n = math.sqrt(wx * wx + wy * wy + wz * wz)
-    if n * dt < 1e-15:
-        return q
-    half = 0.5 * n * dt
-    s = math.sin(half) / n
-    dw, dx, dy, dz = math.cos(half), wx * s, wy * s, wz * s
-    w, x, y, z = q
-    # world-frame increment: q' = dq * q
-    out = (
-        dw * w - dx * x - dy * y - dz * z,
-        dw * x + dx * w + dy * z - dz * y,
-        dw * y - dx * z + dy * w + dz * x,
-        dw * z + dx * y - dy * x + dz * w,
-    )
-    a, b, c, d = out
-    k = 1.0 / math.sqrt(a * a + b * b + c * c + d * d)
-    return (a * k, b * k, c * k, d * k)
+    return _rotate(q, float(omega[0]), float(omega[1]), float(omega[2]), dt)[0]
 
 
 def _rotate(q, wx: float, wy: float, wz: float, dt: float) -> tuple[tuple, tuple]:
     """:func:`quat_integrate` on floats, with the new rotation matrix (:func:`_mat9`): the substep's form."""
+    # world-frame increment: q' = dq * q, renormalised
     n = math.sqrt(wx * wx + wy * wy + wz * wz)
     if n * dt < 1e-15:
         return q, _mat9(q)
@@ -167,44 +152,6 @@ class WorldOptions(BaseModel):
     gravity: float = Field(G, ge=0, description="m/s^2")
 
 
-# -- polygon geometry (contact region) ------------------------------------------------------
-def clip_polygon(poly, c0: float, cx: float, cy: float):
-    """The part of a convex polygon where c0 + cx x + cy y >= 0 (Sutherland-Hodgman, one half-plane)."""
-    vals = [c0 + cx * x + cy * y for x, y in poly]
-    if min(vals) >= 0.0:
-        return poly
-    if max(vals) <= 0.0:
-        return ()
-    out = []
-    # each edge a -> b: a if kept, then the edge's crossing of the line
-    for (ax, ay), fa, (bx, by), fb in zip(poly, vals, poly[1:] + poly[:1], vals[1:] + vals[:1]):
-        if fa >= 0.0:
-            out.append((ax, ay))
-            if fb < 0.0:
-                t = fa / (fa - fb)
-                out.append((ax + t * (bx - ax), ay + t * (by - ay)))
-        elif fb >= 0.0:
-            t = fa / (fa - fb)
-            out.append((ax + t * (bx - ax), ay + t * (by - ay)))
-    return tuple(out)
-
-
-def polygon_moments(poly) -> tuple[float, float, float, float, float, float]:
-    """Area and first/second moments (A, ∫x, ∫y, ∫x², ∫y², ∫xy) of a counter-clockwise polygon (Green's theorem)."""
-    A = Sx = Sy = Ixx = Iyy = Ixy = 0.0
-    x0, y0 = poly[0]
-    for x1, y1 in poly[1:] + poly[:1]:
-        c = x0 * y1 - x1 * y0
-        A += c
-        Sx += (x0 + x1) * c
-        Sy += (y0 + y1) * c
-        Ixx += (x0 * x0 + x0 * x1 + x1 * x1) * c
-        Iyy += (y0 * y0 + y0 * y1 + y1 * y1) * c
-        Ixy += (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0) * c
-        x0, y0 = x1, y1
-    return A / 2, Sx / 6, Sy / 6, Ixx / 12, Iyy / 12, Ixy / 24
-
-
 # -- the simulator -----------------------------------------------------------------
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0,) * 6
@@ -244,8 +191,7 @@ class TransportSim:
         self._I = tuple(float(x) for x in self.I_body)
         self.m_box = m
         self.m_eff = m + self.o.hand_mass
-        # the options as plain floats, read once: the 1 kHz path would otherwise look them up
-        # through the pydantic models every substep
+        # the options as plain floats, read once (not through the pydantic models every substep)
         p = self.o.patch
         self._ke, self._de = float(p.foundation_modulus), float(p.foundation_damping)
         self._kt, self._ct = float(p.tangential_modulus), float(p.tangential_damping)
@@ -337,9 +283,7 @@ class TransportSim:
     def in_contact(self) -> list[bool]:
         """Which patch corners (-,-), (-,+), (+,-), (+,+) touched the box at the last contact evaluation.
 
-        Computed on demand from the affine fields the contact left behind: the
-        1 kHz loop needs only whether the patch is cut, which it decides from
-        the fields' extremes without visiting the corners.
+        On demand, from the affine fields the contact left (the 1 kHz step only needs the fields' extremes).
         """
         cc = self._corner_fields
         if cc is None:
