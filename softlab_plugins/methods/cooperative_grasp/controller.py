@@ -202,7 +202,8 @@ class ForceController:
     """Force control with inner velocity loop for SP or EP cooperative grasping (thesis §4.3, Fig. 4.3).
 
     ``ForceController(options, "ep", rate_hz=1000)``; per cycle
-    ``twist = ctrl.step(raw_wrench, normal, stamp)``. ``tare(wrench)`` takes a
+    ``twist = ctrl.step(raw_wrench, normal, stamp)`` (``step_floats``: the same
+    twist as a tuple, for loops that want no array). ``tare(wrench)`` takes a
     reading as the zero; ``reset()`` clears the filter, the smoother and any
     latched fault (the tare is kept). ``stamp`` is the F/T sample's timestamp
     (s): when it has not advanced for ``options.stale_cycles`` consecutive
