@@ -330,8 +330,11 @@ class Operator:
         self._kn += 1
         a = self._plan_dt / p.noise_tau
         keep, kick = 1.0 - a, math.sqrt(2.0 * a) * p.noise_force
-        n = self._noise
-        self._noise = tuple(n[i] * keep + (kick if i < 3 else 0.05 * kick) * z[i] for i in range(6))
+        n0, n1, n2, n3, n4, n5 = self._noise
+        z0, z1, z2, z3, z4, z5 = z
+        kick_m = 0.05 * kick  # the moment channels' share
+        self._noise = (n0 * keep + kick * z0, n1 * keep + kick * z1, n2 * keep + kick * z2,
+                       n3 * keep + kick_m * z3, n4 * keep + kick_m * z4, n5 * keep + kick_m * z5)
         self._since_plan = 0.0
 
     @property

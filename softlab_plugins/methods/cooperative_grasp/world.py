@@ -54,14 +54,7 @@ G = 9.81
 # -- small rotation helpers (pure, scalar math: faster than numpy for 3-vectors) --
 def quat_to_matrix(q) -> np.ndarray:
     """Rotation matrix of a unit quaternion [w, x, y, z]."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return np.array(_mat9(q)).reshape(3, 3)
 
 
 def quat_integrate(q, omega, dt: float):
@@ -153,6 +146,13 @@ class WorldOptions(BaseModel):
 
 
 # -- the simulator -----------------------------------------------------------------
+def _polar(A: float, Sx: float, Sy: float, Ixx: float, Iyy: float) -> tuple[float, float]:
+    """Polar moment J of a contact region about its centroid and its torsional friction radius rho."""
+    ax, ay = Sx / A, Sy / A
+    J = max(Ixx + Iyy - A * (ax * ax + ay * ay), 1e-12)
+    return J, 0.94 * math.sqrt(J / A)  # rho: 0.937 for a square, 0.943 for a disk (2R/3)
+
+
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0,) * 6
 
@@ -183,6 +183,7 @@ class TransportSim:
         # the patch outline, counter-clockwise, plate coordinates
         self._rect = ((-l1 / 2, -l2 / 2), (l1 / 2, -l2 / 2), (l1 / 2, l2 / 2), (-l1 / 2, l2 / 2))
         self._rect_moments = polygon_moments(self._rect)
+        self._rect_polar = _polar(*self._rect_moments[:5])
         self._rect_corners = ((-l1 / 2, -l2 / 2), (-l1 / 2, l2 / 2), (l1 / 2, -l2 / 2), (l1 / 2, l2 / 2))
         a, b, c = self.o.box.size
         m = self.o.box.mass
@@ -360,6 +361,7 @@ class TransportSim:
         cut_face = not (d0 + ux + vx_ < hx and d0 - ux - vx_ > -hx and d1 + uy + vy_ < hy and d1 - uy - vy_ > -hy)
         if not (cut_dep or cut_p or cut_face):
             A, Sx, Sy, Ixx, Iyy, Ixy = self._rect_moments  # the whole patch presses (the common case)
+            polar = self._rect_polar
         else:
             # the contact region: patch ∩ {depth > 0} ∩ {p > 0} ∩ face
             poly = self._rect
@@ -381,6 +383,7 @@ class TransportSim:
                 self._wrench = _ZERO6
                 return _ZERO3, _ZERO3
             A, Sx, Sy, Ixx, Iyy, Ixy = polygon_moments(poly)
+            polar = None
         N = p0 * A + px * Sx + py * Sy  # ∫ p dA
         Px = p0 * Sx + px * Ixx + py * Ixy  # ∫ p x dA
         Py = p0 * Sy + px * Ixy + py * Iyy  # ∫ p y dA
@@ -397,11 +400,7 @@ class TransportSim:
         # the tangential relative velocity there, (V + Ω × q)_x,y with q = d + xc A0 + yc A1
         vtx = Vx + Oy * d2 - Oz * d1 + (Oy * a02 - Oz * a01) * xc + (Oy * a12 - Oz * a11) * yc
         vty = Vy + Oz * d0 - Ox * d2 + (Oz * a00 - Ox * a02) * xc + (Oz * a10 - Ox * a12) * yc
-        ax_, ay_ = Sx / A, Sy / A
-        J = Ixx + Iyy - A * (ax_ * ax_ + ay_ * ay_)  # polar moment of the region about its centroid
-        if J < 1e-12:
-            J = 1e-12
-        rho = 0.94 * math.sqrt(J / A)  # torsional friction radius (0.937 square, 0.943 disk: 2R/3)
+        J, rho = polar or _polar(A, Sx, Sy, Ixx, Iyy)
         z0, z1, z2 = self._z
         h = self._h
         z0, z1, z2 = z0 + vtx * h, z1 + vty * h, z2 + Oz * h
