@@ -178,9 +178,58 @@ def render(s: dict) -> str:
             lines.append(f"  {x['questionnaire']}.{x['item']:<6} n={x['n']:<3} {shares}")
     if s["method"]:
         lines.append("")
-        lines.append("method")
-        lines.append("  " + json.dumps(_clean(s["method"]), indent=2, default=str).replace("\n", "\n  "))
+        lines.append("method tables (`--json` for every field)")
+        lines.extend(render_tables(_clean(s["method"])))
     return "\n".join(lines)
+
+
+def _cell(v) -> str:
+    """One table cell: mean ± sd for summaries, a / b / c for short vectors, numbers to 4 digits."""
+    if isinstance(v, dict) and "mean" in v:
+        sd = v.get("std")
+        return _fmt(v["mean"]) + (f" ± {_fmt(sd)}" if sd is not None else "")
+    if isinstance(v, list) and all(not isinstance(x, (dict, list)) for x in v):
+        return " / ".join(_fmt(x) for x in v)
+    if isinstance(v, dict):
+        return "; ".join(f"{k}={_cell(x)}" for k, x in v.items())
+    if isinstance(v, list):
+        return json.dumps(v, default=str)
+    return _fmt(v)
+
+
+def _flat(v) -> bool:
+    return isinstance(v, dict) and all(
+        not isinstance(x, (dict, list)) or (isinstance(x, dict) and "mean" in x)
+        or (isinstance(x, list) and all(not isinstance(y, (dict, list)) for y in x))
+        for x in v.values()
+    )
+
+
+def _table(records: list[dict], indent: str) -> list[str]:
+    cols = list(dict.fromkeys(k for r in records for k in r))
+    rows = [[_cell(r.get(c)) for c in cols] for r in records]
+    widths = [max(len(str(c)), *(len(row[i]) for row in rows)) for i, c in enumerate(cols)]
+    out = [(indent + "  ".join(f"{c:<{w}}" for c, w in zip(cols, widths))).rstrip()]
+    out.extend((indent + "  ".join(f"{x:<{w}}" for x, w in zip(row, widths))).rstrip() for row in rows)
+    return out
+
+
+def render_tables(tables, indent: str = "  ") -> list[str]:
+    """A method's summary as text: records and keyed rows become aligned tables, scalars `key: value`."""
+    out: list[str] = []
+    if not isinstance(tables, dict):
+        return [indent + _cell(tables)]
+    for name, value in tables.items():
+        if isinstance(value, list) and value and all(isinstance(r, dict) for r in value):
+            out += ["", f"{indent}{name}"] + _table(value, indent + "  ")
+        elif isinstance(value, dict) and value and all(_flat(v) for v in value.values()):
+            # rows keyed by name (sp: {...}, ep: {...}): the key becomes the first column
+            out += ["", f"{indent}{name}"] + _table([{"": k, **v} for k, v in value.items()], indent + "  ")
+        elif isinstance(value, dict) and value and all(isinstance(v, (dict, list)) for v in value.values()):
+            out += ["", f"{indent}{name}"] + render_tables(value, indent + "  ")
+        else:
+            out.append(f"{indent}{name}: {_cell(value)}")
+    return out
 
 
 @app.command("show")
