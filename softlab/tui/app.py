@@ -28,7 +28,7 @@ from softlab.tui.model import RunModel
 from softlab.tui.screens import NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, VerdictScreen
 
 MAX_REDRAW_HZ = 4.0
-UI_CPU_BUDGET = 0.04  # share of wall time the UI thread may spend between redraws
+UI_CPU_BUDGET = 0.02  # share of wall time the UI thread may spend between redraws
 MAX_WAIT_S = 1.0  # the slowest redraw pace, whatever a redraw costs
 POLL_S = 0.5
 CONTROL_ACTIONS = {"pause", "resume", "abort_trial", "stop_run", "emergency_stop", "note", "verdict", "ready"}
