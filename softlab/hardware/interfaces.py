@@ -101,6 +101,14 @@ class DevicePlugin:
     backends: ClassVar[tuple[str, ...]] = ("sim",)
 
     @classmethod
+    def options_from(cls, options: BaseModel | dict | None) -> BaseModel:
+        """The validated Options: as given when already an instance, else validated from a mapping.
+
+        The engine passes validated Options; tests and scripts may pass a dict.
+        """
+        return options if isinstance(options, cls.Options) else cls.Options.model_validate(options or {})
+
+    @classmethod
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str) -> Device:
         """Make the device for ``backend`` ('sim' gets the run's world, 'real' gets None)."""
         raise NotImplementedError

@@ -165,3 +165,21 @@ def test_builtin_plugins_load_without_failures():
     assert builtin, "no built-in plugin registered anything"
     for item in builtin:
         assert item.summary, f"{item.kind} {item.name} has no summary"
+
+
+def test_device_options_from_instance_or_mapping():
+    from softlab.hardware.interfaces import DevicePlugin
+
+    class Dev(DevicePlugin):
+        name = "dev"
+
+        class Options(BaseModel):
+            model_config = ConfigDict(extra="forbid")
+            rate_hz: float = Field(100.0, gt=0, description="rate (Hz)")
+
+    given = Dev.Options(rate_hz=5)
+    assert Dev.options_from(given) is given
+    assert Dev.options_from({"rate_hz": 7}).rate_hz == 7
+    assert Dev.options_from(None).rate_hz == 100.0
+    with pytest.raises(Exception):
+        Dev.options_from({"rate": 1})

@@ -45,7 +45,7 @@ class HumanHand(DevicePlugin):
 
         from softlab_plugins.hands.human_hand.device import SimHumanHand
 
-        opts = options if isinstance(options, cls.Options) else cls.Options.model_validate(options or {})
+        opts = cls.options_from(options)
         return SimHumanHand(opts.posture, opts.scale, math.radians(opts.plane_tilt_deg))
 
 

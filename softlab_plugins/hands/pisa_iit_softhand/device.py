@@ -96,7 +96,7 @@ class PisaIitSoftHand(DevicePlugin):
 
     @classmethod
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
-        o = options if isinstance(options, cls.Options) else cls.Options.model_validate(options or {})
+        o = cls.options_from(options)
         if backend == "real":
             return QbSoftHand(o.port, o.device_id, o.baudrate, o.timeout, o.max_position)
         from softlab_plugins.methods.closure_signature.simhand import MujocoHand

@@ -36,7 +36,7 @@ class RboHand2(DevicePlugin):
 
         if backend != "sim":
             raise SoftlabError("rbo_hand2 has only a sim backend", hint="use --backend sim for this device")
-        o = options if isinstance(options, cls.Options) else cls.Options.model_validate(options or {})
+        o = cls.options_from(options)
         hand = MujocoHand("rbo_hand2", None, hand_delays("rbo_hand2") if o.valve_delays else None)
         if world is not None and callable(getattr(world, "attach", None)):
             world.attach(hand)

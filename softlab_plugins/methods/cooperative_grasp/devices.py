@@ -235,7 +235,7 @@ class VelocityArm(DevicePlugin):
 
     @classmethod
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
-        opts = options if isinstance(options, VelocityArmOptions) else VelocityArmOptions.model_validate(options or {})
+        opts = cls.options_from(options)
         if backend == "sim":
             return SimVelocityArm(_need_world(world, cls.name))
         if backend == "real":
@@ -474,7 +474,7 @@ class NetFT(DevicePlugin):
 
     @classmethod
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
-        opts = options if isinstance(options, NetFTOptions) else NetFTOptions.model_validate(options or {})
+        opts = cls.options_from(options)
         if backend == "sim":
             return SimNetFT(_need_world(world, cls.name), opts.sim, seed=int(getattr(world, "seed", 0) or 0))
         if backend == "real":
