@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = [ROOT / "softlab", ROOT / "softlab_plugins"]
+PACKAGES = [ROOT / "softlab", ROOT / "plugins"]  # plugins/ imports as softlab_plugins
 
 
 def python_files():
@@ -51,3 +51,23 @@ def test_only_the_tui_imports_textual():
             if mod.split(".")[0] == "textual":
                 offenders.append(f"{rel} imports {mod}")
     assert not offenders, offenders
+
+
+def test_every_package_directory_is_listed_in_pyproject():
+    """plugins/ is mapped to softlab_plugins, so pyproject lists packages by hand."""
+    import tomllib
+
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
+    assert conf["package-dir"] == {"softlab": "softlab", "softlab_plugins": "plugins"}
+    on_disk = set()
+    for top, name in (("softlab", "softlab"), ("plugins", "softlab_plugins")):
+        for init in (ROOT / top).rglob("__init__.py"):
+            rel = init.parent.relative_to(ROOT / top).parts
+            on_disk.add(".".join((name, *rel)))
+    assert set(conf["packages"]) == on_disk
+
+
+def test_no_softlab_plugins_directory_at_the_top():
+    """The design card's layout: built-ins in plugins/, no second copy."""
+    assert (ROOT / "plugins" / "__init__.py").is_file()
+    assert not (ROOT / "softlab_plugins").exists()
