@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 _PLURAL = {"criterion": "criteria"}
+COMMAND_KIND = "command"  # `--kind command`: only the plugin command groups
 
 app = typer.Typer(add_completion=False, invoke_without_command=True, no_args_is_help=False)
 
@@ -16,7 +17,8 @@ app = typer.Typer(add_completion=False, invoke_without_command=True, no_args_is_
 def plugins(
     ctx: typer.Context,
     as_json: bool = typer.Option(False, "--json", help="Machine-readable output."),
-    kind: str = typer.Option(None, "--kind", help="Only this kind (hand, arm, method, ...)."),
+    kind: str = typer.Option(None, "--kind", metavar="KIND",
+                             help="Only this kind (hand, arm, method, ..., or command for the command groups)."),
 ) -> None:
     """List every plugin with kind, name, summary, version, origin and its options schema."""
     if ctx.invoked_subcommand is not None:
@@ -24,11 +26,12 @@ def plugins(
     from softlab.plugins import KINDS, command_groups, get_plugin_manager
     from softlab.errors import PluginError, did_you_mean
 
-    if kind is not None and kind not in KINDS:
-        raise PluginError(f"unknown plugin kind '{kind}'", hint=did_you_mean(kind, KINDS))
+    if kind is not None and kind not in KINDS and kind != COMMAND_KIND:
+        raise PluginError(f"unknown plugin kind '{kind}'", hint=did_you_mean(kind, [*KINDS, COMMAND_KIND]))
     pm = get_plugin_manager()
     items = [i for i in pm.all() if kind is None or i.kind == kind]
-    groups = command_groups()
+    # command groups are not plugins of a kind: listed with every kind, or alone with --kind command
+    groups = command_groups() if kind in (None, COMMAND_KIND) else {}
     if as_json:
         doc = {
             "plugins": [i.to_dict() for i in items],
@@ -37,8 +40,8 @@ def plugins(
         }
         typer.echo(json.dumps(doc, indent=2, default=str))
         return
-    if not items:
-        typer.echo("no plugins installed")
+    if not items and kind != COMMAND_KIND:
+        typer.echo("no plugins installed" if kind is None else f"no {kind} plugins installed")
     current = None
     for item in items:
         if item.kind != current:

@@ -55,3 +55,15 @@ def test_help_lists_plugin_groups_without_importing_plugins():
 def test_python_m_softlab_works():
     res = subprocess.run([sys.executable, "-m", "softlab", "--version"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and res.stdout.startswith("softlab ")
+
+
+def test_kind_filter_leaves_out_command_groups(capsys):
+    """`--kind sensor` lists sensors only; the command groups show with no kind or `--kind command`."""
+    code, out, _ = run_cli(capsys, "plugins", "--kind", "sensor")
+    assert code == 0
+    assert "sensors:" in out
+    assert "command groups" not in out and "softlab cs" not in out
+    code, out, _ = run_cli(capsys, "plugins", "--kind", "command")
+    assert code == 0
+    assert "command groups:" in out and "softlab cs" in out
+    assert "sensors:" not in out
