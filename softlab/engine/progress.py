@@ -1,4 +1,8 @@
-"""Headless progress: one line per finished trial (and per fault, pause, run end) on stderr."""
+"""Headless progress: one line per finished trial (and per fault, pause, run end) on stderr.
+
+A trial's line names its condition (``controller=ep task=x``), as the
+operator's monitor does: levels by name, a blinded variable's code in brackets.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +19,14 @@ class ProgressPrinter:
         self.total = total
         self.handle = handle
         self.finished = 0
+        self.specs: dict[int, dict] = {}  # trial index -> its TrialSpec dict (schedule, then trial-start)
+
+    def condition(self, index: int) -> str:
+        """The trial's levels as ``var=level`` words; blinded variables with their code."""
+        spec = self.specs.get(index) or {}
+        codes = spec.get("codes") or {}
+        return " ".join(f"{k}={v}" + (f" [{codes[k]}]" if k in codes else "")
+                        for k, v in sorted((spec.get("levels") or {}).items()))
 
     def _line(self, text: str) -> None:
         try:
@@ -27,9 +39,13 @@ class ProgressPrinter:
         t = d["type"]
         if t == "run-start":
             self.total = len(d.get("schedule") or [])
+            self.specs = {int(x.get("index", i)): dict(x) for i, x in enumerate(d.get("schedule") or [])
+                          if isinstance(x, dict)}
             word = "resuming" if d.get("resumed") else "run"
             self._line(f"{word} {d['run']}: {d['protocol_name']}, {self.total} trials, backend {d['backend']}, "
                        f"seed {d['seed']}")
+        elif t == "trial-start" and isinstance(d.get("spec"), dict):
+            self.specs[int(d["index"])] = dict(d["spec"])
         elif t == "trial-stop":
             if d.get("final"):
                 self.finished += 1
@@ -38,8 +54,10 @@ class ProgressPrinter:
             width = len(str(self.total or 0))
             metrics = " ".join(f"{k}={v:.4g}" for k, v in list((d.get("metrics") or {}).items())[:4]
                                if isinstance(v, (int, float)))
+            cond = self.condition(int(d["index"]))
             self._line(f"[{d['index'] + 1:>{width}}/{self.total}] {d['status']:<8} {mark:<8} "
-                       f"attempt {d['attempt']} {d.get('outcome') or ''} {metrics}".rstrip())
+                       + (f"{cond}  " if cond else "")
+                       + f"attempt {d['attempt']} {d.get('outcome') or ''} {metrics}".rstrip())
         elif t == "event" and d["kind"] in ("fault", "estop", "error", "stop", "watchdog"):
             self._line(f"  {d['kind']}: {d.get('message', '')}")
         elif t == "event" and d["kind"] == "pause":
