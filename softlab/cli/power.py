@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Optional
@@ -125,6 +126,46 @@ def _cell_key(cell: dict) -> str:
     return " ".join(f"{k}={v}" for k, v in cell.items()) or "(all)"
 
 
+class StudyProgress:
+    """The count of simulated studies on stderr: rewritten in place (``\\r``) on a terminal; in a log or
+    pipe, plain lines at each tenth of the way and at the end, so no carriage returns reach a file."""
+
+    def __init__(self, total: int, stream, quiet: bool = False):
+        self.total, self.stream, self.quiet = total, stream, quiet
+        self.done = 0
+        self._shown = 0  # non-terminal: studies done at the last line written
+        try:
+            self.tty = bool(stream.isatty())
+        except Exception:
+            self.tty = False
+
+    def _write(self, text: str) -> None:
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except Exception:  # a closed stderr must not stop the simulation
+            pass
+
+    def __call__(self, *_args, **_kw) -> None:
+        self.done += 1
+        if self.quiet:
+            return
+        if self.tty:
+            self._write(f"\rsimulated {self.done}/{self.total} studies")
+        elif self.done == self.total or self.done - self._shown >= max(1, self.total // 10):
+            self._shown = self.done
+            self._write(f"simulated {self.done}/{self.total} studies\n")
+
+    def close(self) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            self._write("\n")
+        elif self._shown != self.done:
+            self._shown = self.done
+            self._write(f"simulated {self.done}/{self.total} studies\n")
+
+
 @app.command("power")
 def power(
     protocol: Path = typer.Argument(..., help="protocol file (virtual participants)"),
@@ -170,7 +211,10 @@ def power(
         if not v:
             raise SoftlabError(f"--cell '{c}' is not VAR=LEVEL", hint="e.g. --cell figure=ciao")
         wanted[k.strip()] = v.strip()
-    base_seed = loaded.protocol.seed if seed is None else seed
+    from softlab.protocol.seeds import check_seed
+
+    base_seed = loaded.protocol.seed if seed is None else check_seed(seed, "--seed")
+    check_seed(base_seed + seeds - 1, f"--seed {base_seed} + --seeds {seeds} - 1 (the last seed)")
     tmp = None
     if store_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix="softlab-power-")
@@ -182,17 +226,10 @@ def power(
             jobs.append({"protocol": str(protocol), "seed": base_seed + s, "n": n,
                          "store": str(store_dir / f"power-n{n}-s{base_seed + s}.sqlite"),
                          "overrides": {**overrides, "participants.count": n}})
-    done = [0]
-
-    def progress(*_args, **_kw) -> None:
-        done[0] += 1
-        if not as_json:
-            typer.echo(f"\rsimulated {done[0]}/{len(jobs)} studies", nl=False, err=True)
-
+    progress = StudyProgress(len(jobs), sys.stderr, quiet=as_json)
     try:
         run_ids = _run_jobs(jobs, executor, workers, progress)
-        if not as_json:
-            typer.echo("", err=True)
+        progress.close()
         from softlab.store.read import read_store
 
         tally: dict[tuple[int, str], dict] = {}
