@@ -17,6 +17,7 @@ from softlab.store import codec
 from softlab.store.schema import connect
 
 DEFAULT_STORE = "softlab-store.sqlite"
+NEAR_MATCH = 0.75  # resolve(): the least similarity (difflib ratio) of an id worth suggesting
 
 
 def store_path(path: str | Path | None = None) -> Path:
@@ -65,13 +66,19 @@ class StoreReader:
             raise SoftlabError(f"no run '{run_id}' in {self.path}: the store has no runs")
         import difflib
 
-        # run ids are long: compare with the same-length beginning of each id as well as the whole id
+        # run ids are long: compare with the same-length beginning and end of each id as well as the whole id,
+        # and suggest only a near match (a typo), never whichever id happens to score highest
         def score(i: str) -> float:
             return max(difflib.SequenceMatcher(None, run_id, i).ratio(),
-                       difflib.SequenceMatcher(None, run_id, i[: len(run_id)]).ratio())
+                       difflib.SequenceMatcher(None, run_id, i[: len(run_id)]).ratio(),
+                       difflib.SequenceMatcher(None, run_id, i[-len(run_id):]).ratio())
 
         best = max(reversed(ids), key=score)
-        raise SoftlabError(f"no run '{run_id}' in {self.path}", hint=f"did you mean '{best}'? (softlab runs lists them)")
+        if score(best) >= NEAR_MATCH:
+            hint = f"did you mean '{best}'? (softlab runs lists them)"
+        else:
+            hint = "softlab runs lists the runs in this store"
+        raise SoftlabError(f"no run '{run_id}' in {self.path}", hint=hint)
 
     def runs(self) -> list[dict]:
         rows = self._q(
