@@ -25,7 +25,7 @@ from pydantic import BaseModel, ValidationError
 
 from softlab.errors import Location, PluginError, Problem, ProtocolError, did_you_mean
 from softlab.protocol import yamlsrc
-from softlab.protocol.problems import pydantic_problems
+from softlab.protocol.problems import bool_number_problems, pydantic_problems
 from softlab.protocol.schema import Protocol, Rig
 from softlab.protocol.yamlsrc import Source
 
@@ -162,6 +162,10 @@ class _Checker:
                 self.problems.append(src.problem(path, f"plugin '{name}' takes no options", "remove options"))
                 return None
             return NoOptions()
+        slips = bool_number_problems(model, options, src, prefix=path)
+        if slips:
+            self.problems.extend(slips)
+            return None
         try:
             return model.model_validate(options if options is not None else {})
         except ValidationError as exc:
@@ -205,8 +209,10 @@ def _parse(text: str, file: str | None, checker_problems: list[Problem]) -> Sour
 
 def _rig_from_source(src: Source, data: Any, prefix: tuple, chk: _Checker, backend: str | None
                      ) -> tuple[Rig | None, dict[str, BaseModel]]:
+    slips = bool_number_problems(Rig, data, src, prefix=prefix)
+    chk.problems.extend(slips)
     try:
-        rig = Rig.model_validate(data)
+        rig = Rig.model_validate(data) if not slips else None
     except ValidationError as exc:
         chk.problems.extend(pydantic_problems(exc, data, src, Rig, prefix=prefix))
         rig = None
@@ -355,6 +361,8 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         schema_data["rig"] = rig if rig is not None else Rig(devices={})
     protocol: Protocol | None = None
     design_view: Protocol | None = None
+    slips = bool_number_problems(Protocol, schema_data, src)
+    chk.problems.extend(slips)
     try:
         protocol = Protocol.model_validate(schema_data)
         design_view = protocol

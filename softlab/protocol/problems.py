@@ -138,6 +138,8 @@ def pydantic_problems(
     out: list[Problem] = []
     for path, errs in groups.items():
         full = prefix + path
+        if full in src.rejected:
+            continue  # the YAML reader already reported this value (a NaN, a bad scalar)
         types_ = {e["type"] for e in errs}
         first = errs[0]
         if "extra_forbidden" in types_:
@@ -237,3 +239,53 @@ def _hint(err: dict) -> str | None:
     if err["type"] == "string_pattern_mismatch":
         return "start with a letter; use letters, digits, '_', '-' (and '.' in names)"
     return None
+
+
+def _numeric_only(members: list) -> bool:
+    """True when every non-None member of a field's type is int or float (so a bool can only be a slip)."""
+    real = [t for t in members if t is not type(None)]
+    return bool(real) and all(t in (int, float) for t in real)
+
+
+def bool_number_problems(model: type[BaseModel], data: Any, src: Source, prefix: tuple = ()) -> list[Problem]:
+    """Booleans given where only a number is meant (``rate_hz: true``).
+
+    pydantic's lax mode reads true/false as 1/0 for int and float fields; in a
+    protocol that is always a slip (``rate_hz: true`` ran at 1 Hz), so the
+    mapping is walked against the model's field types and each one reported.
+    """
+    out: list[Problem] = []
+
+    def walk(types_: list, value: Any, path: tuple) -> None:
+        if isinstance(value, bool):
+            if _numeric_only(types_):
+                out.append(src.problem(prefix + path, f"{str(value).lower()} is a boolean where a number is meant",
+                                       "write the number itself (1, 0.5, ...)"))
+            return
+        for t in types_:
+            origin = typing.get_origin(t)
+            if isinstance(t, type) and issubclass(t, BaseModel) and isinstance(value, dict):
+                for key, v in value.items():
+                    f = t.model_fields.get(key) if isinstance(key, str) else None
+                    if f is not None:
+                        walk(_unwrap(f.annotation), v, path + (key,))
+                return
+            if origin in (list, tuple) and isinstance(value, list):
+                args = typing.get_args(t)
+                positional = origin is tuple and not (len(args) == 2 and args[1] is Ellipsis)
+                for i, v in enumerate(value):
+                    if positional:  # tuple[float, str]: each place its own type
+                        if i < len(args):
+                            walk(_unwrap(args[i]), v, path + (i,))
+                    elif args:
+                        walk(_unwrap(args[0]), v, path + (i,))
+                return
+            if origin is dict and isinstance(value, dict):
+                args = typing.get_args(t)
+                if len(args) == 2:
+                    for key, v in value.items():
+                        walk(_unwrap(args[1]), v, path + (key,))
+                return
+
+    walk([model], data, ())
+    return out

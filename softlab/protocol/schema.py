@@ -18,7 +18,8 @@ PSEUDONYM = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,15}$")
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=False, populate_by_name=True)
+    # allow_inf_nan=False: a NaN limit would compare false with everything and switch its check off
+    model_config = ConfigDict(extra="forbid", frozen=False, populate_by_name=True, allow_inf_nan=False)
 
 
 class PluginRef(Strict):

@@ -83,6 +83,8 @@ class Source:
     data: Any = None
     values: dict[Path_, tuple[int, int]] = field(default_factory=dict)
     keys: dict[Path_, tuple[int, int]] = field(default_factory=dict)
+    # values the reader refused (reported there), so the schema does not report them again
+    rejected: set[Path_] = field(default_factory=set)
 
     def locate(self, path: Path_, *, key: bool = False) -> Location:
         """Location of `path`: the key's place (key=True) or the value's; falls back to the nearest parent."""
@@ -159,6 +161,7 @@ class _Convert:
 
     def fail(self, mark, message: str, hint: str | None, path: Path_) -> None:
         line, col = _mark(mark)
+        self.src.rejected.add(tuple(path))
         self.problems.append(Problem(message, Location(self.src.file, line, col, tuple(path)), hint))
 
     def node(self, node, path: Path_) -> Any:
@@ -199,12 +202,16 @@ class _Convert:
                     return int(s[2:], 16)
                 return int(s, 10)
             if tag == _T + "float":
-                s = v.lower()
-                if s.endswith(".inf"):
-                    return -math.inf if s.startswith("-") else math.inf
-                if s == ".nan":
-                    return math.nan
-                return float(s)
+                s = v.lower().replace("_", "")
+                x = float(s.replace(".inf", "inf").replace(".nan", "nan"))
+                if not math.isfinite(x):
+                    # the boundary rule: no number from a file is NaN or infinite (a NaN limit
+                    # compares false with everything and would switch its check off)
+                    what = "NaN" if x != x else "infinite" if "inf" in s else f"out of range ({v[:40]} overflows to infinity)"
+                    self.fail(node.start_mark, f"{v[:40]!r} is {what}: every number in a softlab file must be finite",
+                              "to set no limit, leave the key out; otherwise write a finite number", path)
+                    return None
+                return x
         except ValueError:
             self.fail(node.start_mark, f"{v[:40]!r} is not a valid {tag.rsplit(':', 1)[-1]}", None, path)
             return None

@@ -45,10 +45,10 @@ def test_yaml_locations_of_keys_and_values():
 
 
 def test_yaml_12_scalars_and_merge_keys():
-    src, probs = parse("a: [010, 0x1f, 1e3, .inf, true, on, ~, 1:30, 2024-01-01]\n"
+    src, probs = parse("a: [010, 0x1f, 1e3, -2.5e-3, true, on, ~, 1:30, 2024-01-01]\n"
                        "base: &b {x: 1, y: 2}\nder: {<<: *b, y: 3}\n")
     assert not probs
-    assert src.data["a"][:5] == [10, 31, 1000.0, float("inf"), True]
+    assert src.data["a"][:5] == [10, 31, 1000.0, -2.5e-3, True]
     assert src.data["a"][5:] == ["on", None, "1:30", "2024-01-01"]
     assert src.data["der"] == {"x": 1, "y": 3}
 
