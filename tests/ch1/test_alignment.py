@@ -61,6 +61,18 @@ def test_vertical_cs_is_tilted_onto_the_grasp_line():
     assert line_angle(al.R @ np.array([0, 0, 1.0]), [0, 1, 0]) < 1e-9
 
 
+@pytest.mark.parametrize("eps", [3e-9, 1e-8, 1e-5])  # below 1e-9 the CS counts as vertical
+def test_alpha_is_accurate_for_a_nearly_vertical_cs(eps):
+    """v_CS tilted ε from the vertical, built exactly: α = π/2 − ε to rounding of π/2, and the
+    tilted CS lies in the table plane. asin(v_z) reads π/2 below ε ≈ 1.5e-8 and leaves the CS
+    ε out of the plane."""
+    v_cs = np.array([np.sin(eps), 0.0, np.cos(eps)])
+    al = cs_alignment(v_cs, np.zeros(3), [0, 1, 0], np.zeros(3))
+    assert np.pi / 2 - al.alpha == pytest.approx(eps, rel=1e-5, abs=0)
+    assert abs((al.R @ v_cs)[2]) < 1e-3 * eps
+    assert line_angle(al.R @ v_cs, [0, 1, 0]) < 1e-9
+
+
 def test_s_alignment_rotates_the_middle_finger_parallel_to_the_grasp():
     x_hand = unit([np.cos(0.3), np.sin(0.3), -0.2])
     al = s_alignment(x_hand, np.array([0.1, 0, 0]), [0, 1, 0], np.array([0.4, 0.4, 0]))

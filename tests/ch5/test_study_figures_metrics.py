@@ -42,7 +42,7 @@ def test_triangle_closed_and_quadrangle_has_obtuse_angles():
     angles = []
     for i in range(4):
         u, w = q[i - 1] - q[i], q[(i + 1) % 4] - q[i]
-        angles.append(math.degrees(math.acos(u @ w / np.linalg.norm(u) / np.linalg.norm(w))))
+        angles.append(math.degrees(math.atan2(abs(u[0] * w[1] - u[1] * w[0]), u @ w)))  # interior angle
     assert sum(angles) == pytest.approx(360.0)
     assert any(a > 90 for a in angles) and any(a < 90 for a in angles)
 

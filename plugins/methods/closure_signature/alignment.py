@@ -10,7 +10,9 @@ result is the transform ``T`` (4x4) to apply on the left of the hand's pose:
 CS-alignment, derived (the thesis leaves the axis of α unnamed): α rotates
 ``v_cs`` into the table plane about the horizontal axis ``k = z × v_cs``
 (the only horizontal axis about which the smallest rotation does so; it
-leaves the azimuth of ``v_cs`` unchanged), α = asin(v_cs,z); θ then rotates
+leaves the azimuth of ``v_cs`` unchanged), α = asin(v_cs,z) (computed as
+atan2(v_cs,z, |v_cs,xy|), accurate also for a near-vertical v_cs, where asin
+cannot resolve the last 1e-8 rad); θ then rotates
 the now-horizontal ``v_cs`` about z onto ``v_nn``; last, ``o_h`` is
 translated onto ``o_nn``. ``v_cs`` and ``v_nn`` are lines, not arrows, so θ
 and θ + π both align: the smaller rotation is tried first. When neither is
@@ -107,7 +109,7 @@ def cs_alignment(
         # v_cs vertical: any horizontal axis works; the one normal to v_nn lands it on ±v_nn
         kz = np.cross(Z, g)
     k = kz / np.linalg.norm(kz)
-    alpha = float(np.arcsin(np.clip(v[2], -1.0, 1.0)))
+    alpha = float(np.arctan2(v[2], np.hypot(v[0], v[1])))
     candidates = []
     for use_alpha in (True, False):
         Ra = rotation(k, alpha) if use_alpha else np.eye(3)

@@ -96,10 +96,15 @@ def canonical_sign(v: np.ndarray) -> np.ndarray:
 
 
 def line_angle(u: np.ndarray, v: np.ndarray) -> float:
-    """Angle (rad, in [0, π/2]) between the lines along u and v: a CS direction has no sign."""
+    """Angle (rad, in [0, π/2]) between the lines along u and v: a CS direction has no sign.
+
+    Computed as atan2(|u × v|, |u · v|), accurate at every angle: arccos(|u · v|)
+    cannot resolve an angle below about 1.5e-8 rad (cos θ ≈ 1 − θ²/2 is 1.0 to
+    within one rounding step there), so nearly parallel lines would read 0.
+    """
     u = np.asarray(u, float) / np.linalg.norm(u)
     v = np.asarray(v, float) / np.linalg.norm(v)
-    return float(np.arccos(np.clip(abs(u @ v), 0.0, 1.0)))
+    return float(np.arctan2(np.linalg.norm(np.cross(u, v)), abs(u @ v)))
 
 
 def spans_3d(points: np.ndarray, rtol: float = COPLANAR_RTOL) -> bool:

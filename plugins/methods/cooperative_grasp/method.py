@@ -31,6 +31,7 @@ from softlab.errors import DeviceFault
 
 from .controller import ControllerOptions
 from .metrics import transport_metrics
+from .rotations import rotvec9 as _rotvec9
 
 CONTROLLERS = ("sp", "ep")
 
@@ -134,15 +135,6 @@ class _Buffers:
             data = np.asarray(self.rows[n], float).reshape(len(self.t), len(self.STREAMS[n]))
             out[n] = {"t": t, **{c: data[:, i] for i, c in enumerate(self.STREAMS[n])}}
         return out
-
-
-def _rotvec9(r0, r1, r2, r3, r4, r5, r6, r7, r8) -> tuple[float, float, float]:
-    """Rotation vector of a rotation matrix given as its 9 entries, row-major."""
-    c = max(-1.0, min(1.0, (r0 + r4 + r8 - 1.0) / 2.0))
-    ang = math.acos(c)
-    s = math.sin(ang)
-    k = 0.5 if s < 1e-9 else ang / (2 * s)
-    return ((r7 - r5) * k, (r2 - r6) * k, (r3 - r1) * k)
 
 
 def _pose_floats(pose: Any) -> tuple:

@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from .rotations import rotation_angle
+
 SKILLS = ("skilled", "naive")
 
 
@@ -464,7 +466,7 @@ class Operator:
         e = self.task.target() - sim.x_b
         self.place_bias = self.place_bias + e * (h / 0.5)
         err = float(np.linalg.norm(e))
-        ang = math.sqrt(float(np.sum(_rotvec(self.task.target_rotation() @ self.R0 @ sim.R_b.T) ** 2)))
+        ang = rotation_angle(self.task.target_rotation() @ self.R0 @ sim.R_b.T)
         still = float(np.linalg.norm(sim.v_b)) < 0.005
         if err < p.place_tolerance and ang < p.place_angle_tolerance and still:
             self.hold += h
@@ -472,11 +474,3 @@ class Operator:
             self.hold = 0.0
         if self.hold >= 0.3 or (self.t_path_end is not None and sim.t - self.t_path_end >= p.settle_max):
             self.t_done = sim.t
-
-
-def _rotvec(R: np.ndarray) -> np.ndarray:
-    c = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0))
-    ang = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = math.sin(ang)
-    return 0.5 * v if s < 1e-9 else v * (ang / (2 * s))
