@@ -14,8 +14,6 @@ from softlab.cli.app import main
 from softlab_plugins.methods.closure_signature.io import write_trc
 from softlab_plugins.methods.closure_signature.model import line_angle
 
-RNG = np.random.default_rng(3)
-
 
 def run(argv, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -25,8 +23,9 @@ def run(argv, capsys):
     return exc.value.code, out.out, out.err
 
 
-def affine_motion(n_points=7, n_frames=40):
-    r_in = RNG.normal(scale=0.04, size=(n_points, 3)) + [0.1, 0, 0]
+def affine_motion(n_points=7, n_frames=40, seed=3):
+    """A known affine closure (its CS is Q[:, 0]); the same points for the same seed, in any test order."""
+    r_in = np.random.default_rng(seed).normal(scale=0.04, size=(n_points, 3)) + [0.1, 0, 0]
     Q = Rotation.from_rotvec([0.2, -0.3, 0.4]).as_matrix()
     U = Q @ np.diag([0.5, 0.9, 1.0]) @ Q.T
     s = np.linspace(0, 1, n_frames)[:, None, None]
