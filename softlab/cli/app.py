@@ -16,7 +16,7 @@ import sys
 
 import typer
 from typer import _click as click  # typer vendors click; use the same classes
-from typer.core import TyperGroup
+from typer.core import TyperArgument, TyperGroup
 
 # name -> (module, one-line help). The module exposes `app` (a typer.Typer).
 CORE_COMMANDS: dict[str, tuple[str, str]] = {
@@ -69,6 +69,36 @@ def _module_help(module: str) -> str:
         return ""
 
 
+class _Argument(TyperArgument):
+    """A positional argument as help names it: ``RUN``, ``[RUN]``, ``FILES...`` (typer's own is ``{run}``)."""
+
+    def _name(self) -> str:
+        return self.metavar or (self.name or "").upper()
+
+    def _rich_display_name(self) -> str:
+        return self._name() + ("..." if self.nargs != 1 else "")
+
+    def get_error_hint(self) -> str:
+        return f"'{self._name()}'"
+
+    def _usage_display_name(self) -> str:
+        name = self._name() if self.required else f"[{self._name()}]"
+        return name + ("..." if self.nargs != 1 else "")
+
+
+def uniform_help(command) -> None:
+    """One help style for every command, core or plugin: plain text (no boxes), like ``softlab --help``,
+    flags without a ``<bool>``, positional arguments as ``RUN`` / ``FILES...``. Applied to the whole tree
+    of a command group as it is loaded, so a plugin's group needs no settings of its own."""
+    if hasattr(command, "rich_markup_mode"):
+        command.rich_markup_mode = None
+    for param in getattr(command, "params", []):
+        if isinstance(param, TyperArgument) and not isinstance(param, _Argument):
+            param.__class__ = _Argument
+    for sub in (getattr(command, "commands", None) or {}).values():
+        uniform_help(sub)
+
+
 class SoftlabGroup(TyperGroup):
     """Resolves core and plugin commands lazily."""
 
@@ -95,6 +125,7 @@ class SoftlabGroup(TyperGroup):
             sub = getattr(module, "app")
             command = typer.main.get_command(sub)
             subcommands = getattr(command, "commands", None) or {}
+            uniform_help(command)
             if isinstance(command, TyperGroup) and name in subcommands:
                 # a module holding several top-level commands (results: runs/show/export)
                 return subcommands[name]
@@ -107,6 +138,7 @@ class SoftlabGroup(TyperGroup):
             except Exception as exc:
                 raise click.ClickException(f"plugin command group '{name}' failed to load: {exc}")
             command = typer.main.get_command(sub) if isinstance(sub, typer.Typer) else sub
+            uniform_help(command)
             command.name = name
             return command
         return None

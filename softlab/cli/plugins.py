@@ -17,7 +17,7 @@ app = typer.Typer(add_completion=False, invoke_without_command=True, no_args_is_
 def plugins(
     ctx: typer.Context,
     as_json: bool = typer.Option(False, "--json", help="Machine-readable output."),
-    kind: str = typer.Option(None, "--kind", metavar="KIND",
+    kind: str = typer.Option(None, "--kind",
                              help="Only this kind (hand, arm, method, ..., or command for the command groups)."),
 ) -> None:
     """List every plugin with kind, name, summary, version, origin and its options schema."""
