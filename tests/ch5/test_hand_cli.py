@@ -42,6 +42,9 @@ def test_fingerpen_text_and_plot(capsys, tmp_path):
         (["hand", "manipulability", "--scale", "9"], "scale"),
         (["hand", "manipulability", "--posture", "freefinger", "--plot", "/nonexistent-dir/x.png"], "does not exist"),
         (["hand", "sensitivity", "--n", "0"], "--n"),
+        (["hand", "manipulability", "--model", "twist", "--char-length-mm", "nan"], "--char-length-mm"),
+        (["hand", "manipulability", "--model", "twist", "--char-length-mm", "0"], "--char-length-mm"),
+        (["hand", "manipulability", "--char-length-mm", "15"], "twist"),
     ],
 )
 def test_bad_input_exits_2_without_traceback(capsys, argv, needle):
@@ -49,6 +52,18 @@ def test_bad_input_exits_2_without_traceback(capsys, argv, needle):
     assert code == 2
     assert needle in err
     assert "Traceback" not in err + out
+
+
+def test_twist_model_reports_its_characteristic_length(capsys):
+    """--char-length-mm (mm on the flag) reaches the model as metres and is echoed in the report."""
+    code, out, _ = run(["hand", "manipulability", "--model", "twist", "--json"], capsys)
+    assert code == 0
+    default = json.loads(out)
+    assert default["characteristic_length_m"] == pytest.approx(0.015)
+    code, out, _ = run(["hand", "manipulability", "--model", "twist", "--char-length-mm", "100", "--json"], capsys)
+    rep = json.loads(out)
+    assert rep["characteristic_length_m"] == pytest.approx(0.1)
+    assert rep["ellipsoid"]["semi_axes"] != pytest.approx(default["ellipsoid"]["semi_axes"], rel=1e-3)
 
 
 def test_posture_and_sensitivity(capsys):

@@ -68,6 +68,7 @@ def manipulability(
     scale: float = typer.Option(1.0, "--scale", help="Hand size factor (1 = paradigmatic hand)."),
     plane_tilt_deg: float = typer.Option(0.0, "--plane-tilt-deg", help="Writing-plane tilt about the hand's transverse axis (deg); 0 = parallel to the palm."),
     model: Model = typer.Option(Model.thesis, "--model", help="FingerPen model: thesis (Eq. 5.1, 3×12 G), twist (6×12 G) or rigid (compatible q̇ only)."),
+    char_length_mm: float = typer.Option(None, "--char-length-mm", help="twist model only: the characteristic length (mm) that weighs its rotation rows against its velocity rows; default: the index distal phalanx (15 mm × scale)."),
     json_out: bool = typer.Option(False, "--json", help="Print the full report as JSON (SI units)."),
     plot: str = typer.Option(None, "--plot", help="Write Fig. 5.3 (both postures) to this PNG/PDF/SVG file."),
 ) -> None:
@@ -81,7 +82,12 @@ def manipulability(
         raise SoftlabError(f"--plane-tilt-deg {plane_tilt_deg} is outside ±90")
     tilt = math.radians(plane_tilt_deg)
     qv = _parse_q(q, 4 if posture is Posture.freefinger else 12, posture.value)
-    rep = m.analyze(posture.value, qv, scale, tilt, model.value)
+    char_length = None
+    if char_length_mm is not None:
+        if not (math.isfinite(char_length_mm) and 0.1 <= char_length_mm <= 1000.0):
+            raise SoftlabError(f"--char-length-mm {char_length_mm} is outside 0.1..1000", hint="15 (the index distal phalanx) is the default")
+        char_length = char_length_mm * 1e-3
+    rep = m.analyze(posture.value, qv, scale, tilt, model.value, char_length)
     if posture is Posture.fingerpen and qv is None:
         from softlab_plugins.hands.human_hand.posture import fingerpen_posture
 
@@ -98,6 +104,8 @@ def manipulability(
         typer.echo(json.dumps(rep, indent=2))
         return
     typer.echo(f"{posture.value} ({rep['model']}), q = [{', '.join(f'{x:.4f}' for x in rep['q_rad'])}] rad")
+    if "characteristic_length_m" in rep:
+        typer.echo(f"  characteristic length L = {1e3 * rep['characteristic_length_m']:.3f} mm (weighs the rotation rows)")
     semi = ", ".join(f"{1e3 * x:.3f}" for x in rep["ellipsoid"]["semi_axes"])
     typer.echo(f"  ellipsoid semi-axes: {semi} mm/s per rad/s")
     for s, d in zip(rep["ellipsoid"]["semi_axes"], rep["ellipsoid"]["directions"]):

@@ -109,10 +109,44 @@ def hand_jacobian_full(point_jacobians: Sequence[np.ndarray], joint_slices: Sequ
     return J
 
 
-def equivalent_jacobian(G: np.ndarray, J: np.ndarray) -> np.ndarray:
-    """J_eq = (G Gᵀ)⁻¹ G J (Eq. 5.1): object velocity = (Gᵀ)^# J q̇, the least-squares fit of Gᵀ ν = J q̇."""
+def equivalent_jacobian(G: np.ndarray, J: np.ndarray, row_weights=None) -> np.ndarray:
+    """J_eq = (G Gᵀ)⁻¹ G J (Eq. 5.1): object velocity = (Gᵀ)^# J q̇, the least-squares fit of Gᵀ ν = J q̇.
+
+    ``row_weights`` w (..., m) weights the fit's residual rows: ν minimises
+    ‖diag(w) (Gᵀ ν − J q̇)‖, so J_eq = (G W² Gᵀ)⁻¹ G W² J with W = diag(w).
+    A fit whose rows mix velocities (m/s) and angular velocities (rad/s)
+    needs it (see :func:`twist_row_weights`); without it every row weighs 1
+    in whatever length unit the numbers happen to be in.
+    """
+    if row_weights is not None:
+        w2 = np.asarray(row_weights, dtype=float) ** 2
+        GW = G * w2[..., None, :]
+        return np.linalg.solve(GW @ np.swapaxes(G, -1, -2), GW @ J)
     GGt = G @ np.swapaxes(G, -1, -2)
     return np.linalg.solve(GGt, G @ J)
+
+
+def twist_row_weights(models: Sequence[str], char_length) -> np.ndarray:
+    """Row weights (..., m) for :func:`equivalent_jacobian` with the full 6-row G: 1 on velocity rows, L on rotation rows.
+
+    In the rows of H's layout (all force rows, then the moment rows of SF/CC
+    contacts) the force rows' residuals are contact velocities (m/s) and the
+    moment rows' residuals angular velocities (rad/s). Multiplying the
+    latter by a characteristic length L turns them into velocities too (an
+    angular-velocity mismatch ω counts as the speed ω·L it causes at a
+    distance L), so the fit, and J_eq, no longer depend on the length unit:
+    lengths and L in mm give 1000× the result of lengths and L in m.
+    ``char_length`` is a scalar or an array (...) of lengths (same unit as
+    the contact positions).
+    """
+    L = np.asarray(char_length, dtype=float)
+    if not np.all(np.isfinite(L)) or np.any(L <= 0):
+        raise SoftlabError(f"the characteristic length must be finite and positive, got {char_length}")
+    n_force = 3 * len(models)
+    n_rows = selection_matrix(models, np.ones((len(models), 3))).shape[0]
+    w = np.ones(L.shape + (n_rows,))
+    w[..., n_force:] = L[..., None]
+    return w
 
 
 def rigid_velocity_matrix(G: np.ndarray, J: np.ndarray, rows=slice(0, 3), tol: float = 1e-9) -> np.ndarray:

@@ -98,15 +98,22 @@ def ray_length(M, e) -> np.ndarray:
     return 1.0 / np.sqrt(np.einsum("...i,...ij,...j->...", e, Minv, e))
 
 
-def velocity_matrix(posture: str, q=None, scale=1.0, tilt: float = 0.0, model: str = "thesis") -> tuple[np.ndarray, np.ndarray]:
+def velocity_matrix(posture: str, q=None, scale=1.0, tilt: float = 0.0, model: str = "thesis",
+                    char_length=None) -> tuple[np.ndarray, np.ndarray]:
     """(A, q) for a posture: A = J Jᵀ (3×3, (m/s)² per (rad/s)²) and the joint angles used.
 
     FingerPen: ``q`` (12) defaults to the solved posture; ``model`` is
     'thesis' (Eq. 5.1 with the 3×12 G), 'twist' (Eq. 5.1 with the full
-    6×12 G, tip rows) or 'rigid' (only contact-compatible q̇, see
+    6×12 G, its rotation rows weighted by the characteristic length
+    ``char_length`` in m, default ``posture.characteristic_length``; tip
+    rows) or 'rigid' (only contact-compatible q̇, see
     ``grasp.rigid_velocity_matrix``). FreeFinger: ``q`` (4) defaults to
-    ``posture.FREEFINGER_Q``.
+    ``posture.FREEFINGER_Q``. ``char_length`` is refused for every model
+    but 'twist', the only one whose fit mixes rotations and translations.
     """
+    if char_length is not None and not (posture == "fingerpen" and model == "twist"):
+        raise SoftlabError("a characteristic length applies to the FingerPen 'twist' model only",
+                           hint="add --model twist, or drop the length")
     from softlab_plugins.hands.human_hand import grasp, posture as pst
 
     if posture == "fingerpen":
@@ -116,7 +123,10 @@ def velocity_matrix(posture: str, q=None, scale=1.0, tilt: float = 0.0, model: s
             return grasp.rigid_velocity_matrix(G, J), q
         if model not in ("thesis", "twist"):
             raise SoftlabError(f"unknown FingerPen model '{model}'", hint="use thesis, twist or rigid")
-        Jeq = pst.fingerpen_jacobian(q, scale, "translation" if model == "thesis" else "twist")
+        if model == "thesis":
+            Jeq = pst.fingerpen_jacobian(q, scale, "translation")
+        else:
+            Jeq = pst.fingerpen_jacobian(q, scale, "twist", char_length)
         return Jeq @ np.swapaxes(Jeq, -1, -2), q
     if posture == "freefinger":
         q = pst.FREEFINGER_Q if q is None else np.asarray(q, dtype=float)
@@ -141,13 +151,17 @@ def _ellipse_report(M: np.ndarray, P: np.ndarray) -> dict:
     }
 
 
-def analyze(posture: str, q=None, scale: float = 1.0, tilt: float = 0.0, model: str = "thesis") -> dict:
-    """Ellipsoid, writing-plane section and projection of a posture, as a JSON-able dict (SI units)."""
+def analyze(posture: str, q=None, scale: float = 1.0, tilt: float = 0.0, model: str = "thesis",
+            char_length: float | None = None) -> dict:
+    """Ellipsoid, writing-plane section and projection of a posture, as a JSON-able dict (SI units).
+
+    ``char_length`` (m) is the 'twist' model's characteristic length (see :func:`velocity_matrix`).
+    """
     from softlab_plugins.hands.human_hand import posture as pst
 
     if not (np.isfinite(tilt) and abs(tilt) <= np.pi / 2):
         raise SoftlabError(f"plane tilt {tilt} rad is outside ±π/2")
-    A, q = velocity_matrix(posture, q, scale, tilt, model)
+    A, q = velocity_matrix(posture, q, scale, tilt, model, char_length)
     semi, V = ellipsoid(A)
     P, n = pst.writing_plane(tilt)
     out = {
@@ -159,6 +173,9 @@ def analyze(posture: str, q=None, scale: float = 1.0, tilt: float = 0.0, model: 
         "writing_plane": {"tilt_rad": tilt, "transverse": P[:, 0].tolist(), "longitudinal": P[:, 1].tolist(), "normal": n.tolist()},
         "ellipsoid": {"semi_axes": semi.tolist(), "directions": V.T.tolist(), "volume": float(4 / 3 * np.pi * np.prod(semi))},
     }
+    if posture == "fingerpen" and model == "twist":
+        L = pst.characteristic_length(scale) if char_length is None else char_length
+        out["characteristic_length_m"] = float(L)
     if semi[-1] < 1e-6 * max(semi[0], 1e-300):
         out["section"] = None  # a flat ellipsoid: the section is undefined (degenerate)
     else:

@@ -115,11 +115,38 @@ def fingerpen_matrices(q12, scale=1.0, object_dofs: str = "translation"):
     return G, J, tip
 
 
-def fingerpen_jacobian(q12, scale=1.0, object_dofs: str = "translation") -> np.ndarray:
-    """J_eq (..., 3, 12) of Eq. 5.1: ċ_he = J_eq q̇ (m/rad)."""
+def characteristic_length(scale=1.0) -> np.ndarray:
+    """Default characteristic length L (m) of the 'twist' model: the length of the index's distal phalanx.
+
+    The grasped object is that phalanx, so a mismatch ω of its angular
+    velocity is weighed as the speed ω·L it makes between the phalanx's two
+    ends. (The pinch contacts lie 7.5–18 mm from the tip, RMS 14.7 mm at
+    scale 1: the same order.) Scales with the index's length factor.
+    """
+    s = np.asarray(scale, dtype=float)
+    s_index = s[..., 1] if s.shape[-1:] == (3,) and s.ndim >= 1 else s
+    return kinematics.DH["index"][3, 1] * s_index
+
+
+def fingerpen_jacobian(q12, scale=1.0, object_dofs: str = "translation", char_length=None) -> np.ndarray:
+    """J_eq (..., 3, 12) of Eq. 5.1: ċ_he = J_eq q̇ (m/rad).
+
+    With ``object_dofs='twist'`` the fit of Eq. 5.1 mixes contact velocities
+    and the CC's angular velocity; its rotation rows are weighted by the
+    characteristic length ``char_length`` (m; default
+    :func:`characteristic_length`), which makes J_eq independent of the
+    length unit (see ``grasp.twist_row_weights`` and docs/ch5_hand_model.md).
+    The 'translation' model (the thesis's) needs no length: its rotation
+    rows do not depend on the object's velocity, so no weight changes J_eq.
+    """
     G, J, _ = fingerpen_matrices(q12, scale, object_dofs)
-    Jeq = grasp.equivalent_jacobian(G, J)
-    return Jeq[..., :3, :]
+    if object_dofs == "translation":
+        if char_length is not None:
+            raise SoftlabError("a characteristic length applies to the 'twist' model only")
+        return grasp.equivalent_jacobian(G, J)
+    L = characteristic_length(scale) if char_length is None else char_length
+    w = grasp.twist_row_weights([FP_CONTACTS[f][0] for f in FP_FINGERS], L)
+    return grasp.equivalent_jacobian(G, J, w)[..., :3, :]
 
 
 def freefinger_jacobian(q4, scale=1.0) -> np.ndarray:
