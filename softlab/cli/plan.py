@@ -105,8 +105,10 @@ def plan(
     from softlab.protocol.loader import load_protocol
     from softlab.protocol.schedule import expand
 
-    if seed is not None and not (0 <= seed < 2**63):
-        raise ProtocolError([Problem(f"--seed {seed} is out of range", Location(), "use 0 <= seed < 2**63")])
+    if seed is not None:
+        from softlab.protocol.seeds import check_seed
+
+        seed = check_seed(seed, "--seed")
     loaded = load_protocol(file, backend=backend)
     schedule = expand(loaded.protocol, seed=seed)
     if participant is not None and participant not in schedule.participants:

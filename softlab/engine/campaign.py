@@ -97,6 +97,10 @@ def prepare(job: CampaignJob, pm: Any = None):
     """Load and validate one job (overrides applied); raises ProtocolError."""
     from softlab.protocol.loader import load_protocol
 
+    if job.seed is not None:
+        from softlab.protocol.seeds import check_seed
+
+        check_seed(job.seed, "the job's seed")
     text, path = _source(job)
     text = apply_overrides(text, job.overrides, str(path) if path else None)
     return load_protocol(path, pm=pm, backend=job.backend, text=text)

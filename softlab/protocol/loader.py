@@ -367,7 +367,9 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         protocol = Protocol.model_validate(schema_data)
         design_view = protocol
     except ValidationError as exc:
-        chk.problems.extend(pydantic_problems(exc, schema_data, src, Protocol))
+        slipped = {p.where.path for p in slips}  # a strict field refuses the boolean again: report it once
+        chk.problems.extend(p for p in pydantic_problems(exc, schema_data, src, Protocol)
+                            if p.where.path not in slipped)
         design_view = _design_view(schema_data, exc)
 
     method_cls, method_options = chk.plugin(src, "method", data.get("method"), ("method",))

@@ -9,12 +9,38 @@ plugin's own ``Options`` model by the loader, which knows the plugins.
 from __future__ import annotations
 
 import re
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 FORMAT_VERSION = 1
 PSEUDONYM = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,15}$")
+#: The longest protocol, phase, variable, stream, questionnaire or item name. Names become parts of
+#: run ids, lock and export file names and column names: a 240-character protocol name validated, then
+#: made a run id too long for a file name (most file systems take 255 bytes).
+NAME_MAX = 64
+
+
+def _bounded(what: str):
+    """A validator refusing names longer than NAME_MAX, with what the name is for and what to do."""
+    def check(v: str) -> str:
+        if len(v) > NAME_MAX:
+            raise ValueError(f"{what} is {len(v)} characters long, at most {NAME_MAX} are allowed "
+                             "(it becomes part of run ids, file and column names): shorten it")
+        return v
+
+    return AfterValidator(check)
+
+
+def _name(what: str, pattern: str | None = None, **kw: Any):
+    """A bounded name type: the pattern (if any), then the length; the bound shows in the JSON Schema."""
+    extra = {"maxLength": NAME_MAX}
+    field = Field(pattern=pattern, json_schema_extra=extra, **kw) if pattern else Field(json_schema_extra=extra, **kw)
+    return Annotated[str, field, _bounded(what)]
+
+
+VariableName = _name("a variable name")
+StreamName = _name("a stream name")
 
 
 class Strict(BaseModel):
@@ -184,7 +210,7 @@ class Gate(Strict):
 class Phase(Strict):
     """A block of trials: which variables it crosses, repetitions per cell, order and gating."""
 
-    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]*$")
+    name: _name("a phase name", r"^[A-Za-z][A-Za-z0-9_-]*$")
     repetitions: int = Field(1, ge=1, le=100000, description="trials per cell")
     order: Literal["sequential", "random", "alternating", "blocked"] = "sequential"
     cross: list[str] | None = Field(None, description="variables crossed here (default: all within-subject)")
@@ -229,7 +255,7 @@ class FaultPolicy(Strict):
 class QuestionItem(Strict):
     """One questionnaire item."""
 
-    id: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$")
+    id: _name("an item id", r"^[A-Za-z][A-Za-z0-9_.-]*$")
     text: str
     type: Literal["categorical", "likert", "bipolar", "text"]
     choices: list[str] | None = Field(None, description="categorical choices")
@@ -250,7 +276,7 @@ class QuestionItem(Strict):
 class Questionnaire(Strict):
     """Questions put to each participant at a point of the session."""
 
-    name: str
+    name: _name("a questionnaire name")
     when: Literal["end_of_participant", "end_of_phase", "end_of_run"] = "end_of_participant"
     phase: str | None = Field(None, description="for end_of_phase: which phase")
     items: list[QuestionItem] = Field(min_length=1)
@@ -260,24 +286,25 @@ class Protocol(Strict):
     """An experimental protocol, format version 1."""
 
     format: Literal[1] = Field(description="protocol format version")
-    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_.-]*$")
+    name: _name("the protocol name", r"^[A-Za-z][A-Za-z0-9_.-]*$")
     description: str = ""
     rig: str | Rig = Field(description="a rig file name under devices/rigs/, a path, or an inline rig")
     backend: Literal["sim", "real"] | None = Field(None, description="overrides the rig's backend")
     world: PluginRef | None = Field(None, description="the simulated world (sim backend)")
     method: PluginRef
-    variables: dict[str, Variable] = Field(default_factory=dict)
+    variables: dict[VariableName, Variable] = Field(default_factory=dict)
     participants: Participants = Field(default_factory=lambda: Participants(count=1))
     counterbalance: Counterbalance | None = None
     blinding: Blinding | None = None
     phases: list[Phase] = Field(min_length=1)
     success: Criterion | None = None
     metrics: list[PluginRef] = Field(default_factory=list)
-    streams: dict[str, Stream] = Field(default_factory=dict)
+    streams: dict[StreamName, Stream] = Field(default_factory=dict)
     safety: Limits = Field(default_factory=Limits)
     faults: FaultPolicy = Field(default_factory=FaultPolicy)
     questionnaires: list[Questionnaire] = Field(default_factory=list)
-    seed: int = Field(0, ge=0, lt=2**63)
+    # strict: a quoted "7" or a boolean is a slip, not seed 7 or 1 (the range is seeds.SEED_LIMIT's)
+    seed: int = Field(0, ge=0, lt=2**63, strict=True, description="run seed, 0 <= seed < 2**63")
 
 
 DeviceSpec.model_rebuild()

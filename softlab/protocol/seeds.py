@@ -27,6 +27,35 @@ _POOL = 4
 _M32 = 0xFFFFFFFF
 _M63 = (1 << 63) - 1
 
+#: Run seeds are 0 <= seed < SEED_LIMIT: they go to numpy's SeedSequence (no negatives) and to the
+#: store's INTEGER columns (signed 64-bit).
+SEED_LIMIT = 1 << 63
+
+
+def check_seed(value: object, what: str = "--seed") -> int:
+    """A run seed checked where it enters (command line, campaign job, API): a whole number in range.
+
+    ``what`` names it in the error (``--seed``, ``seed of job 3``). Booleans,
+    strings and floats are refused rather than read as numbers: ``True`` is
+    not seed 1. Raises ProtocolError (exit code 2).
+    """
+    from softlab.errors import Location, Problem, ProtocolError
+
+    hint = f"use a whole number 0 <= seed < 2**63 ({SEED_LIMIT})"
+    if isinstance(value, bool) or not isinstance(value, int):
+        try:
+            import numpy as np
+
+            if isinstance(value, np.integer):
+                return check_seed(int(value), what)
+        except ImportError:  # pragma: no cover
+            pass
+        raise ProtocolError([Problem(f"{what} {value!r} is not a whole number", Location(), hint)])
+    if not 0 <= value < SEED_LIMIT:
+        shown = str(value) if len(str(value)) <= 40 else str(value)[:37] + "..."
+        raise ProtocolError([Problem(f"{what} {shown} is out of range", Location(), hint)])
+    return int(value)
+
 
 def trial_seed(run_seed: int, participant_index: int, trial_index: int) -> int:
     """One trial's seed, straight from numpy's SeedSequence (the reference)."""

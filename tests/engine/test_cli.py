@@ -144,3 +144,47 @@ def test_run_on_a_terminal_hands_the_engine_to_the_monitor(pm, write_protocol, t
     code, out, err = cli(capsys, "run", write_protocol(method_options="{sleep_s: 0.05}"), "--store",
                          tmp_path / "s.sqlite")
     assert code == 1 and "the monitor failed" in err and "softlab resume" in err
+
+
+@pytest.mark.parametrize("seed", ["-1", "12345678901234567890", str(2**63)])
+def test_run_and_plan_refuse_a_seed_out_of_range_with_one_line(pm, write_protocol, tmp_path, capsys, seed):
+    store = tmp_path / "s.sqlite"
+    for command in (["run", write_protocol(), "--store", store, "--headless", "--seed", seed],
+                    ["plan", write_protocol(), "--seed", seed]):
+        code, out, err = cli(capsys, *command)
+        assert code == 2, (command, err)
+        assert "Traceback" not in err and "--seed" in err and "out of range" in err and "2**63" in err
+        assert len(err.strip().splitlines()) == 1, err
+    assert not store.exists() or not json.loads(cli(capsys, "runs", "--store", store, "--json")[1] or "[]")
+
+
+def test_the_largest_seed_runs(pm, write_protocol, tmp_path, capsys):
+    code, out, err = cli(capsys, "run", write_protocol(), "--store", tmp_path / "s.sqlite", "--headless",
+                         "--seed", str(2**63 - 1))
+    assert code == 0, err
+    code, out, _ = cli(capsys, "runs", "--store", tmp_path / "s.sqlite", "--json")
+    assert json.loads(out)[0]["seed"] == 2**63 - 1
+
+
+@pytest.mark.parametrize("seed", [-1, 2**64, True, "7", 7.0])
+def test_start_run_and_campaign_jobs_check_the_seed_where_it_enters(pm, write_protocol, tmp_path, seed):
+    from softlab.engine.campaign import CampaignJob, run_campaign
+    from softlab.engine.runner import start_run
+    from softlab.errors import ProtocolError
+    from softlab.protocol.loader import load_protocol
+
+    path = write_protocol()
+    with pytest.raises(ProtocolError, match="seed"):
+        start_run(load_protocol(path, pm=pm), store=tmp_path / "s.sqlite", seed=seed, pm=pm)
+    with pytest.raises(ProtocolError, match="seed"):
+        run_campaign([CampaignJob(protocol=path, seed=1), CampaignJob(protocol=path, seed=seed)],
+                     executor="inprocess", store=tmp_path / "c.sqlite", pm=pm)
+    assert not (tmp_path / "c.sqlite").exists()  # no job ran: every seed is checked before the first starts
+
+
+@pytest.mark.parametrize("args", [["--seed", "-1"], ["--seed", str(2**63 - 2), "--seeds", "5"]])
+def test_power_refuses_seeds_out_of_range_before_any_run(pm, write_protocol, tmp_path, capsys, args):
+    code, out, err = cli(capsys, "power", write_protocol(), "--metric", "draw", "--within", "speed",
+                         "--participants", "2", "--store-dir", tmp_path / "runs", *args)
+    assert code == 2 and "out of range" in err and "Traceback" not in err, err
+    assert not list((tmp_path / "runs").glob("*.sqlite"))
