@@ -1,4 +1,4 @@
-"""Shared test configuration: hermetic stores and plugin managers for every test."""
+"""Shared test configuration: hermetic stores and plugin managers for every test, and the test order's seed."""
 
 import os
 
@@ -10,3 +10,13 @@ def _hermetic_env(tmp_path, monkeypatch):
     # every test gets its own store; no test writes into the checkout
     monkeypatch.setenv("SOFTLAB_STORE", str(tmp_path / "store.sqlite"))
     yield
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    # pytest-randomly (dev extras) shuffles the tests on every run and prints its seed only in the
+    # header, which -q (our addopts) hides: print it last, where a failure's reader looks
+    seed = getattr(config.option, "randomly_seed", None)
+    if config.pluginmanager.hasplugin("randomly") and isinstance(seed, int):
+        terminalreporter.write_line(
+            f"test order: random, seed {seed}; rerun with --randomly-seed={seed} to repeat it"
+        )
