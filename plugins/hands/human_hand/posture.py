@@ -182,24 +182,55 @@ class FingerPenPosture:
 
 
 def _pinch_residuals(q12, scale: float, n_plane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contact (..., 6), clearance shortfall (..., 2) and tip heights (..., 2) of postures q12 (..., 12)."""
     frames = fingerpen_frames(q12, scale)
     idx = frames["index"]
     c_obj = kinematics.link_point(idx, 4, OBJECT_CONTACT_FRACTION)
     # the index's flexion axis (z of DH frame 1) is the hand's −x at zero abduction: it points
     # to the radial (thumb) side, so the thumb sits along +side and the middle along −side
-    side = idx[1, :3, 2]
+    side = idx[..., 1, :3, 2]
     c = fingerpen_contacts(frames)
     r_t = scale * (SKIN_RADIUS["thumb"] + SKIN_RADIUS["index"])
     r_m = scale * (SKIN_RADIUS["middle"] + SKIN_RADIUS["index"])
-    contact = np.concatenate([c[0] - (c_obj + r_t * side), c[2] - (c_obj - r_m * side)])
-    tip = idx[4, :3, 3]
-    heights = np.array([(frames[f][4, :3, 3] - tip) @ n_plane for f in ("thumb", "middle")])
+    contact = np.concatenate([c[..., 0, :] - (c_obj + r_t * side), c[..., 2, :] - (c_obj - r_m * side)], axis=-1)
+    tip = idx[..., 4, :3, 3]
+    heights = np.stack([(frames[f][..., 4, :3, 3] - tip) @ n_plane for f in ("thumb", "middle")], axis=-1)
     below = np.minimum(heights - scale * CLEARANCE, 0.0)
     return contact, below, heights
 
 
-def solve_fingerpen(scale: float = 1.0, tilt: float = 0.0, starts: int = 4, seed: int = 0) -> FingerPenPosture:
-    """Find a FingerPen posture (see the module docstring): least squares with bounds, several starts."""
+def _forward_difference(fun, lo: np.ndarray, hi: np.ndarray):
+    """The Jacobian of ``fun`` by forward differences, every perturbed posture in one batched call.
+
+    The steps are scipy's "2-point" ones (√eps·max(1, |x|), sign of x, turned back where a step would
+    leave the bounds), so the search takes the same path as with ``jac="2-point"``; only the kinematics
+    runs once on a (13, 12) batch instead of 13 times on one posture, which is where the time went.
+    """
+    rel = np.finfo(float).eps ** 0.5
+
+    def jac(x):
+        h = rel * np.where(x >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(x))
+        out = (x + h < lo) | (x + h > hi)
+        h = np.where(out, -h, h)
+        X = np.repeat(x[None, :], x.size + 1, axis=0)
+        X[1:][np.diag_indices(x.size)] += h
+        dx = np.diagonal(X[1:]) - x
+        F = fun(X)
+        return (F[1:] - F[0]).T / dx
+
+    return jac
+
+
+def solve_fingerpen(scale: float = 1.0, tilt: float = 0.0, starts: int = 4, seed: int = 0,
+                    jac: str = "batched") -> FingerPenPosture:
+    """Find a FingerPen posture (see the module docstring): least squares with bounds, several starts.
+
+    ``jac="batched"`` (default) computes the finite-difference Jacobian on one batch of postures;
+    ``"2-point"`` leaves it to scipy, one posture per call (the slower path, kept for the benchmark
+    ``benchmarks/bench_ch5_hand_cli.py`` and the test that both agree).
+    """
+    if jac not in ("batched", "2-point"):
+        raise SoftlabError(f"jac must be 'batched' or '2-point', not '{jac}'")
     from scipy.optimize import least_squares
 
     if not (np.isfinite(scale) and 0.3 <= scale <= 3.0):
@@ -212,14 +243,17 @@ def solve_fingerpen(scale: float = 1.0, tilt: float = 0.0, starts: int = 4, seed
     def fun(q):
         contact, below, _ = _pinch_residuals(q, scale, n_plane)
         comfort = scale * COMFORT_WEIGHT * (q - COMFORT_Q)
-        return np.concatenate([contact, 10.0 * below, comfort]) / unit
+        return np.concatenate([contact, 10.0 * below, comfort], axis=-1) / unit
+
+    jacobian = _forward_difference(fun, lo, hi) if jac == "batched" else "2-point"
 
     rng = np.random.default_rng(seed)
     best = None
     for k in range(starts):
         x0 = COMFORT_Q if k == 0 else np.clip(COMFORT_Q + rng.normal(0.0, 0.4, 12), lo, hi)
         x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-        res = least_squares(fun, x0, bounds=(lo, hi), xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+        res = least_squares(fun, x0, jac=jacobian, bounds=(lo, hi), xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                            max_nfev=2000)
         if best is None or res.cost < best.cost:
             best = res
     contact, below, heights = _pinch_residuals(best.x, scale, n_plane)
