@@ -122,3 +122,29 @@ def test_closed_form_ellipse_recovers_axes_and_angle(a, b, theta):
     if abs(a - b) > 1e-3 * max(a, b):
         major = R[:, 0] if a > b else R[:, 1]
         assert abs(major @ e["directions"][:, 0]) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_freefinger_major_axis_cannot_be_transverse_within_the_abduction_range():
+    """Derived (docs, "Ellipsoid axes and Figs. 5.3a/b"): the abduction axis is the palm normal and the
+    three flexion axes are normal to the finger's plane, so J Jᵀ splits into the finger-plane block and
+    the axis normal to that plane, whose semi-axis is ρ, the tip's distance from the abduction axis.
+    The plane block's largest semi-axis is at least the MCP-flexion column's length ≥ ρ, so the major
+    axis lies in the finger plane: its transverse (hand x) component is at most |sin(abduction)|."""
+    from softlab_plugins.hands.human_hand import kinematics
+
+    rng = np.random.default_rng(53)
+    lim = kinematics.JOINT_LIMITS["index"]
+    for _ in range(200):
+        q = rng.uniform(lim[:, 0], lim[:, 1])
+        rep = m.analyze("freefinger", q=q)
+        semi = np.array(rep["ellipsoid"]["semi_axes"])
+        major = np.array(rep["ellipsoid"]["directions"][0])
+        normal = np.array([np.cos(q[0]), np.sin(q[0]), 0.0])  # hand x turned by the abduction about z
+        mcp = kinematics.finger_frames("index", q)[1, :3, 3]
+        tip = kinematics.fingertip("index", q)
+        rho = np.linalg.norm((tip - mcp)[:2])
+        J = posture.freefinger_jacobian(q)
+        assert np.linalg.norm(normal @ J) == pytest.approx(rho, rel=1e-9)  # only abduction moves the tip along it
+        assert abs(major @ normal) < 1e-6  # the major axis lies in the finger plane
+        assert abs(major[0]) <= abs(np.sin(q[0])) + 1e-9
+        assert semi[0] >= rho * (1 - 1e-9)

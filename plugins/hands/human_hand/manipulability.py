@@ -14,9 +14,10 @@ On a writing plane through the fingertip with orthonormal basis P (3×2):
 - the *projection* (the ellipsoid's shadow) has matrix Pᵀ A P: the in-plane
   parts of all reachable velocities, normal component ignored.
 
-The section always lies inside the projection. §5.3.3 describes substituting
-the plane into the ellipsoid's closed-form equation, which yields the
-section; Fig. 5.3c's caption says "projection". softlab reports both and
+The section always lies inside the projection. §5.3.3 says the ellipsoids'
+closed-form equations were "intersected with the writing plane equation",
+which yields the section, and calls the resulting ellipses "the projection
+of the ellipsoids", as Fig. 5.3c's caption does. softlab reports both and
 uses the section as "the writing-plane ellipse" (see docs/ch5_hand_model.md).
 
 An ellipse matrix M (2×2) describes {u : uᵀ M⁻¹ u ≤ 1}; its ray length along
