@@ -21,6 +21,20 @@ Every hit is counted and reported through ``on_limit(role, limit, requested,
 applied)``, which the engine turns into an event of kind "limit". After an
 emergency stop the guards are latched: any command raises EmergencyStop and
 reaches no device until the next trial.
+
+The proxy is deny-by-default. The core knows the interface methods of
+``softlab.hardware.interfaces`` (:data:`STANDARD_COMMANDS`,
+:data:`STANDARD_QUERIES`); a device class declares any other method in its
+``COMMANDS`` (name -> limit kind) or ``QUERIES`` (read-only names) class
+attributes. A declared command is refused after the latch and gets its kind's
+check; an undeclared public method raises ``DeviceFault(kind="undeclared")``
+when called, so a command-like method cannot slip past the latch by its name.
+
+NaN is an input, not a value: a non-finite number in any command argument,
+in a pose used for the workspace check, or in a force/torque, pose, closure or
+opening reading is a ``DeviceFault`` (the engine puts the rig in its safe
+state and marks the trial), whether or not a limit is set. A twist must be a
+flat sequence of six numbers; a 2x3 array is refused, not flattened.
 """
 
 from __future__ import annotations
@@ -121,9 +135,16 @@ def _floats(value: Any) -> list[float]:
     elif t is list or t is tuple:
         try:
             return [float(x) for x in value]
-        except TypeError:  # nested: flatten like numpy
+        except TypeError:  # nested: refused below by its shape
             pass
-    return np.asarray(value, dtype=float).reshape(-1).tolist()
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"expected a flat sequence of numbers, got {type(value).__name__}: {exc}") from None
+    if a.ndim != 1:
+        # a 2x3 array flattened into a twist would mix up linear and angular parts
+        raise ValueError(f"expected a flat sequence of numbers, got an array of shape {a.shape}")
+    return a.tolist()
 
 
 class LimitGuard:
@@ -242,6 +263,10 @@ class LimitGuard:
             pose = self.device.pose()
             P = pose.tolist() if type(pose) is np.ndarray else np.asarray(pose, dtype=float).tolist()
             p = [float(P[0][3]), float(P[1][3]), float(P[2][3])]
+            t = p[0] + p[1] + p[2]
+            if t - t != 0.0:  # a NaN position compares false with both faces: the box would not hold
+                raise DeviceFault(f"non-finite arm position {p}: the workspace cannot be checked",
+                                  device=self.role, kind="reading")
             lo, hi = box
             v = [v0, v1, v2]
             zeroed = []
@@ -262,6 +287,7 @@ class LimitGuard:
 
     def _set_current(self, current: Any) -> None:
         self._check_latch()
+        _require_finite(current, self.role, "current command")
         if self.limits.max_current is not None:
             applied, hit = _clip_magnitude(current, self.limits.max_current)
             if hit:
@@ -275,6 +301,7 @@ class LimitGuard:
 
     def _set_pressure(self, pressure: Any) -> None:
         self._check_latch()
+        _require_finite(pressure, self.role, "pressure command")
         if self.limits.max_pressure is not None:
             applied, hit = _clip_magnitude(pressure, self.limits.max_pressure)
             if hit:
@@ -284,11 +311,18 @@ class LimitGuard:
 
     def read(self):
         out = self.device.read()
-        wrench, _ = out
+        wrench, stamp = out
+        w = _floats(wrench)
+        t = 0.0
+        for x in w:
+            t += x
+        # a sum of finite numbers minus itself is 0; NaN or inf anywhere makes it NaN
+        if t - t != 0.0 or stamp - stamp != 0.0:
+            raise DeviceFault(f"non-finite force/torque reading {w} at t={stamp!r}", device=self.role,
+                              kind="reading")
         fmax, mmax = self._fmax, self._mmax
         if fmax is None and mmax is None:
             return out
-        w = _floats(wrench)
         if len(w) < 6:
             w = w + [0.0] * (6 - len(w))  # a short reading: the missing components add nothing to a norm
         if fmax is not None:
@@ -309,14 +343,36 @@ class LimitGuard:
                 )
         return out
 
-    def forward_command(self, name: str):
-        """Other command-like methods (set_*, command_*) are refused while latched, otherwise passed on."""
+    def command(self, name: str, kind: str | None):
+        """A declared command of ``kind`` (see :data:`LIMIT_KINDS`): refused while latched, every number
+        in its arguments checked finite, a unit input clipped to [0, 1], a non-negative one at 0."""
         fn = getattr(self.device, name)
+        role = self.role
 
         def call(*a, **k):
             with self.lock:
                 self._check_latch()
+                for x in (*a, *k.values()):
+                    _require_finite(x, role, f"argument of {name}")
+                if kind in ("unit", "nonnegative") and a:
+                    lo, hi = (0.0, 1.0) if kind == "unit" else (0.0, math.inf)
+                    applied, hit = _clip_range(a[0], lo, hi)
+                    if hit:
+                        self._hit(f"{name}_range", _tolist(a[0]), _tolist(applied))
+                    a = (applied, *a[1:])
                 return fn(*a, **k)
+
+        return call
+
+    def query(self, name: str):
+        """A standard reading (pose, closure, opening): its numbers must be finite."""
+        fn = getattr(self.device, name)
+        role = self.role
+
+        def call(*a, **k):
+            out = fn(*a, **k)
+            _require_finite(out, role, f"{name}() reading", kind="reading")
+            return out
 
         return call
 
@@ -325,19 +381,113 @@ def _tolist(x):
     return x.tolist() if hasattr(x, "tolist") else x
 
 
+def _non_finite(x: Any, depth: int = 0) -> bool:
+    """True when a number anywhere in ``x`` (scalar, array, nested list/tuple/dict) is NaN or infinite."""
+    if isinstance(x, bool) or x is None or isinstance(x, (str, bytes)):
+        return False
+    if isinstance(x, (int, float)):
+        return x - x != 0  # ints are finite; for floats NaN/inf give NaN
+    np = _np or _numpy()
+    if isinstance(x, (np.ndarray, np.generic)):
+        return x.dtype.kind in "fc" and not bool(np.isfinite(x).all())
+    if depth < 4:
+        if isinstance(x, (list, tuple)):
+            return any(_non_finite(v, depth + 1) for v in x)
+        if isinstance(x, dict):
+            return any(_non_finite(v, depth + 1) for v in x.values())
+    return False
+
+
+def _require_finite(x: Any, role: str, what: str, kind: str = "limit") -> None:
+    if _non_finite(x):
+        raise DeviceFault(f"non-finite {what} {_tolist(x)!r} on '{role}'", device=role, kind=kind)
+
+
+def _clip_range(value: Any, lo: float, hi: float):
+    """Clip a scalar or each element of an array into [lo, hi]; returns (applied, whether anything moved)."""
+    np = _np or _numpy()
+    if np.ndim(value) == 0:
+        x = float(value)
+        y = min(hi, max(lo, x))
+        return (y if y != x else value), y != x
+    a = np.asarray(value, dtype=float)
+    c = np.clip(a, lo, hi)
+    return c, bool(np.any(c != a))
+
+
 class GuardedDevice:
-    """Base of the generated proxies: attribute access falls through to the device."""
+    """Base of the generated proxies: data attributes read through to the device; no method does.
+
+    Every public method of the device was given its checked form when the
+    proxy was made (see :func:`guard_device`); a callable reached through
+    ``__getattr__`` (private, or added after the proxy was made) is refused,
+    and nothing is set on the device through the proxy.
+    """
 
     _guard: LimitGuard
 
     def __getattr__(self, name: str):
-        return getattr(object.__getattribute__(self, "_guard").device, name)
+        guard = object.__getattribute__(self, "_guard")
+        if name.startswith("_"):
+            raise AttributeError(f"'{guard.role}' has no public attribute {name!r} (private names are not "
+                                 "reachable through the guard)")
+        value = getattr(guard.device, name)
+        if callable(value):
+            raise DeviceFault(_undeclared_message(guard, name), device=guard.role, kind="undeclared")
+        return value
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"the guarded device '{self._guard.role}' is read-only; command it through its methods")
 
     def __repr__(self) -> str:
         return f"<guarded {self._guard.role}: {self._guard.device!r}>"
 
 
 _GUARDED = ("command_twist", "set_current", "set_pressure")
+
+# The interface methods the core knows (softlab.hardware.interfaces) and the check each command gets.
+STANDARD_COMMANDS: dict[str, str | None] = {
+    "command_twist": "twist",       # norms, acceleration, workspace (LimitGuard.command_twist)
+    "set_current": "current",       # |I| <= max_current
+    "set_pressure": "pressure",     # |p| <= max_pressure
+    "set_closure": "unit",          # the Hand's inputs live in [0, 1]
+    "set_opening": "nonnegative",   # a jaw opening (m)
+    "tare": None,                   # a command without numbers: still refused after the latch
+}
+STANDARD_QUERIES = frozenset({"pose", "read", "closure", "opening", "poll"})
+# the way to the safe state is never refused, latched or not
+ALWAYS_ALLOWED = frozenset({"safe_state", "close"})
+LIMIT_KINDS = frozenset({"twist", "current", "pressure", "unit", "nonnegative", None})
+_CHECKED_READINGS = frozenset({"pose", "closure", "opening"})
+
+
+def _undeclared_message(guard: LimitGuard, name: str) -> str:
+    cls = type(guard.device).__name__
+    return (f"'{name}' of device '{guard.role}' ({cls}) is neither a command nor a query the device declares; "
+            f"the guard refuses it (plugin authors: add it to {cls}.COMMANDS with its limit kind, "
+            f"or to {cls}.QUERIES if it only reads)")
+
+
+def declared_methods(device: Any) -> tuple[dict[str, str | None], frozenset[str]]:
+    """(commands -> limit kind, queries) of a device: the interface's plus what its class declares.
+
+    Raises PluginError for a declaration the guard cannot honour (an unknown
+    limit kind, a name both command and query).
+    """
+    from softlab.errors import PluginError
+
+    cls = type(device)
+    extra_cmd = dict(getattr(cls, "COMMANDS", None) or {})
+    extra_q = frozenset(getattr(cls, "QUERIES", None) or ())
+    bad = [f"{n}: {k!r}" for n, k in extra_cmd.items() if k not in LIMIT_KINDS]
+    if bad:
+        raise PluginError(f"{cls.__name__}.COMMANDS has unknown limit kinds ({', '.join(bad)})",
+                          hint=f"use one of {sorted(k for k in LIMIT_KINDS if k)} or None")
+    both = sorted(set(extra_cmd) & extra_q)
+    if both:
+        raise PluginError(f"{cls.__name__} declares {', '.join(both)} as both a command and a query")
+    commands = {**STANDARD_COMMANDS, **extra_cmd}
+    return commands, (STANDARD_QUERIES | extra_q) - set(commands)
 
 
 def _is_force_torque(device: Any) -> bool:
@@ -355,6 +505,7 @@ def guard_device(device: Any, role: str, limits, clock: Any, on_limit: OnLimit |
     """
     guard = LimitGuard(device, role, limits, clock, on_limit)
     ft = _is_force_torque(device)
+    commands, queries = declared_methods(device)
     ns: dict[str, Any] = {}
     for name in dir(device):
         if name.startswith("_"):
@@ -370,18 +521,34 @@ def guard_device(device: Any, role: str, limits, clock: Any, on_limit: OnLimit |
             continue
         # each proxy has its own class, so its methods can hold the guard's bound methods
         # directly (no attribute lookups per call: they run in every control cycle)
-        if name in _GUARDED:
+        if name in ALWAYS_ALLOWED:
+            ns[name] = _passing(guard, name)
+        elif name in _GUARDED and commands.get(name) == STANDARD_COMMANDS[name]:
             ns[name] = _calling(getattr(guard, "_" + name), name, guard.lock)
+        elif name in commands:
+            ns[name] = _calling(guard.command(name, commands[name]), name)
         elif name == "read" and ft:
             ns[name] = _calling(guard.read, name)
-        elif name.startswith(("set_", "command_", "move")):
-            ns[name] = _method(lambda self, *a, _n=name, **k: self._guard.forward_command(_n)(*a, **k), name)
-        else:
+        elif name in _CHECKED_READINGS and name in queries:
+            ns[name] = _calling(guard.query(name), name)
+        elif name in queries:
             ns[name] = _passing(guard, name)
+        else:
+            ns[name] = _refusing(guard, name)
     cls = type(f"Guarded{type(device).__name__}", (GuardedDevice,), ns)
     proxy = object.__new__(cls)
     object.__setattr__(proxy, "_guard", guard)
     return proxy
+
+
+def _refusing(guard: LimitGuard, name: str):
+    """A method named ``name`` that refuses every call: the device did not declare it."""
+
+    def call(self, *a, **k):
+        raise DeviceFault(_undeclared_message(guard, name), device=guard.role, kind="undeclared")
+
+    call.__name__ = name
+    return call
 
 
 def _passing(guard: LimitGuard, name: str):
@@ -406,8 +573,3 @@ def _calling(target: Callable, name: str, lock: Any = None):
 
     call.__name__ = name
     return call
-
-
-def _method(fn, name: str):
-    fn.__name__ = name
-    return fn

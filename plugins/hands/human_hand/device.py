@@ -18,6 +18,9 @@ from softlab.errors import SoftlabError
 class SimHumanHand:
     """Meets ``softlab.hardware.interfaces.Hand``; adds kinematic queries of the model."""
 
+    # beyond the Hand interface: read-only kinematic queries (the limit guard refuses undeclared methods)
+    QUERIES = ("joint_angles", "fingertips", "writing_plane_ellipse")
+
     def __init__(self, posture: str = "fingerpen", scale: float = 1.0, plane_tilt: float = 0.0):
         from softlab_plugins.hands.human_hand import posture as pst
 

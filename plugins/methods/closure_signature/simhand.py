@@ -29,6 +29,10 @@ from .simulate import hand_module, load_model
 class MujocoHand:
     """A hand model in MuJoCo. ``delays`` (actuator -> s) postpone each actuator's new input (valves)."""
 
+    # beyond the Hand interface: reset/step drive the physics (commands), reference_points reads
+    COMMANDS = {"reset": None, "step": None}
+    QUERIES = ("reference_points",)
+
     def __init__(self, hand: str, side: str | None = None, delays: dict[str, float] | None = None):
         import mujoco
 

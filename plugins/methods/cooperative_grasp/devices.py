@@ -358,6 +358,9 @@ def seq_diff(new: int, old: int) -> int:
 class NetFTReal:
     """ATI Net F/T over RDT/UDP: a receiving thread keeps the latest record."""
 
+    # send() puts a raw RDT command on the wire: a command for the limit guard (refused after the latch)
+    COMMANDS = {"send": None}
+
     def __init__(self, o: NetFTRealOptions):
         self.o = o
         cpf, cpt = (o.counts_per_force, o.counts_per_torque)

@@ -34,6 +34,11 @@ import numpy as np
 class SimTouchscreen:
     """A virtual participant's touches on a virtual phone screen."""
 
+    # beyond the PointSource interface: present() shows a stimulus (a command, refused after an
+    # emergency stop); done() only reads
+    COMMANDS = {"present": None}
+    QUERIES = ("done",)
+
     def __init__(self, options: Any, role: str = "screen"):
         self.options = options
         self.role = role
