@@ -140,6 +140,10 @@ def read_text(path: Path, file: str | None = None) -> str:
                                          "give the path of a .yaml file")])
         if not path.exists():
             raise ProtocolError([Problem("no such file", Location(file), "check the path")])
+        if not path.is_file():
+            # a FIFO or a device would block the read (or never end): only regular files are read
+            raise ProtocolError([Problem("is not a regular file (a pipe, a device or a socket)", Location(file),
+                                         "give the path of a .yaml file")])
         with open(path, "rb") as fh:
             raw = fh.read(MAX_BYTES + 1)
     except ProtocolError:
@@ -158,6 +162,7 @@ class _Convert:
         self.problems: list[Problem] = []
         self.count = 0
         self.depth = 0
+        self.open_maps: set[int] = set()  # mappings being converted: a merge of one of them is a cycle
 
     def fail(self, mark, message: str, hint: str | None, path: Path_) -> None:
         line, col = _mark(mark)
@@ -219,6 +224,13 @@ class _Convert:
         return None
 
     def mapping(self, node, path: Path_) -> dict:
+        self.open_maps.add(id(node))
+        try:
+            return self._mapping(node, path)
+        finally:
+            self.open_maps.discard(id(node))
+
+    def _mapping(self, node, path: Path_) -> dict:
         if node.tag != _T + "map":
             self.fail(node.start_mark, f"tag {node.tag!r} is not allowed", "remove the tag", path)
         out: dict[str, Any] = {}
@@ -244,7 +256,11 @@ class _Convert:
                 if not isinstance(s, yaml.MappingNode):
                     self.fail(s.start_mark, "'<<' merges mappings only", None, path)
                     continue
-                sub = self.mapping(s, path)
+                if id(s) in self.open_maps:  # `m: &m {<<: *m}` would recurse for ever
+                    self.fail(s.start_mark, "'<<' merges a mapping into itself (the anchor is the mapping "
+                              "being defined)", "merge an anchor defined before this mapping", path)
+                    continue
+                sub = self.node(s, path)
                 for k, v in sub.items():
                     out.setdefault(k, v)
         return out
