@@ -208,9 +208,35 @@ def paired_comparison(
     if nz.size == 0:
         return TestResult("wilcoxon_signed_rank", reason + "; all differences zero", 0.0, 1.0,
                           shapiro_p=sw, extreme_outliers=n_out, **base)
-    res = stats.wilcoxon(y, x, zero_method="wilcox")
+    method = signed_rank_method(diff)
+    res = stats.wilcoxon(y, x, zero_method="wilcox",
+                         method=stats.PermutationMethod(n_resamples=np.inf) if method == "permutation" else method)
     return TestResult("wilcoxon_signed_rank", reason, float(res.statistic), float(res.pvalue),
-                      shapiro_p=sw, extreme_outliers=n_out, **base)
+                      shapiro_p=sw, extreme_outliers=n_out, extra={"p_method": method}, **base)
+
+
+def signed_rank_method(diff) -> str:
+    """How the signed-rank p is computed for these differences (zeros counted in n).
+
+    The rules of scipy's ``method='auto'`` (scipy 1.17), made explicit so that
+    the result can say which one applied and does not change with scipy:
+
+    - ``"exact"``: no zero and no tied |d|, n ≤ 50 — the exact null
+      distribution of W+;
+    - ``"permutation"``: zeros or ties and n ≤ 13 — all 2ⁿ sign flips
+      enumerated: the exact distribution of W+ given the tied ranks (exact,
+      not an approximation; Student's sleep data, with one zero and a tie,
+      get p = 4/2¹⁰);
+    - ``"asymptotic"``: otherwise — the normal approximation with the tie
+      correction and no continuity correction (zeros dropped, Wilcoxon's rule).
+    """
+    d = np.asarray(diff, dtype=float)
+    nz = np.abs(d[d != 0])
+    if d.size > 50:
+        return "asymptotic"
+    if nz.size == d.size and np.unique(nz).size == nz.size:
+        return "exact"
+    return "permutation" if d.size <= 13 else "asymptotic"
 
 
 def independent_comparison(

@@ -168,3 +168,58 @@ def test_signed_rank_hollander_wolfe_published():
     r = S.paired_comparison(y, x, force="signed_rank")  # differences x − y
     assert r.statistic == 5.0  # W− ; W+ = 45 − 5 = 40 = R's V
     assert r.p == pytest.approx(20 / 512, rel=1e-12)
+
+
+def test_signed_rank_sleep_data_is_exact_by_enumeration():
+    """Student's (1908) sleep data (Cushny & Peebles; R's `sleep`): differences with one zero and one tie
+    (1.3 twice), n = 10 ≤ 13, so the p is the exhaustive permutation test (all 2¹⁰ sign flips): exact
+    given the tied ranks, not the normal approximation. All nine non-zero differences are positive:
+    only the all-positive and all-negative patterns of the nine are as extreme, p = 2/2⁹ (enumerated here)
+    = 4/2¹⁰ (scipy flips the zero too). R's `wilcox.test(extra ~ group, data = sleep, paired = TRUE)`
+    cannot do exact with ties and prints the normal approximation with continuity correction,
+    V = 0, p = 0.009091."""
+    from scipy import stats
+    from scipy.stats import rankdata
+
+    r = S.paired_comparison(SLEEP_1, SLEEP_2, force="signed_rank")
+    assert r.extra["p_method"] == "permutation"
+    assert r.statistic == 0.0
+    d = np.subtract(SLEEP_2, SLEEP_1)
+    nz = d[d != 0]
+    ranks = rankdata(np.abs(nz))  # midranks: the tie shares 3.5
+    w_obs = ranks[nz > 0].sum()
+    total = ranks.sum()
+    extreme = 0
+    for mask in range(2 ** nz.size):
+        wp = sum(rk for i, rk in enumerate(ranks) if mask >> i & 1)
+        extreme += abs(wp - total / 2) >= abs(w_obs - total / 2) - 1e-9
+    assert r.p == pytest.approx(extreme / 2 ** nz.size, rel=1e-9)
+    assert r.p == pytest.approx(0.00390625, rel=1e-9)
+    # the published R value is the normal approximation with continuity correction
+    approx = stats.wilcoxon(SLEEP_2, SLEEP_1, zero_method="wilcox", method="asymptotic", correction=True)
+    assert approx.pvalue == pytest.approx(0.009091, abs=5e-7)
+
+
+def test_signed_rank_method_follows_zeros_ties_and_n():
+    """exact without zeros or ties (n ≤ 50); permutation with them for n ≤ 13; normal approximation beyond."""
+    rng = np.random.default_rng(8)
+    distinct = rng.normal(1.0, 1.0, 20)
+    assert S.signed_rank_method(distinct) == "exact"
+    assert S.signed_rank_method(rng.normal(1.0, 1.0, 60)) == "asymptotic"
+    tied = np.round(rng.normal(1.0, 1.0, 12), 1)
+    tied[1] = tied[0]
+    assert S.signed_rank_method(tied) == "permutation"
+    with_zero = distinct.copy()
+    with_zero[3] = 0.0
+    assert S.signed_rank_method(with_zero) == "asymptotic"  # 20 > 13
+    r = S.paired_comparison(np.zeros(20), with_zero, force="signed_rank")
+    assert r.extra["p_method"] == "asymptotic"
+    # the normal approximation by hand: zeros dropped, no ties here, no continuity correction
+    nz = with_zero[with_zero != 0]
+    n = nz.size
+    ranks = np.argsort(np.argsort(np.abs(nz))) + 1
+    w_plus = ranks[nz > 0].sum()
+    z = (w_plus - n * (n + 1) / 4) / math.sqrt(n * (n + 1) * (2 * n + 1) / 24)
+    from scipy.stats import norm
+
+    assert r.p == pytest.approx(2 * norm.sf(abs(z)), rel=1e-9)
