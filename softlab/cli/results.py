@@ -137,7 +137,61 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def render(s: dict) -> str:
+def _has_tables(method) -> bool:
+    """Whether a method's summary holds a table (records or keyed rows), not just scalars or an error."""
+    return isinstance(method, dict) and "error" not in method and any(
+        isinstance(v, (list, dict)) and v for v in method.values())
+
+
+def _family(name: str) -> str:
+    """A metric's family for grouping columns: its name up to the first ``_`` (sparc_x, sparc_y -> sparc)."""
+    return name.split("_", 1)[0]
+
+
+def metric_matrix(metrics: list[dict], width: int = 100) -> list[str]:
+    """Metric means as tables: one row per phase and cell, one column per metric, families side by side.
+
+    Columns are cut into blocks no wider than ``width`` characters, at a family's boundary when one fits,
+    so that e.g. sparc_x, sparc_y and sparc_z stay in one block; each block repeats the row labels.
+    """
+    names = sorted(dict.fromkeys(x["metric"] for x in metrics), key=lambda n: (_family(n), n))
+    rows = list(dict.fromkeys((x["phase"], x["cell"]) for x in metrics))
+    value = {(x["phase"], x["cell"], x["metric"]): _fmt(x["mean"]) for x in metrics}
+    label = [f"{ph}  {cell}".rstrip() if len({p for p, _ in rows}) > 1 else (cell or ph) for ph, cell in rows]
+    wl = max([4] + [len(x) for x in label])
+    col_w = {n: max(len(n), *(len(value.get((ph, c, n), "-")) for ph, c in rows)) for n in names}
+    blocks: list[list[str]] = []
+    cur: list[str] = []
+    used = 2 + wl
+    for i, n in enumerate(names):
+        need = 2 + col_w[n]
+        if cur and used + need > width:
+            # cut before this column, or earlier at the start of its family when that keeps the family whole
+            # and leaves the block at least half full
+            fam_start = next((j for j, m in enumerate(cur) if _family(m) == _family(n)), None)
+            if fam_start and 2 * fam_start >= len(cur):
+                blocks.append(cur[:fam_start])
+                cur = cur[fam_start:]
+            else:
+                blocks.append(cur)
+                cur = []
+            used = 2 + wl + sum(2 + col_w[m] for m in cur)
+        cur.append(n)
+        used += need
+    if cur:
+        blocks.append(cur)
+    out: list[str] = []
+    for k, block in enumerate(blocks):
+        if k:
+            out.append("")
+        out.append(("  " + " " * wl + "".join(f"  {n:>{col_w[n]}}" for n in block)).rstrip())
+        for (ph, c), lab in zip(rows, label):
+            out.append("  " + f"{lab:<{wl}}" + "".join(f"  {value.get((ph, c, n), '-'):>{col_w[n]}}" for n in block))
+    return out
+
+
+def render(s: dict, all_metrics: bool = False, width: int = 100) -> str:
+    """The `show` text; ``all_metrics`` lists every metric of every cell (mean ± sd, n) as well."""
     r = s["run"]
     lines = [f"run {r['id']}  {r['protocol_name']}  {r['status']}" + (f" ({r['reason']})" if r["reason"] else ""),
              f"  backend {r['backend']}  seed {r['seed']}  started {r['started']}  ended {r['ended'] or '-'}"]
@@ -161,7 +215,8 @@ def render(s: dict) -> str:
             frac = f"{x['successes']}/{x['judged']}"
             lines.append(f"  {x['phase']:<{wp}}  {x['cell']:<{wc}}  {frac:>11}  {_fmt(x['rate']):>6}  "
                          f"[{_fmt(x['ci_low'])}, {_fmt(x['ci_high'])}]")
-    if s["metrics"]:
+    method_tables = _has_tables(s["method"])
+    if s["metrics"] and all_metrics:
         lines.append("")
         lines.append("metrics (mean ± sd, n)")
         wp = max([5] + [len(x["phase"]) for x in s["metrics"]])
@@ -170,6 +225,17 @@ def render(s: dict) -> str:
         for x in s["metrics"]:
             lines.append(f"  {x['phase']:<{wp}}  {x['cell']:<{wc}}  {x['metric']:<{wm}}  {_fmt(x['mean']):>10} ± "
                          f"{_fmt(x['std']):<10} n={x['n']}")
+    elif s["metrics"] and method_tables:
+        # the method's tables group the metrics as its chapter reports them; the full list is one flag away
+        names = list(dict.fromkeys(x["metric"] for x in s["metrics"]))
+        cells = list(dict.fromkeys((x["phase"], x["cell"]) for x in s["metrics"]))
+        lines.append("")
+        lines.append(f"metrics: {len(names)} per trial in {len(cells)} cells, grouped in the method's tables below; "
+                     "`--all` lists each (mean ± sd, n)")
+    elif s["metrics"]:
+        lines.append("")
+        lines.append("metrics (mean over final done trials, one column per metric; `--all` adds sd and n)")
+        lines.extend(metric_matrix(s["metrics"], width))
     if s.get("questionnaires"):
         lines.append("")
         lines.append("questionnaires (% of participants per answer)")
@@ -237,6 +303,7 @@ def show(
     run_id: str = typer.Argument(..., metavar="RUN", help="run id (or a unique prefix)"),
     store: Optional[Path] = typer.Option(None, "--store", help=STORE_HELP),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
+    all_metrics: bool = typer.Option(False, "--all", help="list every metric of every cell (mean ± sd, n)"),
 ) -> None:
     """Summarise a run: status counts, success table, metrics."""
     from softlab.store.read import read_store
@@ -246,7 +313,9 @@ def show(
     if as_json:
         typer.echo(json.dumps(_clean(s), indent=2, default=str))
     else:
-        typer.echo(render(s))
+        import shutil
+
+        typer.echo(render(s, all_metrics=all_metrics, width=max(60, shutil.get_terminal_size((100, 24)).columns - 2)))
 
 
 @app.command("export")

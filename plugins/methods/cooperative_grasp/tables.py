@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 AXES = ("x", "y", "z")
+SPARC_READING = "SPARC < 0, closer to 0 is smoother: EP/SP < 1 means EP smoother"
 
 
 def _opts(protocol: Any) -> dict:
@@ -208,9 +209,12 @@ def summarize(trials: Any, protocol: Any, options: Any = None) -> dict:
     cv = o.get("controller_variable", "controller")
     tv = o.get("task_variable", "task")
     phases = [p.name for p in getattr(protocol, "phases", [])]
-    out: dict[str, Any] = {"reading": "SPARC < 0, closer to 0 is smoother: EP/SP < 1 means EP smoother"}
+    out: dict[str, Any] = {}
     if "test" in phases:
-        out["pick_and_place"] = pick_and_place_tables(trials, cv)
+        pp = pick_and_place_tables(trials, cv)
+        if any((pp.get("sparc") or {}).values()):  # the reading goes with a SPARC table, never without one
+            out["reading"] = SPARC_READING
+        out["pick_and_place"] = pp
     else:
         out["characterization"] = characterization_table(trials, cv, tv)
     return out
