@@ -1,9 +1,10 @@
 """`softlab run PROTOCOL` and `softlab resume RUN`: run (or continue) a protocol, recording every trial.
 
 With a terminal on stdout and without ``--headless`` the live monitor
-(softlab.tui) opens; otherwise progress lines go to stderr. The run id is
-printed on stdout. Exit codes: 0 the run is done, 1 it failed or was stopped
-(resume it), 2 bad input.
+(softlab.tui) opens; otherwise progress lines go to stderr. The run id (and
+nothing else) is printed on stdout; the last line on stderr says how the run
+ended, where its results are and the command to run next. Exit codes: 0
+the run is done, 1 it failed or was stopped (resume it), 2 bad input.
 """
 
 from __future__ import annotations
@@ -18,16 +19,51 @@ import typer
 app = typer.Typer(add_completion=False, no_args_is_help=True)
 
 
-def _drive(handle, interactive: bool, printer) -> int:
-    """Hand the run to the monitor (or wait headless), stopping cleanly on Ctrl-C / SIGTERM."""
-    def on_term(signum, frame):  # a clean stop: the current attempt is cut off, resumable
-        handle.stop()
+#: Signals that end a run cleanly (the current attempt cut off, resumable), each recorded as the reason.
+STOP_SIGNALS = ("SIGTERM", "SIGHUP")
 
-    old = None
-    try:
-        old = signal.signal(signal.SIGTERM, on_term)
-    except ValueError:  # not the main thread
-        pass
+
+def _store_arg(handle) -> str:
+    import shlex
+
+    return f"--store {shlex.quote(str(handle.store_path))}"
+
+
+def final_line(handle, status: str) -> str:
+    """The run's last line: how it ended, where its results are and what to run next."""
+    total = len(handle.schedule.trials)
+    recorded = len(getattr(handle, "_final", ()) or ())
+    where = f"in {handle.store_path} (run {handle.run_id})"
+    if status == "done":
+        return f"done: {recorded} trials recorded {where} — next: softlab show {handle.run_id} {_store_arg(handle)}"
+    head = f"{status} ({handle.reason})" if handle.reason else status
+    if status == "stopped":
+        nxt = f"continue with: softlab resume {handle.run_id} {_store_arg(handle)}"
+    else:
+        nxt = f"see: softlab show {handle.run_id} {_store_arg(handle)}"
+    return f"{head}: {recorded} of {total} trials recorded {where} — {nxt}"
+
+
+def _drive(handle, interactive: bool, printer) -> int:
+    """Hand the run to the monitor (or wait headless), stopping cleanly on Ctrl-C / SIGTERM / SIGHUP.
+
+    Each stop is recorded with what caused it: Ctrl-C is the operator, a
+    signal is "terminated by signal SIGTERM". The run id alone goes to stdout
+    (scripts read it: ``RUN=$(softlab run ... --headless)``); the last line,
+    on stderr, says where the results are and what to run next.
+    """
+    def on_signal(signum, frame):  # a clean stop: the current attempt is cut off, resumable
+        handle.stop(f"terminated by signal {signal.Signals(signum).name}")
+
+    old = {}
+    for name in STOP_SIGNALS:
+        sig = getattr(signal, name, None)
+        if sig is None:  # not on this platform
+            continue
+        try:
+            old[sig] = signal.signal(sig, on_signal)
+        except ValueError:  # not the main thread
+            pass
     try:
         if interactive:
             from softlab.tui import launch_live
@@ -36,7 +72,7 @@ def _drive(handle, interactive: bool, printer) -> int:
                 launch_live(handle)
             except Exception as exc:  # a broken monitor must not leave the run unattended
                 sys.stderr.write(f"the monitor failed ({type(exc).__name__}: {exc}); stopping the run\n")
-                handle.stop()
+                handle.stop(f"stopped because the monitor failed ({type(exc).__name__})")
             if handle.state not in ("done", "stopped", "aborted", "failed"):
                 printer.handle = handle
                 handle.bus.subscribe(printer)
@@ -50,23 +86,19 @@ def _drive(handle, interactive: bool, printer) -> int:
                     break
             except KeyboardInterrupt:
                 sys.stderr.write("stopping the run (Ctrl-C again to leave at once)...\n")
-                handle.stop()
+                handle.stop("stopped by the operator (Ctrl-C)")
                 try:
                     status = handle.wait()
                 except KeyboardInterrupt:
                     return 130
                 break
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     if interactive:
         sys.stdout.write(handle.run_id + "\n")
-    if status != "done":
-        sys.stderr.write(f"run {handle.run_id} ended {status}: {handle.reason}\n")
-        if status == "stopped":
-            sys.stderr.write(f"continue it with: softlab resume {handle.run_id}\n")
-        return 1
-    return 0
+    sys.stderr.write(final_line(handle, status) + "\n")
+    return 0 if status == "done" else 1
 
 
 def _interactive(headless: bool) -> bool:
@@ -97,6 +129,10 @@ def run(
         from softlab.errors import SoftlabError
 
         raise SoftlabError(f"unknown backend '{backend}'", hint="use --backend sim or --backend real")
+    if seed is not None:
+        from softlab.protocol.seeds import check_seed
+
+        seed = check_seed(seed, "--seed")
     loaded = load_protocol(protocol, backend=backend)
     interactive = _interactive(headless)
     printer = ProgressPrinter()

@@ -9,7 +9,7 @@ turns that into documents.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar, Mapping
+from typing import Any, Callable, ClassVar, Iterable, Mapping
 
 from pydantic import BaseModel, ConfigDict
 
@@ -206,6 +206,15 @@ class Method(PluginBase):
         """Method-specific tables for ``softlab show`` from the trials DataFrame (optional)."""
         return {}
 
+    @classmethod
+    def metric_names(cls, options: Any) -> Iterable[str] | None:
+        """The names of the metrics ``run_trial`` may put in ``TrialResult.metrics`` with these options.
+
+        ``validate`` checks a criterion's metric against them (a threshold on a
+        misspelt metric failed every trial silently). None: not declared, no check.
+        """
+        return None
+
 
 class World(PluginBase):
     """A simulated world: the physics a rig's sim devices share. Stepped by the virtual clock."""
@@ -225,12 +234,22 @@ class World(PluginBase):
 class Criterion(PluginBase):
     """A success criterion: decides success from the result and the recorded streams."""
 
+    @classmethod
+    def metrics_used(cls, options: Any) -> Iterable[str]:
+        """The metrics this criterion reads with these options (checked by ``validate``)."""
+        return ()
+
     def evaluate(self, result: TrialResult, streams: Mapping[str, Any], trial: TrialSpec) -> bool | None:
         raise NotImplementedError
 
 
 class Metric(PluginBase):
     """A metric computed after a trial from its result and recorded streams."""
+
+    @classmethod
+    def metric_names(cls, options: Any) -> Iterable[str] | None:
+        """The names ``evaluate`` returns with these options; None: not declared (no check)."""
+        return None
 
     def evaluate(self, result: TrialResult, streams: Mapping[str, Any], trial: TrialSpec) -> dict[str, float]:
         raise NotImplementedError
@@ -253,7 +272,7 @@ class EngineControl:
     def pause(self) -> None: ...
     def resume(self) -> None: ...
     def abort_trial(self) -> None: ...
-    def stop(self) -> None: ...
+    def stop(self, reason: str | None = None) -> None: ...  # reason: who or what stopped the run
     def emergency_stop(self) -> None: ...
     def note(self, text: str) -> None: ...
     def verdict(self, index: int, success: bool) -> None: ...

@@ -39,7 +39,7 @@ from softlab.engine.bus import Bus
 from softlab.engine.context import EngineTrialContext
 from softlab.engine.documents import doc
 from softlab.engine.evaluate import OPERATOR, build_criterion, build_metrics, evaluate
-from softlab.engine.operator import OperatorControl
+from softlab.engine.operator import STOPPED_BY_OPERATOR, OperatorControl
 from softlab.engine.operator import StopRun as _StopRun
 from softlab.store.writer import wall_now
 
@@ -97,6 +97,7 @@ class Engine(OperatorControl):
         self._cv = threading.Condition(threading.RLock())
         self._state = "idle"
         self._paused = self._abort = self._stop = self._estop = False
+        self._stop_reason = STOPPED_BY_OPERATOR  # set by stop(reason): who or what stopped the run
         self._attention = False
         self._outbox: deque = deque()
         self._drain_lock = threading.Lock()
@@ -288,9 +289,11 @@ class Engine(OperatorControl):
             self.method.setup(self.info)
             for spec in self.schedule.trials:
                 if spec.index in self._final:
+                    if self.resumed:  # questionnaires a stop cut off after this trial (given ones are skipped)
+                        self._after_trial(spec)
                     continue
                 if not self._between_trials():
-                    status, reason = "stopped", "stopped by the operator"
+                    status, reason = "stopped", self._stop_reason
                     break
                 if spec.optional and self._gate_open(spec):
                     self._skip(spec)
@@ -301,12 +304,12 @@ class Engine(OperatorControl):
                     status, reason = "aborted", f"fault in trial {spec.index} (fault policy: abort)"
                     break
                 if outcome == "stop":
-                    status, reason = "stopped", "stopped by the operator"
+                    status, reason = "stopped", self._stop_reason
                     break
                 self._after_trial(spec)
             else:
                 if self._stop:
-                    status, reason = "stopped", "stopped by the operator"
+                    status, reason = "stopped", self._stop_reason
             if status == "done":
                 for pid in self.schedule.participants:
                     self._questionnaires("end_of_run", pid, None)

@@ -15,6 +15,7 @@ from softlab.engine.documents import doc
 from softlab.errors import SoftlabError
 
 FINAL_STATES = ("done", "stopped", "aborted", "failed")
+STOPPED_BY_OPERATOR = "stopped by the operator"
 
 
 class StopRun(TrialAborted):
@@ -41,7 +42,7 @@ class OperatorControl(EngineControl):
         if self._estop:
             return EmergencyStop("emergency stop")
         if self._stop:
-            return StopRun("run stopped by the operator")
+            return StopRun(f"run {self._stop_reason}")
         if self._abort:
             return TrialAborted("trial aborted by the operator")
         return None
@@ -91,15 +92,24 @@ class OperatorControl(EngineControl):
             idx = self._current.index
         self._post("abort", "trial aborted by the operator", index=idx)
 
-    def stop(self) -> None:
+    def stop(self, reason: str | None = None) -> None:
+        """Cut the current attempt off and end the run as "stopped" (resumable).
+
+        ``reason`` says who or what stopped it, as the run records it
+        (``softlab show``, the run's last line): "stopped by the operator"
+        when not given; the CLI passes "terminated by signal SIGTERM" and the
+        like. The first stop wins: a later one is ignored.
+        """
+        why = " ".join(str(reason).split()) if reason else STOPPED_BY_OPERATOR
         with self._cv:
             if self._state in FINAL_STATES or self._stop:
                 return
             self._stop = True
+            self._stop_reason = why
             self._state = "stopping"
             self._flags()
             self._cv.notify_all()
-        self._post("stop", "run stopped by the operator")
+        self._post("stop", f"run {why}", reason=why)
 
     def emergency_stop(self) -> None:
         self.rig.latch()

@@ -64,6 +64,7 @@ class ProgressPrinter:
             self._line(f"  paused: {d.get('message', '')}")
             if self.handle is not None and d.get("data", {}).get("reason") in ("fault", "estop"):
                 self._line("  no operator in headless mode: stopping the run (continue it with softlab resume)")
-                self.handle.stop()
+                self.handle.stop(f"stopped because it paused ({d['data']['reason']}) with no operator to resume it "
+                                 "(headless)")
         elif t == "run-stop":
             self._line(f"run {d['run']} {d['status']}" + (f": {d['reason']}" if d.get("reason") else ""))

@@ -51,8 +51,10 @@ def start_run(loaded: Any, *, store: str | Path | None = None, seed: int | None 
     """
     from softlab.store import open_store
 
+    from softlab.protocol.seeds import check_seed
+
     pm = _pm(pm)
-    seed = int(loaded.protocol.seed if seed is None else seed)
+    seed = check_seed(loaded.protocol.seed if seed is None else seed, "seed")
     if schedule is None:
         from softlab.protocol.schedule import expand
 
@@ -84,6 +86,25 @@ def _start(engine: Engine) -> Engine:
         if engine.run_lock is not None:
             engine.run_lock.release()
         raise
+
+
+def resume_clock(rows: list[dict]) -> float:
+    """Where a resumed run's clock starts: where the uninterrupted run's clock was at that trial.
+
+    Trials run in index order, so the last attempt in (index, attempt) order
+    is the last one that ran. A cut-off attempt (a clean stop's, or one a
+    crash left "running") is rerun in its place, so the clock restarts at its
+    ``t_start``; otherwise the next trial starts at the last ``t_stop``.
+    Starting a cut-off attempt's rerun at its ``t_stop`` instead (as a clean
+    stop once did) shifted every later time stamp, and metrics computed from
+    them (durations, speeds) then differed in the 12th digit.
+    """
+    if not rows:
+        return 0.0
+    last = max(rows, key=lambda r: (r["index"], r["attempt"]))
+    if last["status"] == "cutoff" or last["t_stop"] is None:
+        return float(last["t_start"] or 0.0)
+    return float(last["t_stop"])
 
 
 def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, headless: bool = True,
@@ -119,9 +140,8 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
         with read_store(store) as reader:
             rows = reader.trial_rows(run_id)
             events = [e for e in reader.events(run_id) if e["kind"] in ("questionnaire-answer", "ready")]
-        t0 = max([r["t_stop"] or r["t_start"] or 0.0 for r in rows] or [0.0])
         engine = Engine(loaded, schedule, st, run_id, seed=int(info["seed"]), pm=pm, headless=headless,
-                        prior=rows, prior_events=events, clock_start=float(t0))
+                        prior=rows, prior_events=events, clock_start=resume_clock(rows))
         engine.run_lock = lock
     except BaseException:
         st.close()

@@ -188,3 +188,30 @@ def test_power_refuses_seeds_out_of_range_before_any_run(pm, write_protocol, tmp
                          "--participants", "2", "--store-dir", tmp_path / "runs", *args)
     assert code == 2 and "out of range" in err and "Traceback" not in err, err
     assert not list((tmp_path / "runs").glob("*.sqlite"))
+
+
+def test_a_done_run_ends_with_where_its_results_are_and_what_to_run_next(pm, write_protocol, tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    code, out, err = cli(capsys, "run", write_protocol(), "--store", store, "--headless")
+    assert code == 0, err
+    run_id = out.strip()
+    assert out == run_id + "\n"  # stdout is the run id alone: RUN=$(softlab run ... --headless) in scripts
+    last = err.strip().splitlines()[-1]
+    assert last == (f"done: 8 trials recorded in {store} (run {run_id}) — next: softlab show {run_id} "
+                    f"--store {store}")
+    code, out, _ = cli(capsys, *last.split("next: softlab ", 1)[1].split())  # the command it names works
+    assert code == 0 and run_id in out
+
+
+def test_a_headless_run_paused_by_a_fault_says_why_it_stopped(pm, write_protocol, tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    code, out, err = cli(capsys, "run", write_protocol(method_options="{fail_trials: [1]}", policy="pause"),
+                         "--store", store, "--headless")
+    assert code == 1
+    run_id = out.strip()
+    why = "stopped because it paused (fault) with no operator to resume it (headless)"
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"stopped ({why}): 1 of 8 trials recorded in {store} (run {run_id})"), last
+    assert last.endswith(f"continue with: softlab resume {run_id} --store {store}")
+    code, out, _ = cli(capsys, "show", run_id, "--store", store)
+    assert f"stopped ({why})" in out.splitlines()[0]
