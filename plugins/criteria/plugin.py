@@ -54,7 +54,11 @@ class ThresholdCriterion(Criterion):
         model_config = ConfigDict(extra="forbid")
         metric: str = Field(description="name of the metric (the method's or a metric plugin's)")
         op: Literal["<", "<=", ">", ">=", "==", "!="] = Field("<=", description="comparison")
-        value: float = Field(description="the bound, in the metric's unit")
+        value: float = Field(description="the bound, in the metric's unit", allow_inf_nan=False)
+
+    @classmethod
+    def metrics_used(cls, options):
+        return (options.metric,)
 
     def evaluate(self, result, streams, trial):
         v = (result.metrics or {}).get(self.options.metric)
@@ -79,6 +83,10 @@ class DurationMetric(Metric):
         model_config = ConfigDict(extra="forbid")
         stream: Optional[str] = Field(None, description="time span of this stream's samples instead")
         name: str = Field("duration", description="name of the metric column")
+
+    @classmethod
+    def metric_names(cls, options):
+        return (options.name,)
 
     def evaluate(self, result, streams, trial) -> dict[str, float]:
         src: Any = streams.get(self.options.stream) if self.options.stream else streams.get("_trial")

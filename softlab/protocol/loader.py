@@ -377,17 +377,24 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
     if data.get("world") is not None:
         _, world_options = chk.plugin(src, "world", data.get("world"), ("world",))
     criterion_options = None
+    criterion_cls = None
     success = data.get("success")
     if isinstance(success, dict):
         # "operator" needs no plugin: accepted even when no criterion plugin registers it
         if success.get("plugin") != "operator" or _registered(pm, "criterion", "operator"):
-            _, criterion_options = chk.plugin(src, "criterion", success, ("success",))
+            criterion_cls, criterion_options = chk.plugin(src, "criterion", success, ("success",))
     metric_options: list[BaseModel] = []
+    metric_pairs: list[tuple[type | None, BaseModel | None]] = []
     if isinstance(data.get("metrics"), list):
         for i, ref in enumerate(data["metrics"]):
-            _, opts = chk.plugin(src, "metric", ref, ("metrics", i))
+            mcls, opts = chk.plugin(src, "metric", ref, ("metrics", i))
+            metric_pairs.append((mcls, opts))
             if opts is not None:
                 metric_options.append(opts)
+    if criterion_cls is not None and criterion_options is not None and method_cls is not None \
+            and method_options is not None:
+        chk.problems.extend(_criterion_metric_problems(src, success, criterion_cls, criterion_options,
+                                                       (method_cls, method_options), metric_pairs))
     participants = data.get("participants")
     raw_model = participants.get("model", {}) if isinstance(participants, dict) else {}
     participant_model: BaseModel | dict = raw_model if isinstance(raw_model, dict) else {}
@@ -424,6 +431,35 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         metric_options=metric_options, participant_model=participant_model, rig_text=rig_text,
     )
     return loaded, []
+
+
+def _criterion_metric_problems(src: Source, success: dict, criterion_cls: type, criterion_options: Any,
+                               method: tuple, metrics: list[tuple]) -> list[Problem]:
+    """A criterion that reads a metric no plugin of the protocol produces (a typo failed every trial).
+
+    Checked only when the method and every metric plugin declare their
+    metric names (``metric_names``); an undeclared producer leaves it unknown.
+    """
+    used_fn = getattr(criterion_cls, "metrics_used", None)
+    used = [str(m) for m in (used_fn(criterion_options) if callable(used_fn) else ())]
+    if not used:
+        return []
+    produced: set[str] = set()
+    for cls, opts in [method, *metrics]:
+        names_fn = getattr(cls, "metric_names", None) if cls is not None else None
+        names = names_fn(opts) if callable(names_fn) and opts is not None else None
+        if names is None:
+            return []
+        produced |= {str(n) for n in names}
+    opts = success.get("options")
+    path = ("success", "options", "metric") if isinstance(opts, dict) and "metric" in opts else ("success",)
+    out = []
+    for m in used:
+        if m not in produced:
+            hint = did_you_mean(m, sorted(produced)) or f"the protocol's plugins produce: {', '.join(sorted(produced))}"
+            out.append(src.problem(path, f"criterion '{success.get('plugin')}' reads metric '{m}', which neither "
+                                         f"the method nor a metric plugin of this protocol produces", hint))
+    return out
 
 
 def load_protocol(path: str | Path, *, pm=None, backend: str | None = None, text: str | None = None

@@ -31,6 +31,11 @@ class ClosureSignatureMethod(Method):
     summary = "Close a hand in free space, track its reference points, compute the CS (thesis §1.1)"
     roles = {"hand": "Hand"}
 
+    @classmethod
+    def metric_names(cls, options):
+        return ("v_cs_x", "v_cs_y", "v_cs_z", "o_h_x_mm", "o_h_y_mm", "o_h_z_mm", "lambda_min", "residual_mm",
+                "frames", "thesis_angle_deg", "thesis_o_h_distance_mm")
+
     class Options(BaseModel):
         """Options of the closure-signature trial."""
 

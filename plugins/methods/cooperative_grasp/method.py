@@ -152,6 +152,12 @@ class CooperativeTransport(Method):
     Options = TransportOptions
     roles: ClassVar[dict[str, str]] = {"arm": "Arm", "ft": "ForceTorqueSensor"}
 
+    @classmethod
+    def metric_names(cls, options):
+        from .metrics import TRANSPORT_METRICS
+
+        return (*TRANSPORT_METRICS, "faults", "fault_latency_cycles", "missed_deadlines")
+
     # -- levels ------------------------------------------------------------------
     def controller_of(self, trial: Any) -> str:
         o = self.options

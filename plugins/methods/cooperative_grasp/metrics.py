@@ -26,6 +26,12 @@ import numpy as np
 from softlab.engine.api import Metric, TrialResult, TrialSpec
 
 AXES = ("x", "y", "z")
+# every name transport_metrics can return (validate checks a criterion's metric against them)
+TRANSPORT_METRICS = (
+    "completion_time", *(f"{k}_{a}" for k in ("diff", "std", "sparc") for a in AXES), "mean_speed",
+    "mean_angular_speed", "mean_force", "mean_torque", "detach_x_deg", "detach_y_deg", "detach_x_max_deg",
+    "detach_y_max_deg", "placement_error", "placement_angle_deg", "min_corners_in_contact",
+)
 
 
 def _moving(streams: Mapping[str, Mapping[str, np.ndarray]], name: str) -> dict[str, np.ndarray]:
@@ -112,6 +118,10 @@ class CooperativeTransportMetrics(Metric):
 
     name = "cooperative_transport_metrics"
     summary = "Ch. 4 transport metrics from the recorded plate, wrench and box streams"
+
+    @classmethod
+    def metric_names(cls, options):
+        return TRANSPORT_METRICS
 
     def evaluate(self, result: TrialResult, streams: Mapping[str, Any], trial: TrialSpec) -> dict[str, float]:
         return transport_metrics(streams)

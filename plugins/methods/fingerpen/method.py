@@ -50,6 +50,10 @@ class FingerPenStudy(Method):
     ParticipantModel = WriterModel
     roles = {"screen": "PointSource"}
 
+    @classmethod
+    def metric_names(cls, options):
+        return ("time", "width", "height", "mean_err", "max_err", "std_err", "samples")
+
     def stimulus(self, ctx: TrialContext) -> tuple[str, str]:
         o = self.options
         levels = ctx.trial.levels

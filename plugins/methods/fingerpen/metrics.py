@@ -94,6 +94,10 @@ class _TouchMetric(Metric):
     Options = NoOptions
     keys: tuple[str, ...] = ()
 
+    @classmethod
+    def metric_names(cls, options):
+        return cls.keys
+
     def evaluate(self, result: TrialResult, streams: Mapping[str, Any], trial: TrialSpec) -> dict[str, float]:
         touch = streams.get("touch")
         name = trial.levels.get("figure") or result.data.get("figure")
