@@ -72,3 +72,14 @@ def test_a_threshold_on_a_metric_plugin_output_validates(tmp_path):
     p.write_text(text)
     (tmp_path / "devices").symlink_to(ROOT / "devices")
     load_protocol(p, pm=get_plugin_manager())
+
+
+@pytest.mark.parametrize("normal", ["[0, 0, 0]", "[0.0, 1.0e-9, 0.0]"])
+def test_a_zero_contact_normal_is_a_validation_error(tmp_path, normal):
+    p = tmp_path / "t.yaml"
+    p.write_text(_ch4_text("").replace("    timeout_s: 90 ", f"    normal: {normal}\n    timeout_s: 90 "))
+    (tmp_path / "devices").symlink_to(ROOT / "devices")
+    with pytest.raises(ProtocolError) as exc:
+        load_protocol(p, pm=get_plugin_manager())
+    (prob,) = exc.value.problems
+    assert prob.where.key_path == "method.options.normal" and "no direction" in prob.message

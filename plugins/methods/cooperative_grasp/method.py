@@ -91,6 +91,15 @@ class TransportOptions(BaseModel):
             raise ValueError(f"task '{self.task}' is not among tasks: {sorted(self.tasks)}")
         return self
 
+    @field_validator("normal")
+    @classmethod
+    def _unit_normal(cls, v: list[float]) -> list[float]:
+        # the controller divides by |n|: a zero normal faulted every trial at its first cycle
+        n = math.sqrt(sum(x * x for x in v))
+        if not math.isfinite(n) or n < 1e-6:
+            raise ValueError(f"the contact normal {v} has no direction (length {n:.3g}); give a non-zero vector")
+        return v
+
 
 class _Buffers:
     """Decimated samples of one trial, kept for the metrics and flushed to ctx.record in chunks."""
