@@ -12,7 +12,6 @@ runs) and the cost of one 1 ms cycle of the world physics and the controller. Ru
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
@@ -72,7 +71,11 @@ def parts(n: int = 3000) -> dict[str, float]:
 
 
 def main() -> None:
-    if "--profile" in sys.argv:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--profile", action="store_true", help="profile one EP trial (cProfile) instead of timing")
+    if ap.parse_args().profile:
         import cProfile
         import pstats
 
