@@ -6,7 +6,8 @@ Measures, side by side in one run, postures per second of
 - the per-posture loop (single-configuration numpy: full G̃, H, J̃, Eq. 5.1,
   section ellipse) — the baseline;
 - the same loop over the lean algorithm of the fast batch, one posture per call;
-- the vectorised numpy batch (lean FK, translation-only identity) — the default;
+- the vectorised numpy batch (lean FK, translation-only identity) — the default,
+  in chunks of ``batch.CHUNK`` postures — and the same path as one broadcast;
 - the generic numpy batch (full matrices, broadcast);
 - the pytorch-kinematics batch (URDF, batched Jacobians; after one warm-up call);
 
@@ -80,6 +81,14 @@ def main() -> None:
     t_fast = _best(lambda: batch.fingerpen_batch(q, s))
     rates["batch numpy (vectorised, lean FK)"] = args.n / t_fast
 
+    chunk = batch.CHUNK
+    batch.CHUNK = args.n  # the same path as one broadcast over the whole batch (chunks start above CHUNK)
+    try:
+        t_one = _best(lambda: batch.fingerpen_batch(q, s), repeat=2)
+    finally:
+        batch.CHUNK = chunk
+    rates["batch numpy (one broadcast, no chunks)"] = args.n / t_one
+
     ng = min(args.n, 50_000)
     res["generic"] = batch.fingerpen_batch(q[:ng], s[:ng], method="generic")
     t_gen = _best(lambda: batch.fingerpen_batch(q[:ng], s[:ng], method="generic"), repeat=1)
@@ -102,8 +111,10 @@ def main() -> None:
     base = rates["per-posture loop (numpy, single)"]
     print(f"FingerPen J_eq + writing-plane section, batch of {args.n} postures (loop over {nl})")
     for name, r in rates.items():
-        print(f"  {name:36s} {r:12,.0f} postures/s   x{r / base:8.1f} vs loop")
+        print(f"  {name:38s} {r:12,.0f} postures/s   x{r / base:8.1f} vs loop")
     fast = rates["batch numpy (vectorised, lean FK)"]
+    one = rates["batch numpy (one broadcast, no chunks)"]
+    print(f"chunks of {batch.CHUNK} vs one broadcast of {args.n}: x{fast / one:.1f}")
     verdict = "met" if fast >= GOAL else "NOT met"
     print(f"goal >= {GOAL:,.0f} postures/s: {verdict} ({fast:,.0f}/s, ratio batch/loop {fast / base:.1f})")
 
