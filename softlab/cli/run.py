@@ -155,5 +155,7 @@ def resume(
     interactive = _interactive(headless)
     printer = ProgressPrinter()
     handle = resume_run(run_id, store=store, headless=not interactive, observers=[] if interactive else [printer])
+    for notice in handle.notices:  # the record wins over the files on disk: say so where the operator looks
+        sys.stderr.write(f"warning: {notice}\n")
     printer.handle = handle
     raise typer.Exit(_drive(handle, interactive, printer))

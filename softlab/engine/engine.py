@@ -117,6 +117,7 @@ class Engine(OperatorControl):
         self.limit_hits = 0
         self.errors: list[str] = []
         self.run_lock: Any = None  # the store's per-run lock, released when the run ends
+        self.notices: list[str] = []  # for the operator: e.g. resume found the rig file changed on disk
 
         reg = pm.get("method", self.protocol.method.plugin)
         self.method = reg.cls(loaded.method_options)
@@ -260,7 +261,10 @@ class Engine(OperatorControl):
         self._emit(doc(
             "run-start", self.run_id, self.clock.now(), protocol_name=self.protocol.name,
             protocol_path=str(Path(self.loaded.path).resolve()) if self.loaded.path else None, protocol_text=self.loaded.text,
-            protocol_hash=self.loaded.sha256, versions=package_versions(self.pm, self.protocol),
+            protocol_hash=self.loaded.sha256,
+            # the rig file as resolved now: resume rebuilds the rig from this record, not from the disk
+            rig_path=str(Path(self.loaded.rig_path).resolve()) if self.loaded.rig_path else None,
+            rig_text=self.loaded.rig_text, versions=package_versions(self.pm, self.protocol),
             backend=self.loaded.backend, seed=self.seed, schedule=[t.to_dict() for t in self.schedule.trials],
             participants=list(self.schedule.participants), participant_kind=self.protocol.participants.kind,
             codes={k: dict(v) for k, v in (self.schedule.codes or {}).items()}, wall_time=wall_now(),

@@ -123,9 +123,10 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
         if info["status"] == "done":
             raise SoftlabError(f"run {run_id} is done: nothing to resume",
                                hint=f"softlab show {run_id}")
-        path = info["protocol_path"]
-        loaded = load_protocol(path or f"{info['protocol_name']}.yaml", pm=pm, backend=info["backend"],
-                               text=info["protocol_text"])
+        path = info["protocol_path"] or f"{info['protocol_name']}.yaml"
+        recorded_rig = (info["rig_path"], info["rig_text"]) if info.get("rig_text") is not None else None
+        loaded = load_protocol(path, pm=pm, backend=info["backend"], text=info["protocol_text"],
+                               rig_file=recorded_rig)
         if loaded.sha256 != info["protocol_hash"]:
             raise SoftlabError(f"run {run_id}: stored protocol text does not match its hash; the store is damaged")
         trials = [TrialSpec.from_dict(d) for d in info["schedule"]]
@@ -148,10 +149,52 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
         if lock is not None:
             lock.release()
         raise
+    engine.notices = record_notices(info, loaded, pm)
     _subscribe(engine, observers)
     _start(engine)
     engine._post("run-resumed", f"resumed; {cut} cut-off attempt(s) marked", cutoff=cut)
+    for notice in engine.notices:
+        engine._post("notice", notice)
     return engine
+
+
+def record_notices(info: dict, loaded: Any, pm: Any) -> list[str]:
+    """How the files on disk differ from what the run recorded (resume uses the record, and says so).
+
+    The protocol text and the rig file (path and text) were recorded when the
+    run started; a resumed run is rebuilt from them, so an edit to either file
+    between a stop and a resume cannot change the rest of the run.
+    """
+    from softlab.errors import SoftlabError
+    from softlab.protocol import yamlsrc
+    from softlab.protocol.loader import load_protocol
+
+    out: list[str] = []
+    path = info["protocol_path"]
+    if path:
+        try:
+            changed = yamlsrc.read_text(Path(path)) != info["protocol_text"]
+        except SoftlabError:
+            changed = True
+        if changed:
+            out.append(f"the protocol file {path} has changed (or is gone) since the run started; resuming with "
+                       "the protocol recorded with the run")
+    if info.get("rig_text") is None:
+        if loaded.rig_path is not None:  # a run recorded before rigs were: the disk's rig is all there is
+            out.append(f"the run's record holds no rig (its store predates recorded rigs); using the rig file "
+                       f"{loaded.rig_path} as it is now")
+        return out
+    try:  # what the protocol's rig reference names on disk now
+        now = load_protocol(path or f"{info['protocol_name']}.yaml", pm=pm, backend=info["backend"],
+                            text=info["protocol_text"])
+        changed = now.rig_text != info["rig_text"]
+        where = now.rig_path or info["rig_path"]
+    except SoftlabError:
+        changed, where = True, info["rig_path"]
+    if changed:
+        out.append(f"the rig file {where} has changed (or no longer loads) since the run started; resuming with "
+                   f"the rig recorded with the run ({info['rig_path']})")
+    return out
 
 
 def run_protocol(path: str | Path, *, store: str | Path | None = None, seed: int | None = None,

@@ -246,7 +246,15 @@ def load_rig(ref: str | Path | Rig, *, base: Path | None = None, pm=None,
     return rig, path
 
 
-def _load_rig_file(ref: str, base: Path | None, chk: _Checker, where: Location | None, backend: str | None):
+def _load_rig_file(ref: str, base: Path | None, chk: _Checker, where: Location | None, backend: str | None,
+                   recorded: tuple[str, str] | None = None):
+    if recorded is not None:  # a run's recorded rig file (path, text): the disk is not read
+        path, text = Path(recorded[0]), recorded[1]
+        src = _parse(text, str(path), chk.problems)
+        if src is None:
+            return None, path, {}, text
+        rig, device_options = _rig_from_source(src, src.data, (), chk, backend)
+        return rig, path, device_options, text
     path = resolve_rig(ref, base)
     if path is None:
         known = _known_rigs(base)
@@ -330,8 +338,13 @@ def sort_problems(problems: list[Problem]) -> list[Problem]:
 
 
 def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | None = None,
-               file: str | None = None) -> tuple[LoadedProtocol | None, list[Problem]]:
-    """Validate protocol text; returns (LoadedProtocol or None, every problem found)."""
+               file: str | None = None, rig_file: tuple[str, str] | None = None
+               ) -> tuple[LoadedProtocol | None, list[Problem]]:
+    """Validate protocol text; returns (LoadedProtocol or None, every problem found).
+
+    ``rig_file`` (path, text) stands for the rig file the protocol names
+    (resume passes the one recorded with the run); None reads it from disk.
+    """
     file = file or (str(path) if path is not None else None)
     pm = _get_pm(pm)
     chk = _Checker(pm)
@@ -352,7 +365,8 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
     if isinstance(rig_data, dict):
         rig, device_options = _rig_from_source(src, rig_data, ("rig",), chk, eff_cli)
     elif isinstance(rig_data, str):
-        rig, rig_path, device_options, rig_text = _load_rig_file(rig_data, base, chk, src.locate(("rig",)), eff_cli)
+        rig, rig_path, device_options, rig_text = _load_rig_file(rig_data, base, chk, src.locate(("rig",)), eff_cli,
+                                                                 recorded=rig_file)
     elif "rig" in data:
         chk.problems.append(src.problem(("rig",), "expected a rig name, a path or an inline rig mapping",
                                         "rig: NAME (devices/rigs/NAME.yaml), a path to a rig file, or a mapping with devices"))
@@ -462,9 +476,12 @@ def _criterion_metric_problems(src: Source, success: dict, criterion_cls: type, 
     return out
 
 
-def load_protocol(path: str | Path, *, pm=None, backend: str | None = None, text: str | None = None
-                  ) -> LoadedProtocol:
-    """Load and fully validate a protocol file (or `text`, reported as `path`). Raises ProtocolError."""
+def load_protocol(path: str | Path, *, pm=None, backend: str | None = None, text: str | None = None,
+                  rig_file: tuple[str, str] | None = None) -> LoadedProtocol:
+    """Load and fully validate a protocol file (or `text`, reported as `path`). Raises ProtocolError.
+
+    ``rig_file`` (path, text): the rig file to use instead of reading the one the protocol names.
+    """
     p = Path(path) if path is not None else None
     if backend is not None and backend not in ("sim", "real"):
         raise ProtocolError([Problem(f"unknown backend '{backend}'", Location(), "use sim or real")])
@@ -472,7 +489,7 @@ def load_protocol(path: str | Path, *, pm=None, backend: str | None = None, text
         if p is None:
             raise ProtocolError([Problem("no protocol file given")])
         text = yamlsrc.read_text(p)
-    loaded, problems = check_text(text, path=p, pm=pm, backend=backend)
+    loaded, problems = check_text(text, path=p, pm=pm, backend=backend, rig_file=rig_file)
     if problems or loaded is None:
         raise ProtocolError(problems)
     return loaded

@@ -106,11 +106,15 @@ class StoreReader:
                 (run_id,),
             )
         ]
+        rig_path = rig_text = None  # stores of schema version 1 did not record the rig
+        if "rig_text" in {c[1] for c in self._q("PRAGMA table_info(runs)")}:
+            rig_path, rig_text = self._q("SELECT rig_path, rig_text FROM runs WHERE id=?", (run_id,))[0]
         participants = [r[0] for r in self._q("SELECT id FROM participants WHERE run=? ORDER BY idx", (run_id,))]
         kinds = self._q("SELECT kind FROM participants WHERE run=? LIMIT 1", (run_id,))
         return {
             "id": rid, "protocol_name": name, "protocol_path": path, "protocol_text": text,
-            "protocol_hash": digest, "versions": json.loads(versions), "backend": backend, "seed": seed,
+            "protocol_hash": digest, "rig_path": rig_path, "rig_text": rig_text, "versions": json.loads(versions),
+            "backend": backend, "seed": seed,
             "status": status, "reason": reason, "codes": json.loads(codes), "started": ws, "ended": we,
             "n_trials": n, "schedule": schedule, "participants": participants,
             "participant_kind": kinds[0][0] if kinds else "virtual",

@@ -2,8 +2,10 @@
 
 One file holds many runs. Tables:
 
-- ``runs``: one row per run: the protocol's exact text and sha256, package
-  versions, seed, backend, status and wall-clock times (for the record only).
+- ``runs``: one row per run: the protocol's exact text and sha256, the rig
+  file it named (resolved path and exact text; NULL for an inline rig, which
+  is in the protocol text), package versions, seed, backend, status and
+  wall-clock times (for the record only). Resume rebuilds the run from these.
 - ``schedule``: every scheduled trial of a run, written before the first trial.
 - ``participants``: pseudonymous ids only (no name field exists anywhere).
 - ``trials``: one row per attempt; ``status`` is "running" while the attempt
@@ -18,7 +20,14 @@ from __future__ import annotations
 
 import sqlite3
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: version -> statements that take a store from it to the next version (run by writers, in one transaction).
+#: 1 -> 2: the rig file's path and text are recorded with each run (resume uses the recorded rig).
+MIGRATIONS: dict[int, tuple[str, ...]] = {
+    1: ("ALTER TABLE runs ADD COLUMN rig_path TEXT", "ALTER TABLE runs ADD COLUMN rig_text TEXT"),
+}
+#: versions a reader understands (older ones lack columns; the reader leaves them None)
+READABLE = (1, 2)
 
 DDL = """
 CREATE TABLE IF NOT EXISTS runs (
@@ -27,6 +36,8 @@ CREATE TABLE IF NOT EXISTS runs (
     protocol_path TEXT,
     protocol_text TEXT NOT NULL,
     protocol_hash TEXT NOT NULL,
+    rig_path TEXT,
+    rig_text TEXT,
     versions TEXT NOT NULL,
     backend TEXT NOT NULL,
     seed INTEGER NOT NULL,
@@ -132,7 +143,7 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0) -> sqli
         con.close()
         raise SoftlabError(f"{path} is not a softlab store ({exc})") from None
     if readonly:
-        if version != SCHEMA_VERSION:
+        if version not in READABLE:
             con.close()
             raise SoftlabError(
                 f"store {path} has schema version {version}, this softlab reads {SCHEMA_VERSION}"
@@ -152,11 +163,25 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0) -> sqli
                     if stmt.strip():
                         con.execute(stmt)
                 con.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+                version = SCHEMA_VERSION
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")
             raise
-    elif version != SCHEMA_VERSION:
+    if version in MIGRATIONS:
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            version = con.execute("PRAGMA user_version").fetchone()[0]  # another writer may have migrated
+            while version in MIGRATIONS:
+                for stmt in MIGRATIONS[version]:
+                    con.execute(stmt)
+                version += 1
+            con.execute(f"PRAGMA user_version={version}")
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+    if version != SCHEMA_VERSION:
         con.close()
         raise SoftlabError(
             f"store {path} has schema version {version}, this softlab writes {SCHEMA_VERSION}",

@@ -170,10 +170,11 @@ class Store:
                 return
             schedule = d["schedule"]
             self._con.execute(
-                "INSERT INTO runs(id, protocol_name, protocol_path, protocol_text, protocol_hash, versions, "
-                "backend, seed, status, codes, wall_start, n_trials) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
+                "INSERT INTO runs(id, protocol_name, protocol_path, protocol_text, protocol_hash, rig_path, rig_text, "
+                "versions, backend, seed, status, codes, wall_start, n_trials) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
                 (run, d["protocol_name"], d.get("protocol_path"), d["protocol_text"], d["protocol_hash"],
-                 _json(d.get("versions", {})), d["backend"], int(d["seed"]), "running",
+                 d.get("rig_path"), d.get("rig_text"), _json(d.get("versions", {})), d["backend"], int(d["seed"]),
+                 "running",
                  _json(d.get("codes", {})), d.get("wall_time") or wall_now(), len(schedule)),
             )
             self._con.executemany(

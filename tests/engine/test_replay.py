@@ -206,3 +206,124 @@ def test_a_stop_without_a_reason_is_the_operators_and_the_first_stop_wins(pm, st
     assert h.wait(30) == "stopped"
     with read_store(tmp_path / "store.sqlite") as r:
         assert r.run(h.run_id)["reason"] == "stopped by the operator"
+
+
+RIG = """\
+name: fake-rig
+devices:
+  arm:
+    plugin: fake_arm
+    limits: {{max_linear_velocity: {vmax}}}
+  ft: {{plugin: fake_ft}}
+"""
+
+
+def _rig_protocol(tmp_path, vmax=0.5):
+    """The fake protocol with its rig in a file of its own (the fake protocol's rig is inline)."""
+    text = fakes_engine.protocol_text(method_options=OPTS, reps=3)
+    inline = "rig:\n  name: fake-rig\n  devices:\n    arm: {plugin: fake_arm}\n    ft: {plugin: fake_ft}\n"
+    assert inline in text
+    (tmp_path / "fake-rig.yaml").write_text(RIG.format(vmax=vmax))
+    path = tmp_path / "rigged.yaml"
+    path.write_text(text.replace(inline, "rig: fake-rig.yaml\n"))
+    return path
+
+
+def test_resume_uses_the_rig_recorded_with_the_run_and_warns_when_the_file_changed(pm, tmp_path, capsys):
+    from softlab.cli.app import main
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+
+    path = _rig_protocol(tmp_path)
+    reference = _reference(pm, path, tmp_path)
+    store = tmp_path / "s.sqlite"
+    box = Box()
+    fired = threading.Event()
+
+    def hook(ctx, i):
+        if ctx.trial.index == 5 and i == 1 and not fired.is_set():
+            fired.set()
+            box["h"].stop()
+
+    fakes_engine.FakeMethod.on_checkpoint = hook
+    h = start_run(load_protocol(path, pm=pm), store=store, pm=pm)
+    box["h"] = h
+    assert h.wait(60) == "stopped"
+    fakes_engine.FakeMethod.on_checkpoint = None
+    with read_store(store) as r:
+        info = r.run(h.run_id)
+    assert info["rig_path"] == str((tmp_path / "fake-rig.yaml").resolve())
+    assert info["rig_text"] == RIG.format(vmax=0.5)
+
+    # between stop and resume the rig file is edited: a limit the method's 0.05 m/s would now run into
+    (tmp_path / "fake-rig.yaml").write_text(RIG.format(vmax=0.01))
+    with pytest.raises(SystemExit) as e:
+        main(["resume", h.run_id, "--store", str(store), "--headless"])
+    err = capsys.readouterr().err
+    assert e.value.code == 0, err
+    warning = [x for x in err.splitlines() if x.startswith("warning: ")]
+    assert len(warning) == 1 and "fake-rig.yaml has changed" in warning[0] and "recorded with the run" in warning[0]
+    _assert_replayed(reference, _final(store, h.run_id))
+    with read_store(store) as r:
+        assert not [e for e in r.events(h.run_id) if e["kind"] == "limit"]
+        assert [e["message"] for e in r.events(h.run_id) if e["kind"] == "notice"] == [warning[0][len("warning: "):]]
+
+
+def test_resume_with_the_files_unchanged_says_nothing(pm, tmp_path, capsys):
+    from softlab.cli.app import main
+
+    path = _rig_protocol(tmp_path)
+    store = tmp_path / "s.sqlite"
+    fakes_engine.FakeMethod.on_checkpoint = None
+    with pytest.raises(SystemExit):
+        main(["run", str(path), "--store", str(store), "--headless", "--seed", "3"])
+    run_id = capsys.readouterr().out.strip()
+    with read_store(store) as r:
+        assert r.run(run_id)["status"] == "done"
+    import sqlite3
+
+    con = sqlite3.connect(store)  # make it look stopped after trial 4: the last trials' rows removed
+    con.execute("DELETE FROM trials WHERE run=? AND idx>=4", (run_id,))
+    con.execute("UPDATE runs SET status='stopped' WHERE id=?", (run_id,))
+    con.commit()
+    con.close()
+    with pytest.raises(SystemExit) as e:
+        main(["resume", run_id, "--store", str(store), "--headless"])
+    err = capsys.readouterr().err
+    assert e.value.code == 0 and "warning" not in err, err
+
+
+def test_a_store_of_schema_version_1_is_read_migrated_and_its_runs_resume_from_the_disk_rig(pm, tmp_path,
+                                                                                          capsys):
+    """Stores written before rigs were recorded: readers take them as they are, a writer adds the columns,
+    and resuming one of their runs falls back to the rig file on disk, with a notice."""
+    import sqlite3
+
+    from softlab.engine.runner import resume_run, start_run
+    from softlab.protocol.loader import load_protocol
+    from softlab.store.schema import SCHEMA_VERSION
+
+    path = _rig_protocol(tmp_path)
+    store = tmp_path / "old.sqlite"
+    box = Box()
+    fakes_engine.FakeMethod.on_checkpoint = lambda ctx, i: box["h"].stop() if ctx.trial.index == 2 else None
+    h = start_run(load_protocol(path, pm=pm), store=store, pm=pm)
+    box["h"] = h
+    assert h.wait(60) == "stopped"
+    fakes_engine.FakeMethod.on_checkpoint = None
+    con = sqlite3.connect(store)  # back to schema version 1: no rig columns
+    con.execute("ALTER TABLE runs DROP COLUMN rig_text")
+    con.execute("ALTER TABLE runs DROP COLUMN rig_path")
+    con.execute("PRAGMA user_version=1")
+    con.commit()
+    con.close()
+    with read_store(store) as r:
+        info = r.run(h.run_id)
+    assert info["status"] == "stopped" and info["rig_text"] is None
+    h2 = resume_run(h.run_id, store=store, pm=pm)
+    assert h2.wait(60) == "done"
+    assert len(h2.notices) == 1 and "predates recorded rigs" in h2.notices[0]
+    con = sqlite3.connect(store)
+    assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert {"rig_path", "rig_text"} <= {c[1] for c in con.execute("PRAGMA table_info(runs)")}
+    con.close()
