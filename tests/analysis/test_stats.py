@@ -114,10 +114,11 @@ def test_extreme_outliers_threshold():
 
 def test_power_formula_limits_and_value():
     """Noncentral t: power(d=0) = alpha; n=25, d=0.5 two-sided ≈ 0.67 (G*Power reports 0.6697)."""
-    assert S.power_paired_t(0.0, 25) == pytest.approx(0.05, abs=1e-12)
+    # 1e-9: t.ppf and nct are iterative special functions, exact to a few 1e-16 here, not everywhere
+    assert S.power_paired_t(0.0, 25) == pytest.approx(0.05, abs=1e-9)
     assert S.power_paired_t(0.5, 25) == pytest.approx(0.6697, abs=2e-3)
     assert S.power_paired_t(0.8, 40) > S.power_paired_t(0.8, 10)
-    assert S.power_independent_t(0.0, 25, 15) == pytest.approx(0.05, abs=1e-12)
+    assert S.power_independent_t(0.0, 25, 15) == pytest.approx(0.05, abs=1e-9)
 
 
 def _reject_rate(d, n, reps, rng):

@@ -273,7 +273,7 @@ def test_sim_devices_read_the_world():
     w, t = ft.read()
     np.testing.assert_allclose(w, SimFTOptions().bias)  # untared: the bias
     ft.tare()
-    np.testing.assert_allclose(ft.read()[0], np.zeros(6), atol=1e-15)
+    np.testing.assert_allclose(ft.read()[0], np.zeros(6), atol=1e-12)  # N, N·m: wrench minus tare, rounded
     arm.command_twist([0, 0, 0.1, 0, 0, 0])
     for _ in range(200):
         world.step(1e-3)

@@ -57,12 +57,15 @@ def test_sampling_is_seeded_and_checked():
 
 
 def test_chunked_fast_path_equals_one_block(sample, monkeypatch):
+    """Chunks are put back in order. Not bit for bit: BLAS may round a block of 10 matrices differently
+    from one of 64 (kernels chosen by size and memory alignment); a misplaced chunk is off by O(1)."""
     q, s = sample
     whole = batch.fingerpen_batch(q, s)
     monkeypatch.setattr(batch, "CHUNK", 10)
     parts = batch.fingerpen_batch(q, s)
     for key in whole:
-        np.testing.assert_array_equal(parts[key], whole[key], err_msg=key)
+        scale = np.abs(whole[key]).max()
+        np.testing.assert_allclose(parts[key], whole[key], rtol=1e-10, atol=1e-12 * scale, err_msg=key)
 
 
 def test_torch_point_jacobians_every_finger():
