@@ -129,10 +129,26 @@ def fill_gaps(data: MarkerData, max_gap: int = MAX_GAP) -> MarkerData:
 
 
 def _float(text: str) -> float:
+    """A coordinate: empty, ``nan``, ``na`` or ``-`` is a missing sample; anything else a finite number.
+
+    An infinite value (``inf``, ``1e999``) is a damaged file, not a gap: it is refused rather than
+    interpolated over.
+    """
     text = text.strip()
     if not text or text.lower() in ("nan", "na", "-"):
         return np.nan
-    return float(text)
+    x = float(text)
+    if not np.isfinite(x):
+        raise ValueError(f"{text[:40]!r} is not a finite number")
+    return x
+
+
+def _frame(text: str) -> int:
+    """A frame number: a whole, finite number of modest size."""
+    x = float(text)
+    if not np.isfinite(x) or x != int(x) or abs(x) > 2**31:
+        raise ValueError(f"frame number {text.strip()[:40]!r} is not a whole number below 2^31")
+    return int(x)
 
 
 def read_trc(path: str | Path, max_gap: int = MAX_GAP, points: list[str] | None = None) -> MarkerData:
@@ -156,9 +172,15 @@ def read_trc(path: str | Path, max_gap: int = MAX_GAP, points: list[str] | None 
             raise SoftlabError(f"TRC header lacks '{key}'", Location(src, 2), "line 2 names the fields of line 3")
     try:
         rate = float(header["DataRate"])
-        n_markers = int(float(header["NumMarkers"]))
+        n_markers = _frame(header["NumMarkers"])
     except ValueError:
         raise SoftlabError("TRC header values on line 3 are not numbers", Location(src, 3)) from None
+    if not (np.isfinite(rate) and rate > 0):
+        raise SoftlabError(f"TRC DataRate is {header['DataRate']!r}: a positive, finite rate (Hz) is expected",
+                           Location(src, 3, path=("DataRate",)))
+    if n_markers < 1:
+        raise SoftlabError(f"TRC NumMarkers is {n_markers}: at least one marker is expected",
+                           Location(src, 3, path=("NumMarkers",)))
     scale = _unit_scale(header["Units"], Location(src, 3, path=("Units",)))
     name_cells = lines[3].split("\t")
     names = [c.strip() for c in name_cells[2:] if c.strip()]
@@ -172,7 +194,7 @@ def read_trc(path: str | Path, max_gap: int = MAX_GAP, points: list[str] | None 
             continue
         cells = line.split("\t")
         try:
-            frame = int(float(cells[0]))
+            frame = _frame(cells[0])
             t = _float(cells[1]) if len(cells) > 1 else np.nan
             coords = [_float(c) for c in cells[2 : 2 + 3 * n_markers]]
         except ValueError as exc:
@@ -225,7 +247,7 @@ def read_csv(path: str | Path, units: str = "m", max_gap: int = MAX_GAP, points:
             if len(row) < len(head):
                 raise SoftlabError(f"row has {len(row)} fields, the header {len(head)}", Location(src, lineno))
             try:
-                frame = int(float(row[col["frame"]]))
+                frame = _frame(row[col["frame"]])
                 xyz = tuple(_float(row[col[c]]) for c in "xyz")
                 if "t" in col:
                     times[frame] = _float(row[col["t"]])
