@@ -33,8 +33,9 @@ def _env():
 
 
 def _comparable(rows):
-    return [(r["index"], r["status"], r["success"], r["outcome"], r["retry"],
-             {k: round(v, 12) for k, v in r["metrics"].items()}) for r in rows if r["final"]]
+    # == on the floats, times included: a resumed run replays the same computation from the same state
+    return [(r["index"], r["status"], r["success"], r["outcome"], r["retry"], r["metrics"], r["t_start"],
+             r["t_stop"]) for r in rows if r["final"]]
 
 
 def _done_lines(text: str) -> set[int]:
