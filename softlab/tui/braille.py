@@ -68,14 +68,16 @@ def braille_grid(
         s = np.asarray(s, dtype=float)
         ok = np.isfinite(s)
         # dot row 0 is the top: high values map to small row numbers
-        ys = np.clip(np.nan_to_num((y1 - s) / (y1 - y0) * (ny - 1)).round(), 0, ny - 1).astype(int)
+        yf = np.clip(np.nan_to_num((y1 - s) / (y1 - y0) * (ny - 1)), 0, ny - 1)
+        xk_, yf, ok = _fill_gaps(xs, yf, ok)
+        ys = yf.round().astype(int)
         lo, hi = ys.copy(), ys.copy()
         # join each point to the previous one by a vertical run when they are adjacent in x and both finite
         if ys.size > 1:
-            joined = ok[1:] & ok[:-1] & ((xs[1:] - xs[:-1]) <= 1)
+            joined = ok[1:] & ok[:-1] & ((xk_[1:] - xk_[:-1]) <= 1)
             lo[1:] = np.where(joined, np.minimum(ys[1:], ys[:-1]), ys[1:])
             hi[1:] = np.where(joined, np.maximum(ys[1:], ys[:-1]), ys[1:])
-        xk, lo, hi = xs[ok], lo[ok], hi[ok]
+        xk, lo, hi = xk_[ok], lo[ok], hi[ok]
         mine = np.zeros((height, width), dtype=bool)
         for yy in range(ny):  # one vector pass per dot row: cost grows with the widget, not the samples
             sel = (lo <= yy) & (yy <= hi)
@@ -86,6 +88,26 @@ def braille_grid(
             mine[yy // 4, x_sel // 2] = True
         owner_arr[mine] = k
     return code_arr.tolist(), owner_arr.tolist(), y_range
+
+
+def _fill_gaps(xs: np.ndarray, ys: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points added on every dot column between two finite neighbours further apart than one column
+    (linear in y), so a line stays unbroken when the plot is wider than the samples are many."""
+    if xs.size < 2:
+        return xs, ys, ok
+    gap = xs[1:] - xs[:-1]
+    counts = np.where(ok[1:] & ok[:-1] & (gap > 1), gap - 1, 0)
+    total = int(counts.sum())
+    if total == 0:
+        return xs, ys, ok
+    left = np.repeat(np.arange(xs.size - 1), counts)
+    step = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts) + 1  # 1 .. gap-1 in each gap
+    frac = step / gap[left]
+    x_new = xs[left] + step
+    y_new = ys[left] + (ys[left + 1] - ys[left]) * frac
+    order = np.argsort(np.concatenate([np.arange(xs.size, dtype=float), left + frac]), kind="stable")
+    return (np.concatenate([xs, x_new])[order], np.concatenate([ys, y_new])[order],
+            np.concatenate([ok, np.ones(total, dtype=bool)])[order])
 
 
 def braille_text(codes: list[list[int]]) -> list[str]:

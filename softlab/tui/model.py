@@ -5,8 +5,14 @@ app with the documents of the bus, the monitor with documents rebuilt from the
 store. Widgets render from the model, so what a screen shows is a pure
 function of the documents it has seen, which is what the tests check.
 
-Times are the run clock's (the documents' ``t``, seconds): on a simulated rig
-that is virtual time, so the ETA is in run-clock seconds, never wall time.
+Times shown with events are the run clock's (the documents' ``t``, seconds);
+on a simulated rig that is virtual time, which may run much faster (or slower)
+than the wall clock. The ETA is what the operator waits for, so it comes from
+the measured pace of the run in *wall* time: wall seconds since the first
+trial started per finished trial, times the trials left. A document's wall
+time is its ``wall`` field (epoch seconds; the store source sets it from the
+store's timestamps) or, for live documents, the moment the model applies it.
+The wall clock is injectable (``RunModel(wall=...)``) so tests need no sleeps.
 
 Blinding: :meth:`RunModel.scrub` removes the level names of blinded variables
 from free text shown to participants, and the participant-facing cell labels
@@ -15,10 +21,12 @@ use the participant-facing codes only.
 
 from __future__ import annotations
 
+import math
 import re
+import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 FINAL_TRIAL = ("done", "failed", "aborted", "skipped")
 FINAL_RUN = ("done", "stopped", "aborted", "failed")
@@ -104,8 +112,12 @@ def _fmt_duration(seconds: float | None) -> str:
 class RunModel:
     """The state of one run as seen through its documents."""
 
-    def __init__(self, run_id: str = "", log_size: int = 500):
+    def __init__(self, run_id: str = "", log_size: int = 500, wall: Callable[[], float] | None = None):
         self.run_id = run_id
+        self.wall = wall or time.time  # epoch seconds: comparable with the store's timestamps
+        self.wall_first: float | None = None  # wall time the first trial started
+        self.wall_last: float | None = None  # wall time of the latest document
+        self._doc_wall = 0.0  # wall time of the document being applied
         self.protocol_name = ""
         self.backend = ""
         self.status = "idle"
@@ -115,6 +127,7 @@ class RunModel:
         self.blinded: set[str] = set()
         self.blinded_levels: set[str] = set()
         self.streams_declared: list[str] = []
+        self.stream_descriptions: dict[str, str] = {}  # stream -> the protocol's description (with units)
         self.index: int | None = None
         self.attempt = 0
         self.phase = ""
@@ -159,7 +172,10 @@ class RunModel:
         codes = blinding.get("codes")
         if isinstance(codes, Mapping):
             self.blinded_levels.update(str(k) for k in codes)
-        self.streams_declared = [str(s) for s in (protocol.get("streams") or {})]
+        streams = protocol.get("streams") or {}
+        self.streams_declared = [str(s) for s in streams]
+        self.stream_descriptions = {str(k): str((v or {}).get("description") or "") if isinstance(v, Mapping) else ""
+                                    for k, v in streams.items()}
         self._scrub_re = None
         self.version += 1
 
@@ -198,6 +214,10 @@ class RunModel:
         t = doc.get("t")
         if t is not None:
             self.t_now = max(self.t_now, float(t))
+        w = doc.get("wall")
+        w = float(w) if isinstance(w, (int, float)) and math.isfinite(w) else self.wall()
+        self._doc_wall = w
+        self.wall_last = w if self.wall_last is None else max(self.wall_last, w)
         handler = getattr(self, "_on_" + str(kind).replace("-", "_"), None)
         if handler is not None:
             handler(doc)
@@ -231,6 +251,8 @@ class RunModel:
         self.method_state = ""
         if self.t_first is None:
             self.t_first = float(doc.get("t", 0.0))
+        if self.wall_first is None:
+            self.wall_first = self._doc_wall
         self.trials[index] = TrialRecord(
             index, self.phase, _levels_key(self.levels), _levels_key(self.codes), "running", None, "", self.attempt
         )
@@ -354,17 +376,27 @@ class RunModel:
         return self.status in FINAL_RUN
 
     def eta(self) -> float | None:
-        """Run-clock seconds left: mean run-clock time per finished trial × trials left."""
+        """Wall seconds left: the run's measured pace (wall seconds since the first trial started, per
+        finished trial, up to the latest document) × trials left. None until a trial has finished."""
+        if self.run_over:
+            return 0.0
         done = self.finished
-        if self.t_first is None or done == 0 or self.run_over:
-            return None if not self.run_over else 0.0
-        per_trial = (self.t_now - self.t_first) / done
+        if self.wall_first is None or self.wall_last is None or done == 0:
+            return None
+        per_trial = max(0.0, self.wall_last - self.wall_first) / done
         return per_trial * max(0, self.total - done)
 
     def eta_text(self) -> str:
         return _fmt_duration(self.eta())
 
+    def wall_elapsed_text(self) -> str:
+        """Wall time since the first trial started, up to the latest document."""
+        if self.wall_first is None or self.wall_last is None:
+            return "--"
+        return _fmt_duration(self.wall_last - self.wall_first)
+
     def elapsed_text(self) -> str:
+        """Run-clock time since the first trial started (virtual time on a simulated rig)."""
         if self.t_first is None:
             return "--"
         return _fmt_duration(self.t_now - self.t_first)

@@ -88,6 +88,21 @@ class LiveSource:
         self._unsubscribe()
 
 
+def _epoch(stamp: Any) -> float | None:
+    """Epoch seconds of a store timestamp (ISO 8601), or None: the monitor's ETA paces on wall time."""
+    if not isinstance(stamp, str) or not stamp:
+        return None
+    from datetime import datetime, timezone
+
+    try:
+        when = datetime.fromisoformat(stamp)
+    except ValueError:
+        return None
+    if when.tzinfo is None:
+        when = when.replace(tzinfo=timezone.utc)
+    return when.timestamp()
+
+
 def _clean(value: Any) -> Any:
     """pandas/numpy scalars and NaN as plain Python values."""
     if value is None:
@@ -151,6 +166,7 @@ class StoreSource:
                     "backend": run.get("backend", ""),
                     "seed": run.get("seed"),
                     "schedule": run.get("schedule") or [],
+                    **({"wall": _epoch(run.get("started"))} if _epoch(run.get("started")) is not None else {}),
                 }
             )
             self._streams = self._stream_names(run)
@@ -169,8 +185,11 @@ class StoreSource:
         status = str(run.get("status") or "")
         if status in FINAL_RUN:
             self._final = True
-            docs.append({"type": "run-stop", "run": self.run_id, "t": self._t_last(trials), "status": status,
-                         "reason": run.get("reason") or ""})
+            stop = {"type": "run-stop", "run": self.run_id, "t": self._t_last(trials), "status": status,
+                    "reason": run.get("reason") or ""}
+            if _epoch(run.get("ended")) is not None:
+                stop["wall"] = _epoch(run.get("ended"))  # a finished run's elapsed time ends when it did
+            docs.append(stop)
 
     def _stream_names(self, run: dict) -> list[str]:
         names = list(run.get("streams") or [])
@@ -227,8 +246,11 @@ class StoreSource:
             spec = {"index": index, "phase": row.get("phase", ""), "participant": row.get("participant", ""),
                     "levels": levels, "codes": codes}
             t0 = row.get("t_start") or 0.0
-            out.append({"type": "trial-start", "run": self.run_id, "t": float(t0), "index": index,
-                        "attempt": attempt, "spec": spec})
+            start = {"type": "trial-start", "run": self.run_id, "t": float(t0), "index": index,
+                     "attempt": attempt, "spec": spec}
+            if _epoch(row.get("wall_start")) is not None:
+                start["wall"] = _epoch(row.get("wall_start"))
+            out.append(start)
             if status and status not in ("running", "pending"):
                 cut = bool(row.get("cutoff")) and status == "cutoff"
                 out.append({"type": "trial-stop", "run": self.run_id, "t": float(row.get("t_stop") or t0),
@@ -237,6 +259,8 @@ class StoreSource:
                             "final": bool(row.get("final", True)),
                             "metrics": {k[2:]: v for k, v in row.items() if k.startswith("m.")}
                             or dict(row.get("metrics") or {})})
+                if _epoch(row.get("wall_stop")) is not None:
+                    out[-1]["wall"] = _epoch(row.get("wall_stop"))
         return out
 
     def _event_doc(self, ev: dict) -> dict:
@@ -248,11 +272,12 @@ class StoreSource:
                 data = json.loads(data)
             except ValueError:
                 data = {}
+        wall = {"wall": _epoch(ev.get("wall"))} if _epoch(ev.get("wall")) is not None else {}
         if ev.get("kind") == "state":  # the store keeps state documents as events
             return {"type": "state", "run": self.run_id, "t": float(ev.get("t") or 0.0), "index": ev.get("index"),
-                    "state": ev.get("message") or ""}
+                    "state": ev.get("message") or "", **wall}
         return {"type": "event", "run": self.run_id, "t": float(ev.get("t") or 0.0), "index": ev.get("index"),
-                "kind": ev.get("kind", ""), "message": ev.get("message") or "", "data": data}
+                "kind": ev.get("kind", ""), "message": ev.get("message") or "", "data": data, **wall}
 
     def drain(self) -> list[dict]:
         self.poll()

@@ -14,6 +14,7 @@ from softlab.protocol.schema import Protocol
 
 BLINDED_LEVELS = ("extended_patch", "single_patch")
 CODES = {"extended_patch": "K7", "single_patch": "Q2"}
+WALL0 = 1_767_225_600.0  # 2026-01-01T00:00:00Z
 
 
 def protocol(blinded: bool = True) -> Protocol:
@@ -32,7 +33,7 @@ def protocol(blinded: bool = True) -> Protocol:
              "instructions": "Move the box to the target; keep one corner in contact."},
             {"name": "test", "repetitions": 1, "instructions": "Same task, once per condition."},
         ],
-        "streams": {"ft": {"rate_hz": 1000}},
+        "streams": {"ft": {"rate_hz": 1000, "description": "plate force (N)"}},
     }
     if blinded:
         data["blinding"] = {"variables": ["method"], "codes": dict(CODES)}
@@ -55,8 +56,11 @@ def schedule(blinded: bool = True) -> list[TrialSpec]:
 class FakeHandle(EngineControl):
     """What launch_live gets: bus, run id, loaded protocol, schedule; every control call is recorded."""
 
-    def __init__(self, blinded: bool = True, run_id: str = "run-0001"):
+    def __init__(self, blinded: bool = True, run_id: str = "run-0001", wall_pace: float | None = None):
         self.run_id = run_id
+        # wall_pace: stamp each document with a wall time (epoch s) of WALL0 + wall_pace × run-clock time,
+        # so ETA and elapsed time on screen are deterministic
+        self.wall_pace = wall_pace
         self.bus = Bus()
         self.loaded = SimpleNamespace(protocol=protocol(blinded))
         self.schedule = schedule(blinded)
@@ -103,6 +107,8 @@ class FakeHandle(EngineControl):
 
     # -- publishing documents as the engine would --------------------------------------
     def publish(self, type_, **fields):
+        if self.wall_pace is not None:
+            fields.setdefault("wall", WALL0 + self.wall_pace * self.t)
         self.bus.publish(doc(type_, self.run_id, self.t, **fields))
 
     def run_start(self):

@@ -226,7 +226,7 @@ async def test_samples_are_plotted_after_decimation():
         assert plot.columns == ["t", "fx", "fy", "fz"]
         assert 0 < plot.rows.shape[0] <= 320
         text = screen_text(app)
-        assert "ft fx fy fz" in text
+        assert "■ fx (N)  ■ fy (N)  ■ fz (N)" in text and "t (s)" in text
         assert any(0x2800 < ord(ch) <= 0x28FF for ch in text)
 
 

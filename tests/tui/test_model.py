@@ -3,6 +3,7 @@
 import threading
 
 import numpy as np
+import pytest
 
 from fakes import BLINDED_LEVELS, CODES, FakeHandle
 from softlab.tui.feed import LiveFeed, StreamTap
@@ -20,22 +21,63 @@ def _model_after(handle_actions) -> tuple[RunModel, FakeHandle]:
     return model, h
 
 
-def test_progress_and_eta_come_from_the_run_clock():
-    """Two trials of 2 s (run clock) done out of 8 → trial 3 of 8, ETA = 6 × 2 s = 12 s, whatever the wall time."""
+class FakeWall:
+    """A wall clock the test moves by hand."""
 
-    def act(h):
-        h.run_start()
-        h.trial(0)
-        h.trial(1, success=False)
-        h.publish("trial-start", index=2, attempt=0, spec=h.schedule[2].to_dict())
+    def __init__(self, t=1_000.0):
+        self.t = t
 
-    model, _ = _model_after(act)
+    def __call__(self):
+        return self.t
+
+
+def test_progress_and_eta_come_from_the_wall_clock_pace():
+    """Trials of 2 s of run clock that take 30 s of wall time each: 2 done of 8 → ETA 6 × 30 s, not 6 × 2 s."""
+    h = FakeHandle()
+    src = LiveSource(h)
+    wall = FakeWall()
+    model = RunModel(wall=wall)
+    src.prime(model)
+    h.run_start()
+    model.apply_all(src.drain())
+    for i in range(2):
+        h.publish("trial-start", index=i, attempt=0, spec=h.schedule[i].to_dict())
+        model.apply_all(src.drain())
+        wall.t += 30.0
+        h.t += 2.0
+        h.publish("trial-stop", index=i, attempt=0, status="done", success=True, outcome="", metrics={},
+                  notes="", data={})
+        model.apply_all(src.drain())
+    h.publish("trial-start", index=2, attempt=0, spec=h.schedule[2].to_dict())
+    model.apply_all(src.drain())
     assert model.total == 8
     assert model.finished == 2
     assert model.current_number == 3
-    assert model.eta() == 12.0
-    assert model.eta_text() == "12s"
+    assert model.eta() == 180.0
+    assert model.eta_text() == "3m00s"
+    assert model.wall_elapsed_text() == "1m00s" and model.elapsed_text() == "4s"
     assert model.phase == "test" and model.participant == "P01"
+
+
+def test_eta_of_a_fast_simulation_follows_the_wall_not_the_run_clock():
+    """A simulation 1000× faster than real time: 10 trials of 200 s run clock in 2 s of wall → 90 left take 18 s."""
+    model = RunModel(wall=FakeWall(0.0))
+    model.apply({"type": "run-start", "run": "r", "t": 0.0, "schedule": [{"index": i} for i in range(100)]})
+    for i in range(10):
+        model.apply({"type": "trial-start", "t": 200.0 * i, "index": i, "spec": {}, "wall": 50.0 + 0.2 * i})
+        model.apply({"type": "trial-stop", "t": 200.0 * (i + 1), "index": i, "status": "done", "success": True,
+                     "wall": 50.0 + 0.2 * (i + 1)})
+    assert model.eta() == pytest.approx(18.0)
+    assert model.elapsed_text() == "33m20s"  # the run clock says 2000 s went by
+
+
+def test_eta_is_unknown_before_a_trial_ends_and_zero_when_the_run_is_over():
+    model = RunModel(wall=FakeWall())
+    model.apply({"type": "run-start", "run": "r", "t": 0.0, "schedule": [{"index": 0}, {"index": 1}]})
+    model.apply({"type": "trial-start", "t": 0.0, "index": 0, "spec": {}})
+    assert model.eta() is None and model.eta_text() == "--"
+    model.apply({"type": "run-stop", "t": 1.0, "status": "done"})
+    assert model.eta() == 0.0
 
 
 def test_method_state_follows_state_documents():

@@ -1,5 +1,7 @@
 """`softlab monitor`: the app fed from the store alone (written by the real store writer), read-only."""
 
+from datetime import datetime
+
 import pytest
 
 from conftest import screen_text
@@ -8,6 +10,13 @@ from softlab.tui.app import SoftlabApp
 from softlab.tui.sources import StoreSource
 
 store_writer = pytest.importorskip("softlab.store.writer")
+
+
+def store_rows(path, run_id):
+    from softlab.store.read import read_store
+
+    with read_store(path) as r:
+        return r.trial_rows(run_id)
 
 
 def record(path, upto=None, finish=True):
@@ -40,7 +49,7 @@ async def test_monitor_shows_a_finished_run_from_the_store(tmp_path):
         # even indices succeed: training/extended_patch holds trials 0 and 4
         assert (rows[("training", "extended_patch [K7]")].successes, rows[("training", "extended_patch [K7]")].trials) == (2, 2)
         assert (rows[("training", "single_patch [Q2]")].successes, rows[("training", "single_patch [Q2]")].trials) == (0, 2)
-        assert "ft fx fy fz [" in text  # the last trial's samples, read back from the chunks
+        assert "ft plate force (N)  ■ fx (N)  ■ fy (N)  ■ fz (N)" in text  # the last trial's samples, read back
         plot = app.run_screen.query_one("#plot-ft")
         assert plot.columns == ["t", "fx", "fy", "fz"]
         assert plot.rows[0, 0] >= 14.0  # trial 7 runs from 14 s to 16 s of run clock
@@ -67,7 +76,11 @@ async def test_monitor_follows_a_running_run_by_polling(tmp_path):
         await pilot.pause()
         text = screen_text(app)
         assert "trial 3 of 8" in text and "state contact" in text and "second plate loose" in text
-        assert app.model.eta() == 12.0  # 2 trials took 4 s of run clock, 6 left
+        # the ETA paces on wall time, from the store's timestamps: since trial 0 started, per finished trial
+        first = min(r["wall_start"] for r in store_rows(path, h.run_id))
+        assert app.model.wall_first == datetime.fromisoformat(first).timestamp()
+        m = app.model
+        assert m.eta() == pytest.approx((m.wall_last - m.wall_first) / 2 * 6)
         h.publish("state", index=2, state="lift")
         h.publish("trial-stop", index=2, attempt=0, status="done", success=True, outcome="held", metrics={},
                   notes="", data={})
@@ -118,3 +131,21 @@ def test_cli_monitor_bad_input_exits_2_with_a_message(tmp_path, capsys):
         main(["monitor", "run-0001", "--store", str(path), "--view", "particpant"])
     assert exc.value.code == 2
     assert "did you mean 'participant'" in capsys.readouterr().err
+
+
+def test_finished_run_elapsed_time_comes_from_the_store_not_the_machine_clock(tmp_path):
+    """The monitor of a finished run: wall time from the first trial's start to the run's end, as stored."""
+    from softlab.tui.model import RunModel
+
+    path = tmp_path / "s.sqlite"
+    h, store = record(path)
+    store.close()
+    src = StoreSource(h.run_id, path)
+    model = RunModel(wall=lambda: 4_000_000_000.0)  # a machine clock far in the future must not show
+    src.prime(model)
+    model.apply_all(src.drain())
+    first = min(r["wall_start"] for r in store_rows(path, h.run_id))
+    assert model.wall_first == datetime.fromisoformat(first).timestamp()
+    assert model.wall_last == datetime.fromisoformat(src.run["ended"]).timestamp()
+    assert model.eta() == 0.0
+    src.close()

@@ -1,6 +1,7 @@
 """Snapshot tests at 80×24: the operator view, the participant view, the verdict and questionnaire modals.
 
-Deterministic on purpose: a fixed run id, run-clock times from the fake engine, no wall clock on screen.
+Deterministic on purpose: a fixed run id, run-clock times from the fake engine, wall times stamped by the
+fake engine (live) or a fake store clock (monitor), never the machine's clock.
 Update with ``pytest tests/tui/test_snapshots.py --snapshot-update`` after a deliberate change, and look.
 """
 
@@ -18,7 +19,7 @@ QUESTIONNAIRE = [
 
 
 def _app(participant_view=False, blinded=True):
-    h = FakeHandle(blinded=blinded)
+    h = FakeHandle(blinded=blinded, wall_pace=10.0)  # 10 s of wall per s of run clock: ETA 1m40s mid-run
     return h, SoftlabApp(LiveSource(h), participant_view=participant_view)
 
 
@@ -82,10 +83,22 @@ def test_questionnaire_modal(snap_compare):
     assert snap_compare(app, terminal_size=SIZE, run_before=before)
 
 
-def test_monitor_of_a_finished_run_from_the_store(snap_compare, tmp_path):
+def test_monitor_of_a_finished_run_from_the_store(snap_compare, tmp_path, monkeypatch):
     """`softlab monitor` on a stored run: read-only banner, no control keys, the final table."""
+    import itertools
+
+    from softlab.store import writer
     from softlab.store.writer import Store
     from softlab.tui.sources import StoreSource
+
+    # the store's wall stamps, one second apart: the elapsed time on screen is the same on every machine
+    ticks = itertools.count()
+
+    def wall_now():
+        n = next(ticks)
+        return f"2026-01-01T00:{n // 60:02d}:{n % 60:02d}+00:00"
+
+    monkeypatch.setattr(writer, "wall_now", wall_now)
 
     path = tmp_path / "s.sqlite"
     store = Store(path)

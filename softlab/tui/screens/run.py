@@ -55,5 +55,26 @@ class RunScreen(Screen):
         self.query_one(RunStatus).show(model, participant_view=False)
         self.query_one(SuccessTable).show(model.cell_rows(participant_view=False))
         self.query_one(EventLog).sync(model.events, model.events_total)
+        self._fit(model)
         if windows is not None:
-            self.query_one(StreamPlots).update_windows(windows)
+            self.query_one(StreamPlots).update_windows(windows, model.stream_descriptions)
+
+    def on_resize(self, event) -> None:
+        self._fit(None)
+
+    def _fit(self, model) -> None:
+        """Use the space: a wider status panel on wide terminals, a taller success table on tall ones."""
+        width, height = self.size.width, self.size.height
+        if width <= 0:
+            return
+        status = self.query_one("#status")
+        want = 38 if width < 120 else min(56, width // 3)
+        if status.styles.width is None or status.styles.width.value != want:
+            status.styles.width = want
+        if model is not None:
+            self._cells = len(model.cell_rows(participant_view=False))
+        rows = getattr(self, "_cells", 0) + 1  # the header
+        top = max(7, min(rows, height // 3))
+        top_w = self.query_one("#top")
+        if top_w.styles.height is None or top_w.styles.height.value != top:
+            top_w.styles.height = top

@@ -73,7 +73,9 @@ class RunStatus(Vertical):
                                             (str(total), "bold")))
         self._set("cond", Content(cond))
         self._set("progress", progress_bar(model.finished, total))
-        self._set("eta", f"run clock {model.elapsed_text()}  ETA {model.eta_text()}")
+        # the ETA is in wall time (what the operator waits for); the run clock may be virtual (simulation)
+        self._set("eta", f"ETA {model.eta_text()}  elapsed {model.wall_elapsed_text()}  "
+                         f"clock {model.elapsed_text()}")
         state = model.method_state or "-"
         gate = ("  ready? press g ", "reverse") if model.gate_waiting else ""
         self._set("state", Content.assemble("state ", (state, "bold"), gate))
