@@ -37,7 +37,7 @@ def emulator():
 
 
 def test_real_backend_closes_and_reads_back_through_the_emulator(emulator):
-    opts = PisaIitSoftHand.Options(port=emulator.url, timeout=0.5)
+    opts = PisaIitSoftHand.Options(port=emulator.url, timeout=0.5, allow_emulator=True)
     hand = PisaIitSoftHand.build(opts, "real", None, "hand")
     try:
         hand.set_closure(0.5)
@@ -52,7 +52,7 @@ def test_real_backend_closes_and_reads_back_through_the_emulator(emulator):
 
 
 def test_a_mute_device_is_a_device_fault_and_safe_state_never_raises(emulator):
-    hand = QbSoftHand(emulator.url, timeout=0.05)
+    hand = QbSoftHand(emulator.url, timeout=0.05, allow_emulator=True)
     emulator.mute = True
     with pytest.raises(DeviceFault, match="did not answer"):
         hand.closure()
@@ -61,7 +61,7 @@ def test_a_mute_device_is_a_device_fault_and_safe_state_never_raises(emulator):
 
 
 def test_out_of_range_closure_is_refused(emulator):
-    hand = QbSoftHand(emulator.url, timeout=0.5)
+    hand = QbSoftHand(emulator.url, timeout=0.5, allow_emulator=True)
     with pytest.raises(ValueError):
         hand.set_closure(1.5)
     hand.close()
@@ -69,4 +69,4 @@ def test_out_of_range_closure_is_refused(emulator):
 
 def test_unreachable_port_is_a_device_fault():
     with pytest.raises(DeviceFault, match="cannot open"):
-        QbSoftHand("socket://127.0.0.1:1", timeout=0.05)
+        QbSoftHand("socket://127.0.0.1:1", timeout=0.05, allow_emulator=True)

@@ -58,7 +58,7 @@ rig:
   devices:
     hand:
       plugin: pisa_iit_softhand
-      options: {{port: "{emu.url}", timeout: 0.2}}
+      options: {{port: "{emu.url}", allow_emulator: true, timeout: 0.2}}
 method:
   plugin: ch1_probe
 variables:
