@@ -142,8 +142,9 @@ def _env():
 
 
 @pytest.mark.parametrize("sig, reason", [(signal.SIGINT, "stopped by the operator (Ctrl-C)"),
-                                         (signal.SIGTERM, "terminated by signal SIGTERM")],
-                         ids=["SIGINT", "SIGTERM"])
+                                         (signal.SIGTERM, "terminated by signal SIGTERM"),
+                                         (signal.SIGHUP, "terminated by signal SIGHUP")],
+                         ids=["SIGINT", "SIGTERM", "SIGHUP"])
 def test_a_signal_stops_a_cli_run_records_why_and_resume_replays_exactly(pm, write_protocol, tmp_path, sig,
                                                                        reason):
     # real time passes inside the control loop, so the signal most often cuts a trial off mid-loop
