@@ -142,7 +142,7 @@ class Engine(OperatorControl):
         self._load_prior(prior or [], prior_events or [])
         # devices last: once built (a real rig connects here) nothing else can fail before start()
         self.rig = build_rig(loaded, pm=pm, roles=dict(getattr(reg.cls, "roles", {}) or {}), world=self.world,
-                             clock=self.clock, on_limit=self._on_limit)
+                             clock=self.clock, on_limit=self._on_limit, on_inject=self._on_inject)
         self.info = RunInfo(run_id, self.protocol, loaded, schedule, loaded.backend, self.seed, self.store_path,
                             self.resumed, self.rig, self.world, self.clock, headless)
 
@@ -225,13 +225,21 @@ class Engine(OperatorControl):
                        data={"device": role, "limit": limit, "requested": _jsonable(requested),
                              "applied": _jsonable(applied)}))
 
+    def _on_inject(self, role: str, fault: Any, number: int, t: float, call: int) -> None:
+        """An injected fault took effect (softlab.hardware.faults): the trial records which, when and where."""
+        cur = self._current
+        self._emit(doc("event", self.run_id, t, index=cur.index if cur else None, attempt=self._current_attempt,
+                       kind="fault-injected", message=f"{role}: {fault.kind} injected",
+                       data={"device": role, "fault_kind": fault.kind, "fault": number, "call": call}))
+
     # -- control loops ------------------------------------------------------------
     def control_loop(self, step, rate_hz, *, duration=None, max_ticks=None, on_fault=None):
         from softlab.hardware.loops import RealtimeLoop, run_sim_loop
 
         if getattr(self.clock, "virtual", False):
             return run_sim_loop(step, rate_hz, self.clock, duration=duration, max_ticks=max_ticks,
-                                checkpoint=self.checkpoint, on_fault=on_fault, safe_state=self.rig.safe_state)
+                                checkpoint=self.checkpoint, on_fault=on_fault, safe_state=self.rig.safe_state,
+                                miss_limit=self.miss_limit)
         loop = RealtimeLoop(self.clock, safe_state=self.rig.safe_state, miss_limit=self.miss_limit,
                             should_stop=self._interrupt)
         try:
@@ -457,6 +465,7 @@ class Engine(OperatorControl):
         ctx = EngineTrialContext(self, spec, participant, attempt, retry)
         ctx.t_start = t0
         result, fault, status = None, None, "done"
+        self.rig.begin_trial(spec.index, spec.seed, retry, t0)  # injected faults: drawn from the trial's seed
         try:
             if self.world is not None:
                 self.world.reset(spec, participant)
@@ -481,6 +490,7 @@ class Engine(OperatorControl):
                 device=getattr(exc, "device", None), fault_kind=getattr(exc, "kind", "exception"), retry=retry,
                 policy=self.protocol.faults.policy, safe_state_errors=errs, traceback=traceback.format_exc()[-4000:],
             )
+        self.rig.end_trial()
         self.rig.safe_state()  # between trials every device rests
         ctx.t_stop = self.clock.now()
         return status, result, fault, ctx

@@ -3,7 +3,10 @@
 - :func:`run_sim_loop`: simulation. A tight loop on the trial's thread:
   checkpoint → ``step(tick)`` → ``clock.advance(1/rate)`` (which steps the
   world once). Virtual time only; no sleeping, so it runs as fast as the
-  physics allows and is exactly reproducible.
+  physics allows and is exactly reproducible. A step that spends virtual
+  time (a device with injected latency waits on the clock) shortens the
+  advance to the next tick; one that spends more than a period is a missed
+  deadline, and ``miss_limit`` in a row trip the watchdog as in a real loop.
 - :class:`RealtimeLoop`: a real rig. ``step`` runs on a timing thread at
   wall-clock deadlines ``t0 + k/rate``; every cycle's lateness (start − its
   deadline) is recorded and a cycle that ends after the next deadline is a
@@ -63,6 +66,7 @@ def run_sim_loop(
     checkpoint: Callable[[], None] | None = None,
     on_fault: Callable[[Exception], None] | None = None,
     safe_state: Callable[[], Any] | None = None,
+    miss_limit: int = DEFAULT_MISS_LIMIT,
 ) -> LoopStats:
     """Drive ``step`` in virtual time; each tick is followed by one world step of 1/rate_hz."""
     if rate_hz <= 0 or not math.isfinite(rate_hz):
@@ -74,11 +78,25 @@ def run_sim_loop(
     end, why = _first_stop(dt, duration, max_ticks)
     now, advance = clock.now, clock.advance
     n = 0
+    consecutive = 0
     while n < end:
         if checkpoint is not None:
             checkpoint()
+        t_tick = now()
         try:
-            r = step(Tick(n, now(), dt))
+            r = step(Tick(n, t_tick, dt))
+            spent = now() - t_tick
+            if spent > 0.0:  # the step waited on the clock: its cycle overran by that much
+                if spent > dt * (1.0 + 1e-9):
+                    stats.missed_deadlines += 1
+                    consecutive += 1
+                    if consecutive >= miss_limit:
+                        raise DeviceFault(f"watchdog: {consecutive} consecutive deadline misses at {rate_hz:g} Hz "
+                                          "(virtual time)", kind="watchdog")
+                else:
+                    consecutive = 0
+            else:
+                consecutive = 0
         except DeviceFault as exc:
             stats.faults += 1
             stats.ticks = n
@@ -93,7 +111,11 @@ def run_sim_loop(
         if r is False:
             stats.stopped_by = "step"
             break
-        advance(dt)
+        if spent > 0.0:
+            if spent < dt:
+                advance(dt - spent)
+        else:
+            advance(dt)
     else:
         stats.stopped_by = why
     stats.ticks = n

@@ -6,8 +6,11 @@ device's own ``backend`` key overrides for that device), checks it against the
 Protocol its role asks for in the method's ``roles`` (e.g. ``{"arm": "Arm",
 "ft": "ForceTorqueSensor"}``) and wraps it in a limit guard
 (softlab.hardware.limits) with the protocol's ``safety`` merged with the
-device's ``limits`` (tighter wins). ``Rig.safe_state()`` puts every device in
-its safe state and never raises.
+device's ``limits`` (tighter wins). A device with injected faults (its rig
+``faults`` and the protocol's ``faults.inject`` for its role) is wrapped in a
+fault injector (softlab.hardware.faults) below the guard, so the guard sees
+what the faults make of it. ``Rig.safe_state()`` puts every device in its
+safe state and never raises.
 """
 
 from __future__ import annotations
@@ -56,6 +59,16 @@ class Rig:
     guards: dict[str, LimitGuard]
     backends: dict[str, str] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
+    injectors: dict[str, Any] = field(default_factory=dict)  # role -> FaultInjector, devices with faults only
+
+    def begin_trial(self, index: int, seed: int, retry: int = 0, t0: float | None = None) -> None:
+        """Arm the injected faults for a trial (their draws come from the trial's seed)."""
+        for inj in self.injectors.values():
+            inj.begin_trial(index, seed, retry, t0)
+
+    def end_trial(self) -> None:
+        for inj in self.injectors.values():
+            inj.end_trial()
 
     def safe_state(self) -> list[str]:
         """Every device to its safe state; returns the errors (never raises)."""
@@ -104,6 +117,7 @@ def build_rig(
     world: Any = None,
     clock: Any = None,
     on_limit: Callable[[str, str, Any, Any], None] | None = None,
+    on_inject: Callable[..., None] | None = None,
 ) -> Rig:
     """Build, check and guard every device of ``loaded.rig`` (raises ProtocolError listing all problems)."""
     spec = loaded.rig
@@ -180,6 +194,16 @@ def build_rig(
             except Exception:
                 pass
         raise
+    try:
+        injectors = _inject_faults(built, loaded, clock, on_inject, file, base_path)
+    except BaseException:
+        for dev in built.values():
+            try:
+                dev.safe_state()
+                dev.close()
+            except Exception:
+                pass
+        raise
     guards: dict[str, LimitGuard] = {}
     proxies: dict[str, Any] = {}
     for role, device in built.items():
@@ -188,7 +212,47 @@ def build_rig(
         proxy = guard_device(device, role, limits, clock, on_limit)
         guards[role] = proxy._guard
         proxies[role] = proxy
-    return Rig(spec.name, loaded.backend, proxies, built, guards, backends)
+    return Rig(spec.name, loaded.backend, proxies, built, guards, backends, injectors=injectors)
+
+
+def _inject_faults(built: dict[str, Any], loaded: Any, clock: Any, on_inject: Any, file: str | None,
+                   base_path: tuple) -> dict[str, Any]:
+    """Wrap each device that has faults (rig's, then the protocol's for its role); replaces entries of ``built``.
+
+    A fault naming a method the device does not have is a located problem.
+    """
+    from softlab.hardware.faults import NEVER_FAULTED, fault_device, public_methods
+
+    spec, protocol = loaded.rig, loaded.protocol
+    pfile = str(loaded.path) if getattr(loaded, "path", None) else None
+    inject = getattr(getattr(protocol, "faults", None), "inject", None) or {}
+    problems: list[Problem] = []
+    for role in inject:
+        if role not in built:
+            problems.append(Problem(f"faults.inject names the role '{role}', which the rig '{spec.name}' lacks",
+                                    Location(pfile, path=("faults", "inject", role)), did_you_mean(role, built)))
+    injectors: dict[str, Any] = {}
+    for role, device in list(built.items()):
+        located = [(f, Location(file, path=base_path + ("devices", role, "faults", i)))
+                   for i, f in enumerate(getattr(spec.devices[role], "faults", None) or [])]
+        located += [(f, Location(pfile, path=("faults", "inject", role, i))) for i, f in enumerate(inject.get(role, []))]
+        if not located:
+            continue
+        available = public_methods(device)
+        for f, where in located:
+            for m in f.methods or ():
+                if m in NEVER_FAULTED or m not in available:
+                    why = "is never faulted (the way to the safe state is what is tested)" if m in NEVER_FAULTED \
+                        else f"is not a method of {type(device).__name__}"
+                    problems.append(Problem(f"the fault's method '{m}' {why}",
+                                            Location(where.file, path=where.path + ("methods",)),
+                                            did_you_mean(m, [a for a in available if a not in NEVER_FAULTED])))
+        proxy = fault_device(device, role, [f for f, _ in located], clock, on_inject)
+        injectors[role] = proxy._injector
+        built[role] = proxy
+    if problems:
+        raise ProtocolError(problems)
+    return injectors
 
 
 def _protocol_methods(proto: type) -> list[str]:

@@ -426,6 +426,13 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
                 f"the rig has: {', '.join(rig.devices) or '(no devices)'}; needed: "
                 + ", ".join(f"{r} ({k})" for r, k in roles.items())))
 
+    if protocol is not None and rig is not None:
+        for role in protocol.faults.inject:  # faults injected into a device the rig does not have
+            if role not in rig.devices:
+                chk.problems.append(src.problem(("faults", "inject", role),
+                                                f"faults.inject names the role '{role}', which the rig lacks",
+                                                did_you_mean(role, rig.devices)))
+
     if design_view is not None:
         from softlab.protocol.checks import design_problems
 

@@ -64,6 +64,9 @@ class DeviceSpec(Strict):
         None, description="overrides the rig's backend for this device"
     )
     limits: "Limits | None" = Field(None, description="limits for this device (tighter than the protocol's)")
+    faults: "list[InjectedFault]" = Field(
+        default_factory=list, description="faults injected into this device (rehearsal and tests; see docs/safety.md)"
+    )
 
 
 class Limits(Strict):
@@ -245,11 +248,60 @@ class Stream(Strict):
     description: str = ""
 
 
+FAULT_KINDS = ("latency", "jitter", "freeze", "noise_burst", "raise")
+#: which fields each injected fault kind takes besides the common ones
+_FAULT_FIELDS = {
+    "latency": {"delay_s", "jitter_s"},
+    "jitter": {"jitter_s"},
+    "freeze": set(),
+    "noise_burst": {"amplitude"},
+    "raise": {"error", "message"},
+}
+_FAULT_REQUIRED = {"latency": ("delay_s",), "jitter": ("jitter_s",), "noise_burst": ("amplitude",)}
+
+
+class InjectedFault(Strict):
+    """A fault injected between a device and its limit guard (softlab.hardware.faults), for rehearsals and tests."""
+
+    kind: Literal["latency", "jitter", "freeze", "noise_burst", "raise"] = Field(description="what goes wrong")
+    methods: list[str] | None = Field(
+        None, min_length=1, description="device methods it affects (default: the readings for freeze and "
+        "noise_burst, every method but safe_state/close otherwise)")
+    trials: list[Annotated[int, Field(ge=0)]] | None = Field(
+        None, min_length=1, description="schedule indices of the trials it may hit (default: every trial)")
+    p: float = Field(1.0, ge=0, le=1, description="probability that a selected trial gets it (drawn from the trial's seed)")
+    at_s: float = Field(0.0, ge=0, le=1e6, description="s after the trial's start (run clock) when it begins")
+    at_call: int | None = Field(None, ge=1, le=10**9, description="begin at this call (1-based) of the affected methods instead")
+    for_s: float | None = Field(None, gt=0, le=1e6, description="s it lasts (default: to the end of the trial)")
+    delay_s: float | None = Field(None, ge=0, le=60, description="latency: s added to every affected call")
+    jitter_s: float | None = Field(None, ge=0, le=60, description="latency, jitter: up to this many s more, uniform")
+    amplitude: float | None = Field(None, gt=0, le=1e9, description="noise_burst: rms of the Gaussian noise added")
+    error: Literal["DeviceFault", "RuntimeError", "OSError", "TimeoutError", "ValueError"] = Field(
+        "DeviceFault", description="raise: the exception raised")
+    message: str = Field("", max_length=200, description="raise: its message")
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self) -> "InjectedFault":
+        own = set().union(*_FAULT_FIELDS.values())
+        wrong = sorted(f for f in own & self.model_fields_set if f not in _FAULT_FIELDS[self.kind])
+        if wrong:
+            raise ValueError(f"{', '.join(wrong)} {'does' if len(wrong) == 1 else 'do'} not apply to a '{self.kind}' fault "
+                             f"(it takes: {', '.join(sorted(_FAULT_FIELDS[self.kind])) or 'only the common keys'})")
+        if self.at_call is not None and "at_s" in self.model_fields_set:
+            raise ValueError("give at_s (a time) or at_call (a call number), not both")
+        missing = [f for f in _FAULT_REQUIRED.get(self.kind, ()) if getattr(self, f) is None]
+        if missing:
+            raise ValueError(f"a '{self.kind}' fault needs {', '.join(missing)}")
+        return self
+
+
 class FaultPolicy(Strict):
-    """What a device fault does to the trial."""
+    """What a device fault does to the trial, and the faults injected by role."""
 
     policy: Literal["retry", "skip", "pause", "abort"] = "retry"
     retries: int = Field(2, ge=0, le=100)
+    inject: dict[str, list[InjectedFault]] = Field(
+        default_factory=dict, description="role -> faults injected into that device (added to the rig's own)")
 
 
 class QuestionItem(Strict):

@@ -226,6 +226,7 @@ class CooperativeTransport(Method):
         zero = np.zeros(6)
         dt = 1.0 / o.rate_hz
         place_tol, place_hold = o.place_tolerance, o.place_hold_s
+        rot_pos = [(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)]  # the last pose read
 
         def set_state(name: str) -> None:
             nonlocal state
@@ -235,8 +236,9 @@ class CooperativeTransport(Method):
         def step(tick: Any) -> bool:
             nonlocal state, t_contact, t_start, t_end, fault_cycle, zero_cycle, p0, faults, fault_kind, rest, done
             t = tick.t
-            (r0, r1, r2, r3, r4, r5, r6, r7, r8), pos = _pose_floats(arm.pose())
             try:
+                # the pose too: a robot that stops publishing its state is a fault of this cycle
+                (r0, r1, r2, r3, r4, r5, r6, r7, r8), pos = rot_pos[:] = _pose_floats(arm.pose())
                 wrench, stamp = ft.read()
                 v0, v1, v2, w0, w1, w2 = control(wrench, normal, stamp)
                 # both halves into the base frame: R [v w]
@@ -245,6 +247,7 @@ class CooperativeTransport(Method):
                 arm.command_twist(np.array(cmd_t))
             except DeviceFault as exc:
                 # the same cycle commands a zero twist, then the trial stops
+                (r0, r1, r2, r3, r4, r5, r6, r7, r8), pos = rot_pos  # the last pose read
                 try:
                     arm.command_twist(zero)
                 except DeviceFault:
@@ -313,7 +316,12 @@ class CooperativeTransport(Method):
             return not done
 
         max_ticks = int(math.ceil(o.timeout_s * o.rate_hz))
-        stats = ctx.control_loop(step, rate_hz=o.rate_hz, max_ticks=max_ticks)
+        try:
+            stats = ctx.control_loop(step, rate_hz=o.rate_hz, max_ticks=max_ticks)
+        finally:
+            # a fault the step does not catch (the loop's watchdog, an exception that is not a
+            # DeviceFault) ends the trial here: the samples taken so far still reach the store
+            buf.flush()
         try:
             arm.command_twist(zero)
         except DeviceFault:
