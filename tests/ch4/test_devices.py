@@ -1,14 +1,14 @@
 """ch. 4 devices: Net F/T RDT over loopback UDP, MoveIt Servo over a loopback rosbridge, and the sim backends.
 
-The loopback simulators speak the real bytes: RDT requests ``!HHI`` and
-records ``!3I6i`` (ATI Net F/T manual, facts.md), rosbridge v2 JSON ops.
+The loopback simulators (the rehearsal servers of ``rehearsal.py``) speak the
+real bytes: RDT requests ``!HHI`` and records ``!3I6i`` (ATI Net F/T manual,
+facts.md), rosbridge v2 JSON ops; test_rehearsal.py pins them by hand.
 No assertion depends on timing: waits poll for a condition with a generous cap.
 """
 
 from __future__ import annotations
 
 import http.server
-import json
 import socket
 import struct
 import threading
@@ -33,6 +33,7 @@ from softlab_plugins.methods.cooperative_grasp.devices import (
     shift_wrench,
     twist_message,
 )
+from softlab_plugins.methods.cooperative_grasp.rehearsal import RdtSimulator, RosbridgeServer
 from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
 
 
@@ -43,51 +44,6 @@ def wait_for(cond, cap=5.0):
             return True
         time.sleep(0.002)
     return cond()
-
-
-class RdtSimulator:
-    """A loopback Net F/T: answers a stream request with records, optionally skipping sequence numbers."""
-
-    def __init__(self, counts, skip=(), cpf=1e6, cpt=1e6):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.05)
-        self.port = self.sock.getsockname()[1]
-        self.counts = counts
-        self.skip = set(skip)
-        self.requests: list[bytes] = []
-        self.sent = 0
-        self.streaming = False
-        self.peer = None
-        self.stop = threading.Event()
-        self.pause = threading.Event()
-        self.thread = threading.Thread(target=self.run, daemon=True)
-        self.thread.start()
-
-    def run(self):
-        seq = 0
-        while not self.stop.is_set():
-            try:
-                data, peer = self.sock.recvfrom(64)
-                self.requests.append(data)
-                header, cmd, count = struct.unpack("!HHI", data)
-                if header == 0x1234:
-                    self.streaming = cmd == 2
-                    self.peer = peer
-            except socket.timeout:
-                pass
-            while self.streaming and not self.pause.is_set() and not self.stop.is_set() and self.sent < 200:
-                seq += 1
-                if seq in self.skip:
-                    continue
-                self.sock.sendto(struct.pack("!3I6i", seq, seq * 3, 0, *self.counts), self.peer)
-                self.sent += 1
-                time.sleep(0.0005)
-
-    def close(self):
-        self.stop.set()
-        self.thread.join(2)
-        self.sock.close()
 
 
 def test_seq_diff_is_signed_and_wraps():
@@ -168,39 +124,6 @@ def test_wrench_moves_from_sensor_to_patch_centre():
     w = np.array([2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     out = shift_wrench(w, 0.02)
     np.testing.assert_allclose(out, [2.0, 0, 0, 0, -0.04, 0])
-
-
-class RosbridgeServer:
-    """A loopback rosbridge v2: records every JSON op, can publish a PoseStamped to subscribers."""
-
-    def __init__(self):
-        from websockets.sync.server import serve
-
-        self.ops: list[dict] = []
-        self.clients = []
-        self.server = serve(self.handler, "127.0.0.1", 0)
-        self.port = self.server.socket.getsockname()[1]
-        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
-        self.thread.start()
-
-    def handler(self, ws):
-        self.clients.append(ws)
-        try:
-            for raw in ws:
-                self.ops.append(json.loads(raw))
-        except Exception:
-            pass
-
-    def publish(self, topic, msg):
-        for ws in self.clients:
-            ws.send(json.dumps({"op": "publish", "topic": topic, "msg": msg}))
-
-    def publishes(self):
-        return [o for o in self.ops if o.get("op") == "publish"]
-
-    def close(self):
-        self.server.shutdown()
-        self.thread.join(2)
 
 
 def test_rosbridge_arm_advertises_republishes_and_stops():
