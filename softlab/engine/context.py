@@ -89,6 +89,7 @@ class EngineTrialContext(TrialContext):
         self.options = engine.method.options
         self.protocol = engine.protocol
         self.streams: dict[str, list] = {}  # stream -> [(columns, rows)], for criteria and metrics
+        self.faults: list[dict] = []  # "fault" events the method recorded: it handled a fault itself
 
     def record(self, stream: str, samples: Any, t: Any = None) -> None:
         columns, rows = as_rows(samples, t, self.clock.now())
@@ -109,6 +110,8 @@ class EngineTrialContext(TrialContext):
         self._engine.emit_state(self.trial.index, self._attempt_no, name)
 
     def event(self, kind: str, message: str = "", **data: Any) -> None:
+        if kind == "fault":
+            self.faults.append({"message": message, **data})
         self._engine.emit_event(kind, message, index=self.trial.index, attempt=self._attempt_no, **data)
 
     def ask(self, prompt: str, choices: list[str] | None = None, default: str | None = None) -> str:

@@ -476,6 +476,16 @@ class Engine(OperatorControl):
             with self._cv:
                 if self._estop:
                     status = "aborted"
+            if status == "done" and ctx.faults:
+                # the method caught a device fault, went safe in that cycle and recorded it: the attempt
+                # still failed, so the fault policy applies (its result, metrics and outcome, is kept)
+                from softlab.errors import DeviceFault
+
+                first = ctx.faults[0]
+                status = "failed"
+                fault = DeviceFault(first.get("message") or "device fault", device=first.get("device"),
+                                    kind=str(first.get("fault_kind") or "fault"))
+                self.rig.safe_state()
         except EmergencyStop:
             status = "aborted"
         except _StopRun:
