@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import socket
 import struct
 import threading
@@ -37,7 +38,7 @@ import time
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin
@@ -81,15 +82,75 @@ class SimVelocityArm:
         self.safe_state()
 
 
+# ROS graph resource names: a leading slash, then letters, digits, underscores and slashes
+_ROS_NAME = re.compile(r"/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*")
+
+
+def check_ws_url(url: str) -> str:
+    """A rosbridge URL: ws:// or wss://, a host, an optional port in 1..65535 and path; ValueError otherwise.
+
+    The host is not restricted (a lab names its robot's computer); the scheme
+    and the form are, so that an option cannot become another kind of link.
+    """
+    from urllib.parse import urlsplit
+
+    if not isinstance(url, str) or len(url) > 512 or any(c.isspace() or ord(c) < 32 for c in url):
+        raise ValueError(f"{url!r} is not a websocket URL such as ws://robot-pc:9090")
+    try:
+        parts = urlsplit(url)
+        port = parts.port
+    except ValueError as exc:
+        raise ValueError(f"{url!r} is not a websocket URL ({exc}); e.g. ws://robot-pc:9090") from None
+    if parts.scheme not in ("ws", "wss"):
+        raise ValueError(f"{url!r}: rosbridge is reached over ws:// or wss://, not {parts.scheme or 'no scheme'}://")
+    if not parts.hostname or parts.username is not None or parts.password is not None:
+        raise ValueError(f"{url!r} names no host (or carries a user name): use ws://HOST:PORT")
+    if port is not None and port == 0:
+        raise ValueError(f"{url!r}: port 0 is not a port")
+    if parts.fragment:
+        raise ValueError(f"{url!r}: a websocket URL has no #fragment")
+    return url
+
+
+def check_host(host: str) -> str:
+    """A host name (RFC 1123 labels) or an IPv4 address, nothing else (no scheme, port, path or spaces)."""
+    import ipaddress
+
+    if isinstance(host, str) and len(host) <= 253:
+        try:
+            ipaddress.IPv4Address(host)
+            return host
+        except ValueError:
+            pass
+        labels = host.split(".")
+        if all(re.fullmatch(r"[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?", lab) for lab in labels) \
+                and not labels[-1].isdigit():
+            return host
+    raise ValueError(f"{host!r} is not a host name or IPv4 address (e.g. 192.168.1.1): no scheme, port or path")
+
+
+def check_ros_name(name: str) -> str:
+    if not isinstance(name, str) or len(name) > 256 or not _ROS_NAME.fullmatch(name):
+        raise ValueError(f"{name!r} is not a ROS name (letters, digits, _ and /, e.g. /servo_node/delta_twist_cmds)")
+    return name
+
+
 class RosbridgeArmOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    url: str = Field("ws://localhost:9090", description="rosbridge v2 websocket URL")
+    url: str = Field("ws://localhost:9090", description="rosbridge v2 websocket URL (ws:// or wss://)")
     twist_topic: str = Field("/servo_node/delta_twist_cmds", description="MoveIt Servo twist input")
     frame_id: str = Field("base", description="frame of the published twists")
     pose_topic: str | None = Field(None, description="geometry_msgs/PoseStamped of the contact frame, if any")
     publish_rate_hz: float = Field(100.0, gt=0, le=1000, description="Hz, republishing rate of the latest command")
-    command_timeout_s: float = Field(0.1, gt=0, description="s, a command older than this is replaced by zero")
-    connect_timeout_s: float = Field(3.0, gt=0)
+    command_timeout_s: float = Field(0.1, gt=0, le=10, description="s, a command older than this is replaced by zero")
+    connect_timeout_s: float = Field(3.0, gt=0, le=60)
+    pose_timeout_s: float = Field(0.5, gt=0, le=60, description="s without a valid pose (pose_topic set) -> DeviceFault")
+    max_malformed: int = Field(10, ge=1, le=10**6,
+                               description="malformed messages in a row from the robot before the link is a fault")
+
+    _url = field_validator("url")(classmethod(lambda cls, v: check_ws_url(v)))
+    _names = field_validator("twist_topic", "frame_id")(classmethod(lambda cls, v: check_ros_name(v)))
+    _pose = field_validator("pose_topic")(classmethod(lambda cls, v: v if v is None else check_ros_name(v)))
 
 
 def twist_message(twist: Any, frame_id: str, stamp: float) -> dict:
@@ -102,12 +163,53 @@ def twist_message(twist: Any, frame_id: str, stamp: float) -> dict:
     }
 
 
-def pose_from_message(msg: dict) -> np.ndarray:
-    """4x4 pose from a geometry_msgs/PoseStamped (or Pose) message."""
-    pose = msg.get("pose", msg)
-    p, q = pose["position"], pose["orientation"]
-    w, x, y, z = q["w"], q["x"], q["y"], q["z"]
-    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
+class MalformedMessage(ValueError):
+    """A message from the robot that is not what its type says (missing field, wrong type, non-finite number)."""
+
+
+# a pose further than this from the base is not a pose of a lab arm
+_MAX_POSITION_M = 100.0
+
+
+def _number(d: Any, key: str, where: str) -> float:
+    if not isinstance(d, dict):
+        raise MalformedMessage(f"{where} is not an object")
+    if key not in d:
+        raise MalformedMessage(f"{where} has no '{key}'")
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise MalformedMessage(f"{where}.{key} is not a number ({type(v).__name__})")
+    try:
+        f = float(v)
+    except OverflowError:
+        f = math.inf
+    if not math.isfinite(f):
+        raise MalformedMessage(f"{where}.{key} is not finite ({v!r})")
+    return f
+
+
+def pose_from_message(msg: Any) -> np.ndarray:
+    """4x4 pose from a geometry_msgs/PoseStamped (or Pose) message; MalformedMessage unless every field is sane.
+
+    Position: three finite numbers within 100 m. Orientation: a quaternion of
+    four finite numbers whose norm is within 5 % of 1 (normalised here; a zero
+    quaternion is not "no rotation", it is a broken message).
+    """
+    if not isinstance(msg, dict):
+        raise MalformedMessage("the pose message is not an object")
+    pose = msg["pose"] if "pose" in msg else msg
+    if not isinstance(pose, dict):
+        raise MalformedMessage("pose is not an object")
+    for part in ("position", "orientation"):
+        if not isinstance(pose.get(part), dict):
+            raise MalformedMessage(f"pose has no {part}")
+    p = [_number(pose["position"], k, "pose.position") for k in ("x", "y", "z")]
+    if max(abs(c) for c in p) > _MAX_POSITION_M:
+        raise MalformedMessage(f"pose.position {p} is more than {_MAX_POSITION_M:g} m from the base")
+    w, x, y, z = (_number(pose["orientation"], k, "pose.orientation") for k in ("w", "x", "y", "z"))
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not 0.95 <= n <= 1.05:
+        raise MalformedMessage(f"pose.orientation is not a unit quaternion (norm {n:.3g})")
     w, x, y, z = w / n, x / n, y / n, z / n
     T = np.eye(4)
     T[:3, :3] = [
@@ -115,12 +217,21 @@ def pose_from_message(msg: dict) -> np.ndarray:
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ]
-    T[:3, 3] = [p["x"], p["y"], p["z"]]
+    T[:3, 3] = p
     return T
 
 
 class RosbridgeVelocityArm:
-    """MoveIt Servo twist commands over rosbridge v2, republished continuously from a thread."""
+    """MoveIt Servo twist commands over rosbridge v2, republished continuously from a thread.
+
+    Every message from the robot is checked (:func:`pose_from_message`); a
+    malformed one is counted (``malformed``, ``last_malformed``), logged once,
+    and the last good pose kept; ``max_malformed`` in a row make the link a
+    fault. A closed websocket, a failed send or a thread that died for any
+    reason is a ``DeviceFault(kind="connection")`` at the next command or pose
+    read; no valid pose for ``pose_timeout_s`` (when a pose topic is set) is a
+    ``DeviceFault(kind="stale")``.
+    """
 
     def __init__(self, options: RosbridgeArmOptions):
         from websockets.sync.client import connect
@@ -136,10 +247,15 @@ class RosbridgeVelocityArm:
         self._lock = threading.Lock()
         self._twist = np.zeros(6)
         self._t_cmd = time.monotonic()
+        self._t_open = time.monotonic()
         self._pose = np.eye(4)
         self._pose_stamp: float | None = None
         self._stop = threading.Event()
         self.published = 0
+        self.received = 0
+        self.malformed = 0
+        self.last_malformed: str | None = None
+        self._malformed_run = 0
         self.error: str | None = None
         self.ws.send(json.dumps({"op": "advertise", "topic": options.twist_topic, "type": "geometry_msgs/TwistStamped"}))
         if options.pose_topic:
@@ -149,10 +265,17 @@ class RosbridgeVelocityArm:
 
     def _publish(self, twist: np.ndarray) -> None:
         msg = {"op": "publish", "topic": self.o.twist_topic, "msg": twist_message(twist, self.o.frame_id, time.time())}
-        self.ws.send(json.dumps(msg))
+        self.ws.send(json.dumps(msg, allow_nan=False))
         self.published += 1
 
     def _loop(self) -> None:
+        try:
+            self._run()
+        except BaseException as exc:  # anything that ends the thread is a dead link, never a silent one
+            if not self._stop.is_set():
+                self.error = f"the rosbridge thread died: {type(exc).__name__}: {exc}"
+
+    def _run(self) -> None:
         period = 1.0 / self.o.publish_rate_hz
         next_t = time.monotonic()
         while not self._stop.is_set():
@@ -177,23 +300,73 @@ class RosbridgeVelocityArm:
                 if not self._stop.is_set():
                     self.error = f"{type(exc).__name__}: {exc}"
                 return
+            self.on_message(raw)
+
+    def on_message(self, raw: Any) -> None:
+        """Take one websocket message from rosbridge: a pose on the pose topic, or count it malformed."""
+        self.received += 1
+        try:
+            if not isinstance(raw, str):
+                raise MalformedMessage("a binary frame (softlab asks for JSON, no compression)")
             try:
                 msg = json.loads(raw)
-            except ValueError:
-                continue
-            if msg.get("op") == "publish" and msg.get("topic") == self.o.pose_topic:
+            except (ValueError, RecursionError) as exc:
+                raise MalformedMessage(f"not JSON ({exc})") from None
+            if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
+                raise MalformedMessage("not a rosbridge op (an object with a string 'op')")
+            if msg["op"] == "publish" and self.o.pose_topic and msg.get("topic") == self.o.pose_topic:
+                T = pose_from_message(msg.get("msg"))
                 with self._lock:
-                    self._pose = pose_from_message(msg["msg"])
+                    self._pose = T
                     self._pose_stamp = time.monotonic()
+            self._malformed_run = 0
+        except MalformedMessage as exc:
+            self.malformed += 1
+            self._malformed_run += 1
+            self.last_malformed = str(exc)
+            if self.malformed == 1:
+                import logging
 
-    def command_twist(self, twist: Any) -> None:
+                logging.getLogger(__name__).warning("rosbridge %s: malformed message: %s", self.o.url, exc)
+            if self._malformed_run >= self.o.max_malformed:
+                self.error = (f"{self._malformed_run} malformed messages in a row from the robot "
+                              f"(last: {self.last_malformed})")
+
+    def _check(self) -> None:
         if self.error:
             raise DeviceFault(f"rosbridge connection lost: {self.error}", device="velocity_arm", kind="connection")
+        if not self._thread.is_alive() and not self._stop.is_set():
+            raise DeviceFault("rosbridge connection lost: the publishing thread is not running",
+                              device="velocity_arm", kind="connection")
+
+    def command_twist(self, twist: Any) -> None:
+        self._check()
+        try:
+            v = np.asarray(twist, float)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.shape != (6,) or not np.isfinite(v).all():
+            raise DeviceFault(f"a twist is six finite numbers, got {twist!r}", device="velocity_arm", kind="command")
         with self._lock:
-            self._twist = np.asarray(twist, float).reshape(6).copy()
+            self._twist = v.copy()
             self._t_cmd = time.monotonic()
 
     def pose(self) -> np.ndarray:
+        self._check()
+        if self.o.pose_topic:
+            limit = self.o.pose_timeout_s
+            while True:
+                with self._lock:
+                    stamp, T = self._pose_stamp, self._pose
+                now = time.monotonic()
+                if stamp is not None and now - stamp <= limit:
+                    return T.copy()
+                if stamp is not None or now - self._t_open > limit:
+                    bad = f" ({self.malformed} malformed, last: {self.last_malformed})" if self.malformed else ""
+                    raise DeviceFault(f"no valid pose on {self.o.pose_topic} for {limit:g} s{bad}",
+                                      device="velocity_arm", kind="stale")
+                time.sleep(0.002)  # the first pose after connecting: wait for it, up to pose_timeout_s
+                self._check()
         with self._lock:
             return self._pose.copy()
 
@@ -211,6 +384,12 @@ class RosbridgeVelocityArm:
         self.safe_state()
         self._stop.set()
         self._thread.join(timeout=2.0)
+        try:
+            if self.o.pose_topic:
+                self.ws.send(json.dumps({"op": "unsubscribe", "topic": self.o.pose_topic}))
+            self.ws.send(json.dumps({"op": "unadvertise", "topic": self.o.twist_topic}))
+        except Exception:
+            pass
         try:
             self.ws.close()
         except Exception:
@@ -314,7 +493,7 @@ class SimNetFT:
 
 class NetFTRealOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    host: str = Field("192.168.1.1", description="Net F/T box address")
+    host: str = Field("192.168.1.1", description="Net F/T box address (host name or IPv4)")
     port: int = Field(49152, ge=1, le=65535, description="RDT UDP port")
     counts_per_force: float = Field(1000000.0, gt=0, description="counts per N (cfgcpf)")
     counts_per_torque: float = Field(1000000.0, gt=0, description="counts per N·m (cfgcpt)")
@@ -322,7 +501,9 @@ class NetFTRealOptions(BaseModel):
     http_port: int = Field(80, ge=1, le=65535)
     hardware_bias: bool = Field(False, description="tare with the sensor's bias command (0x42) instead of in software")
     contact_offset: float = Field(0.0, description="m, from the sensor origin to the patch centre C along sensor z")
-    stale_timeout_s: float = Field(0.05, gt=0, description="s without a record before read() faults")
+    stale_timeout_s: float = Field(0.05, gt=0, le=10, description="s without a record before read() faults")
+
+    _host = field_validator("host")(classmethod(lambda cls, v: check_host(v)))
 
 
 def fetch_counts(host: str, port: int = 80, timeout: float = 2.0) -> tuple[float, float]:
@@ -383,6 +564,7 @@ class NetFTReal:
         self._t0 = time.monotonic()
         self._thread = threading.Thread(target=self._loop, name="netft-rdt", daemon=True)
         self._thread.start()
+        self._streaming = True
         self.send(CMD_STREAM, 0)
 
     def send(self, command: int, count: int = 0) -> None:
@@ -430,22 +612,33 @@ class NetFTReal:
         return latest - self.offset, stamp
 
     def tare(self) -> None:
+        # the rig rests between trials (safe_state stops the stream): a trial starts by taring, so the
+        # stream restarts here, and the tare waits for a record that came after the restart
+        restarted = not self._streaming
+        if restarted:
+            with self._lock:
+                self._seq = None  # a new stream numbers its records from the start again
+            self.send(CMD_STREAM, 0)
+            self._streaming = True
+        with self._lock:
+            received = self.received
         if self.o.hardware_bias:
             self.send(CMD_BIAS, 0)
             self.offset = np.zeros(6)
-            return
         deadline = time.monotonic() + max(0.5, 4 * self.o.stale_timeout_s)
         while True:
             with self._lock:
-                latest = self._latest
-            if latest is not None:
-                self.offset = latest.copy()
+                latest, fresh = self._latest, self.received > received or not restarted
+            if latest is not None and fresh:
+                if not self.o.hardware_bias:
+                    self.offset = latest.copy()
                 return
             if time.monotonic() > deadline:
                 raise DeviceFault("no Net F/T record to tare with", device="ati_netft", kind="stale")
             time.sleep(0.005)
 
     def safe_state(self) -> None:
+        self._streaming = False
         try:
             self.send(CMD_STOP, 0)
         except Exception:
