@@ -146,16 +146,16 @@ def test_limit_hits_are_events_and_counted_in_a_run(start, tmp_path):
 
 
 @settings(max_examples=120, deadline=None, derandomize=True)
-@given(tw=st.tuples(*[finite] * 6), form=st.sampled_from(["list", "tuple", "f64", "f32", "int", "2x3"]),
+@given(tw=st.tuples(*[finite] * 6), form=st.sampled_from(["list", "tuple", "f64", "f32", "int"]),
        vmax=st.floats(0.01, 2), wmax=st.floats(0.01, 3))
 def test_any_form_of_twist_arrives_as_the_float64_command_numpy_would_give(tw, form, vmax, wmax):
     """The guard checks plain floats; whatever form the twist has, the device gets a float64 array equal to
-    the norm clamping done here with numpy on ``np.asarray(twist, float).reshape(-1)`` (the reference)."""
+    the norm clamping done here with numpy on ``np.asarray(twist, float)`` (the reference)."""
     given_tw = {
         "list": list(tw), "tuple": tuple(tw), "f64": np.array(tw), "f32": np.array(tw, np.float32),
-        "int": [int(round(x)) for x in tw], "2x3": np.array(tw).reshape(2, 3),
-    }[form]
-    ref = np.asarray(given_tw, dtype=float).reshape(-1).copy()
+        "int": [int(round(x)) for x in tw],
+    }[form]  # a 2x3 array is refused, not flattened: test_guards_hostile.py
+    ref = np.asarray(given_tw, dtype=float).copy()
     for lo, bound in ((0, vmax), (3, wmax)):
         n = np.linalg.norm(ref[lo:lo + 3])
         if n > bound:
