@@ -77,6 +77,11 @@ def fault_events(store, run_id):
     return [e for e in ev if e["kind"] == "fault"], [e for e in ev if e["kind"] == "fault-injected"]
 
 
+def rows_through(cycle: int) -> int:
+    """Rows recorded up to a fault in ``cycle``: every DECIM-th cycle before it, and the fault's own."""
+    return len(range(0, cycle, DECIM)) + 1
+
+
 def stored_rows(store, run_id, index, stream="status"):
     df = read_store(store).stream(run_id, stream, index=index)
     return len(df)
@@ -102,7 +107,7 @@ def test_a_frozen_ft_reading_is_caught_by_the_stale_check_and_the_zero_twist_com
     assert freeze_cycle == 200
     assert ev["data"]["cycle"] == freeze_cycle + 20
     # every sample up to and including the fault cycle is stored: one row every DECIM cycles, plus the fault's
-    assert stored_rows(store, run_id, 0) == ev["data"]["cycle"] // DECIM + 1
+    assert stored_rows(store, run_id, 0) == rows_through(ev["data"]["cycle"])
     last = read_store(store).stream(run_id, "twist", index=0).iloc[-1]
     assert (last[["vx", "vy", "vz", "wx", "wy", "wz"]] == 0).all()
 

@@ -93,7 +93,10 @@ class QbSoftHand:
     def closure(self) -> float:
         self._write(qbapi.get_measurements(self.device_id))
         for _ in range(64):  # bounded: each read waits at most the port's timeout
-            chunk = self.port.read(max(1, self.port.in_waiting or 1))
+            try:
+                chunk = self.port.read(max(1, self.port.in_waiting or 1))
+            except Exception as exc:  # the line dropped (socket closed, adapter unplugged): a device fault
+                raise DeviceFault(f"SoftHand read failed: {exc}", device="pisa_iit_softhand", kind="connection") from None
             if not chunk:
                 break
             for dev, payload in self.parser.feed(chunk):
