@@ -11,7 +11,8 @@ the same solution). Three commands, each a fresh process, interleaved:
 - the same command with the search's previous Jacobian (``jac="2-point"``).
 
 Prints the median of each, the command's time over the start-up floor and the
-speed-up over the previous path, and checks both paths print the same text.
+speed-up over the previous path, then the posture search alone in this process
+(best of three of each path), and checks both paths print the same text.
 
     python benchmarks/bench_ch5_hand_cli.py [--runs 5]
 """
@@ -60,6 +61,17 @@ def main() -> int:
     print(f"command / --version          {new / base:6.2f}x")
     print(f"previous / --version         {old / base:6.2f}x")
     print(f"speed-up over previous       {old / new:6.2f}x  (beyond start-up: {(old - base) / (new - base):.2f}x)")
+    # the search alone, in this process (imports done): best of three of each path, interleaved
+    from softlab_plugins.hands.human_hand import posture
+
+    best = {"batched": float("inf"), "2-point": float("inf")}
+    for _ in range(3):
+        for jac in best:
+            t0 = time.perf_counter()
+            posture.solve_fingerpen(jac=jac)
+            best[jac] = min(best[jac], time.perf_counter() - t0)
+    print(f"posture search alone           batched {best['batched']:.3f} s, 2-point {best['2-point']:.3f} s: "
+          f"{best['2-point'] / best['batched']:.2f}x")
     same = outs["softlab hand manipulability"] == outs["previous (jac=2-point)"]
     print(f"same output as previous path: {same}")
     return 0 if same else 1
