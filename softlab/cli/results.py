@@ -230,8 +230,8 @@ def render(s: dict, all_metrics: bool = False, width: int = 100) -> str:
         names = list(dict.fromkeys(x["metric"] for x in s["metrics"]))
         cells = list(dict.fromkeys((x["phase"], x["cell"]) for x in s["metrics"]))
         lines.append("")
-        lines.append(f"metrics: {len(names)} per trial in {len(cells)} cells, grouped in the method's tables below; "
-                     "`--all` lists each (mean ± sd, n)")
+        lines.append(f"metrics: {len(names)} per trial in {len(cells)} cells; the method's tables below group the "
+                     "ones it reports, `--all` lists every one (mean ± sd, n)")
     elif s["metrics"]:
         lines.append("")
         lines.append("metrics (mean over final done trials, one column per metric; `--all` adds sd and n)")

@@ -24,5 +24,5 @@ def test_show_all_lists_every_metric_line(pm, write_protocol, tmp_path, capsys):
     per_metric = [line for line in full.splitlines() if " n=" in line]
     assert len(per_metric) >= 4 and all("±" in line for line in per_metric)
     assert not any(" n=" in line for line in short.splitlines())
-    assert "`--all` adds sd and n" in short or "`--all` lists each" in short
+    assert "`--all` adds sd and n" in short or "`--all` lists every one" in short
     assert len(short.splitlines()) < len(full.splitlines())

@@ -50,7 +50,8 @@ def test_show_with_method_tables_puts_the_metric_list_behind_all():
     s = _summary({"table": [{"speed": "slow", "t": {"mean": 1.0, "std": 0.5}}]})
     text = render(s)
     assert "n=5" not in text  # no per-metric lines by default
-    assert "metrics: 4 per trial in 2 cells, grouped in the method's tables below; `--all` lists each" in text
+    assert "metrics: 4 per trial in 2 cells; the method's tables below group the ones it reports" in text
+    assert "`--all` lists every one" in text
     full = render(s, all_metrics=True)
     assert sum("n=5" in line for line in full.splitlines()) == 8
     assert "method tables" in full
