@@ -11,11 +11,13 @@ The trial ends when the operator has placed the box (the virtual operator
 says so in simulation; on a real rig, when the plate has rested within the
 placement tolerance of the task's displacement), or at ``timeout_s``.
 
-Faults (stale F/T data, a limit hit): the same cycle commands a zero twist,
-the trial gets a ``fault`` event with the cycle of the fault and of the zero
-twist, the ``faults`` metric and success False; the loop then stops (the
-controller is latched until reset). Streams are decimated to
-``record_rate_hz`` for the store.
+Faults (stale F/T data, a stale pose, a lost link, a limit hit): the same
+cycle commands a zero twist, the trial gets a ``fault`` event with the cycle
+of the fault and of the zero twist, the ``faults`` metric and success False;
+the loop then stops (the controller is latched until reset) and the engine
+applies the fault policy. A fault that ends the loop itself (watchdog, an
+exception that is not a DeviceFault) still leaves every sample taken in the
+store. Streams are decimated to ``record_rate_hz`` for the store.
 """
 
 from __future__ import annotations
