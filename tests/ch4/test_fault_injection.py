@@ -219,3 +219,24 @@ def test_a_fault_naming_a_method_the_device_lacks_is_refused_when_the_rig_is_bui
     p = protocol(tmp_path, inject="inject: {arm: [{kind: raise, methods: [safe_state]}]}")
     with pytest.raises(ProtocolError, match="never faulted"):
         run_protocol(p, store=tmp_path / "s2.sqlite")
+
+
+def cli(capsys, *args):
+    from softlab.cli.app import main
+
+    with pytest.raises(SystemExit) as exc:
+        main([str(a) for a in args])
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+def test_the_cli_reports_a_bad_fault_as_one_located_line_and_exit_2(tmp_path, capsys):
+    p = protocol(tmp_path, inject="inject: {ft: [{kind: noise_burst, at_s: 0.1}]}")
+    code, out, err = cli(capsys, "validate", p)
+    assert code == 2 and "Traceback" not in err + out
+    line = [ln for ln in err.splitlines() if "needs amplitude" in ln]
+    assert line and "p.yaml:" in line[0] and "faults.inject.ft[0]" in line[0]
+    p = protocol(tmp_path, inject="inject: {ft: [{kind: freeze, methods: [tare]}, {kind: raise, methods: [nope]}]}")
+    code, out, err = cli(capsys, "run", p, "--store", tmp_path / "s.sqlite")
+    assert code == 2 and "Traceback" not in err + out
+    assert "faults.inject.ft[1].methods" in err and "'nope' is not a method" in err
