@@ -15,6 +15,8 @@ docs/protocols.md; in short:
   k mod L), ``latin_square`` uses the rows of a balanced Williams design
   (the doubled square for odd L); k is the participant's rank within their
   between-subject group, so every group is balanced on its own;
+- the trials are not listed: ``Schedule.trials`` computes them on demand
+  (softlab.protocol.trials), so a schedule's memory is bounded by the design;
 - per-trial seeds come from ``numpy.random.SeedSequence((run seed,
   participant index, trial index))``: they depend on nothing else.
 """
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 from softlab.engine.api import TrialSpec
 from softlab.errors import ProtocolError
@@ -129,40 +131,43 @@ class Assignment:
 
 @dataclass
 class Schedule:
-    """Every trial of a run in run order (index 0..N-1), with participants and blinding codes."""
+    """Every trial of a run in run order (index 0..N-1), with participants and blinding codes.
 
-    trials: list[TrialSpec]
+    ``trials`` is a read-only Sequence of TrialSpec (softlab.protocol.trials):
+    from :func:`expand` it computes each trial on demand from the design, so a
+    schedule's memory grows with participants, phases and cells, not with the
+    trial count. A list given here is wrapped. Iterate or index it; never copy
+    it into a list of dicts (``trials.dicts()`` is the lazy dict view).
+    """
+
+    trials: Sequence[TrialSpec]
     participants: list[str]
     codes: dict[str, dict[str, str]]  # blinded variable -> level (as text) -> code
     seed: int = 0
     assignments: list[Assignment] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        from softlab.protocol.trials import ListTrials, TrialSequence
+
+        if not isinstance(self.trials, TrialSequence):
+            self.trials = ListTrials(self.trials)
+
     def counts(self) -> dict:
         """Trials per phase and per cell (optional trials of gated phases counted apart)."""
-        phases: dict[str, dict] = {}
-        for t in self.trials:
-            ph = phases.setdefault(t.phase, {"trials": 0, "optional": 0, "cells": {}})
-            ph["trials"] += 1
-            ph["optional"] += int(t.optional)
-            cell = ph["cells"].setdefault(t.cell, {"trials": 0, "optional": 0})
-            cell["trials"] += 1
-            cell["optional"] += int(t.optional)
-        optional = sum(1 for t in self.trials if t.optional)
-        return {
-            "trials": len(self.trials),
-            "required": len(self.trials) - optional,
-            "optional": optional,
-            "participants": len(self.participants),
-            "phases": phases,
-        }
+        return self.trials.counts(len(self.participants))
 
     def to_dict(self) -> dict:
+        """Everything as one dict, every trial included: for small schedules (``softlab plan --json``
+        streams its trials instead)."""
+        return {**self.head_dict(), "trials": [t.to_dict() for t in self.trials]}
+
+    def head_dict(self) -> dict:
+        """:meth:`to_dict` without the trials."""
         return {
             "seed": self.seed,
             "participants": list(self.participants),
             "assignments": [a.to_dict() for a in self.assignments],
             "codes": {k: dict(v) for k, v in self.codes.items()},
-            "trials": [t.to_dict() for t in self.trials],
             "counts": self.counts(),
         }
 
@@ -266,21 +271,8 @@ def expand(protocol: Protocol, seed: int | None = None) -> Schedule:
                 codes[v] = auto_codes(levels, seed, j)
             else:
                 codes[v] = {str(lv): protocol.blinding.codes[str(lv)] for lv in levels}
-    var_order = list(protocol.variables)
-    rows: list[tuple] = []
-    for a in assignments:
-        for i, phase in enumerate(protocol.phases):
-            crossed, used = phase_levels(protocol, i)
-            fixed = {v: used[v][0] for v in used if v not in crossed}
-            for cell, rep, optional in _phase_trials(protocol, i, a, seed):
-                merged = {**a.between, **fixed, **cell}
-                levels = {v: merged[v] for v in var_order if v in merged}
-                tcodes = {v: codes[v][str(levels[v])] for v in codes if v in levels}
-                rows.append((phase.name, a, levels, tcodes, rep, optional))
-    seeds = trial_seeds(seed, [r[1].index for r in rows], range(len(rows)))
-    trials = [
-        TrialSpec(index=idx, phase=name, participant=a.participant, levels=levels, codes=tcodes, seed=sd,
-                  repetition=rep, optional=optional, participant_index=a.index)
-        for idx, ((name, a, levels, tcodes, rep, optional), sd) in enumerate(zip(rows, seeds))
-    ]
+    from softlab.protocol.trials import DesignTrials
+
+    # the trials are computed on demand, block by (participant, phase), from _phase_trials
+    trials = DesignTrials(protocol, seed, assignments, codes)
     return Schedule(trials, [a.participant for a in assignments], codes, seed, assignments)
