@@ -32,6 +32,7 @@ CORE_COMMANDS: dict[str, tuple[str, str]] = {
     "monitor": ("softlab.cli.monitor", "Watch a run live (or read a finished one) in the terminal UI."),
     "compare": ("softlab.cli.compare", "Compare a metric between conditions with the right statistical test."),
     "power": ("softlab.cli.power", "Estimate statistical power by simulating virtual participants."),
+    "doctor": ("softlab.cli.doctor", "Check Python, packages, MuJoCo, serial ports, a rig's hosts, disk; say what to fix."),
 }
 
 

@@ -9,7 +9,7 @@ trials or the store. Units are SI; arrays are numpy float64.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict
 
@@ -112,3 +112,18 @@ class DevicePlugin:
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str) -> Device:
         """Make the device for ``backend`` ('sim' gets the run's world, 'real' gets None)."""
         raise NotImplementedError
+
+    @classmethod
+    def endpoints(cls, options: BaseModel) -> list[Endpoint]:
+        """What the real backend connects to with these options, for ``softlab doctor`` (none by default)."""
+        return []
+
+
+class Endpoint(NamedTuple):
+    """One link of a real device: ``kind`` "tcp" or "udp" (``address`` a host, with ``port``) or "serial"
+    (``address`` a device path, port 0); ``what`` says what it is for (e.g. "rosbridge websocket")."""
+
+    kind: str
+    address: str
+    port: int
+    what: str

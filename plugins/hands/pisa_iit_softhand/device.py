@@ -21,7 +21,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from softlab.errors import DeviceFault
-from softlab.hardware.interfaces import DevicePlugin
+from softlab.hardware.interfaces import DevicePlugin, Endpoint
 
 from . import qbapi
 
@@ -146,6 +146,14 @@ class PisaIitSoftHand(DevicePlugin):
         @classmethod
         def _port_is_a_device(cls, port: str, info: ValidationInfo) -> str:
             return check_port(port, bool(info.data.get("allow_emulator", False)))
+
+    @classmethod
+    def endpoints(cls, options: BaseModel) -> list[Endpoint]:
+        o = cls.options_from(options)
+        m = _EMULATOR.fullmatch(o.port)
+        if m:
+            return [Endpoint("tcp", m.group(1).strip("[]"), int(m.group(2)), "qbAPI firmware emulator")]
+        return [Endpoint("serial", o.port, 0, "SoftHand qbAPI serial line")]
 
     @classmethod
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):

@@ -41,7 +41,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
-from softlab.hardware.interfaces import DevicePlugin
+from softlab.hardware.interfaces import DevicePlugin, Endpoint
 
 RDT_REQUEST = struct.Struct("!HHI")
 RDT_RECORD = struct.Struct("!3I6i")
@@ -421,6 +421,13 @@ class VelocityArm(DevicePlugin):
             return RosbridgeVelocityArm(opts.real)
         raise SoftlabError(f"velocity_arm has no backend '{backend}'", hint="use sim or real")
 
+    @classmethod
+    def endpoints(cls, options: BaseModel) -> list[Endpoint]:
+        from urllib.parse import urlsplit
+
+        u = urlsplit(cls.options_from(options).real.url)
+        return [Endpoint("tcp", u.hostname or "", u.port or (443 if u.scheme == "wss" else 80), "rosbridge websocket")]
+
 
 # -- force/torque sensor ---------------------------------------------------------------
 class SimFTOptions(BaseModel):
@@ -676,3 +683,11 @@ class NetFT(DevicePlugin):
         if backend == "real":
             return NetFTReal(opts.real)
         raise SoftlabError(f"ati_netft has no backend '{backend}'", hint="use sim or real")
+
+    @classmethod
+    def endpoints(cls, options: BaseModel) -> list[Endpoint]:
+        r = cls.options_from(options).real
+        out = [Endpoint("udp", r.host, r.port, "Net F/T RDT stream")]
+        if r.fetch_calibration:
+            out.append(Endpoint("tcp", r.host, r.http_port, "Net F/T calibration (netftapi2.xml)"))
+        return out
