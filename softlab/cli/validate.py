@@ -23,6 +23,7 @@ def check_file(path: Path, backend: str | None = None) -> dict:
     trials = None
     kind = "protocol"
     devices = None
+    injected: dict[str, list[str]] = {}
     try:
         text = read_text(path, file)
         if is_rig_document(text):
@@ -33,6 +34,11 @@ def check_file(path: Path, backend: str | None = None) -> dict:
             loaded, problems = check_text(text, path=path, backend=backend, file=file)
             if loaded is not None:
                 trials = len(expand(loaded.protocol).trials)
+                from softlab.hardware.faults import declared_faults
+
+                # said on the ok line: a protocol that injects faults is a rehearsal, not a session
+                injected = {role: [f.kind for f, _, _ in items]
+                            for role, items in declared_faults(loaded.rig, loaded.protocol).items()}
     except ProtocolError as exc:
         problems = list(exc.problems)
     except SoftlabError as exc:
@@ -41,6 +47,7 @@ def check_file(path: Path, backend: str | None = None) -> dict:
         problems = [Problem(f"internal error while validating ({type(exc).__name__}: {exc})", Location(file),
                             "this is a bug; please report it with the file")]
     return {"file": file, "kind": kind, "ok": not problems, "trials": trials, "devices": devices,
+            "injected_faults": injected,
             "problems": [p.to_dict() for p in problems],
             "_problems": problems}
 
@@ -63,7 +70,9 @@ def validate(
                 n = r["devices"]
                 typer.echo(f"ok: {r['file']} (rig, {n} device{'s' if n != 1 else ''})")
             elif r["ok"]:
-                typer.echo(f"ok: {r['file']} ({r['trials']} trials)")
+                inj = "; ".join(f"{role}: {', '.join(kinds)}" for role, kinds in r["injected_faults"].items())
+                typer.echo(f"ok: {r['file']} ({r['trials']} trials)"
+                           + (f"; faults injected (a rehearsal): {inj}" if inj else ""))
             else:
                 for p in r["_problems"]:
                     sys.stderr.write(f"error: {p}\n")

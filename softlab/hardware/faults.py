@@ -44,6 +44,31 @@ _ERRORS = {"RuntimeError": RuntimeError, "OSError": OSError, "TimeoutError": Tim
 OnInject = Callable[[str, Any, int, float, int], None]
 
 
+def declared_faults(rig: Any, protocol: Any) -> dict[str, list[tuple[Any, str, tuple]]]:
+    """role -> [(fault, where, key path)]: the rig's ``devices.ROLE.faults`` (where "rig"), then the
+    protocol's ``faults.inject.ROLE`` (where "protocol"), for the roles the rig has."""
+    inject = getattr(getattr(protocol, "faults", None), "inject", None) or {}
+    out: dict[str, list[tuple[Any, str, tuple]]] = {}
+    for role, dev in rig.devices.items():
+        items = [(f, "rig", ("devices", role, "faults", i)) for i, f in enumerate(getattr(dev, "faults", None) or [])]
+        items += [(f, "protocol", ("faults", "inject", role, i)) for i, f in enumerate(inject.get(role, []))]
+        if items:
+            out[role] = items
+    return out
+
+
+def real_injection_problem(role: str, device_backend: str, protocol: Any) -> str | None:
+    """Why faults may not be injected into ``role`` on ``device_backend`` (None: they may)."""
+    if device_backend != "real" or getattr(getattr(protocol, "faults", None), "allow_real", False):
+        return None
+    return (f"faults are injected into '{role}', a device on the real backend: a faked reading or a delayed "
+            "command moves a real robot")
+
+
+REAL_INJECTION_HINT = ("run on the sim backend, or set `faults: {allow_real: true}` for a rehearsal against the "
+                       "rehearsal servers (softlab sim ...) with no one near a robot")
+
+
 def public_methods(device: Any) -> list[str]:
     """The public callables of a device (what the guard will proxy)."""
     out = []

@@ -195,7 +195,7 @@ def build_rig(
                 pass
         raise
     try:
-        injectors = _inject_faults(built, loaded, clock, on_inject, file, base_path)
+        injectors = _inject_faults(built, loaded, clock, on_inject, file, base_path, backends)
     except BaseException:
         for dev in built.values():
             try:
@@ -216,12 +216,14 @@ def build_rig(
 
 
 def _inject_faults(built: dict[str, Any], loaded: Any, clock: Any, on_inject: Any, file: str | None,
-                   base_path: tuple) -> dict[str, Any]:
+                   base_path: tuple, backends: dict[str, str]) -> dict[str, Any]:
     """Wrap each device that has faults (rig's, then the protocol's for its role); replaces entries of ``built``.
 
     A fault naming a method the device does not have is a located problem.
     """
-    from softlab.hardware.faults import NEVER_FAULTED, fault_device, public_methods
+    from softlab.hardware.faults import (
+        NEVER_FAULTED, REAL_INJECTION_HINT, declared_faults, fault_device, public_methods, real_injection_problem,
+    )
 
     spec, protocol = loaded.rig, loaded.protocol
     pfile = str(loaded.path) if getattr(loaded, "path", None) else None
@@ -232,11 +234,15 @@ def _inject_faults(built: dict[str, Any], loaded: Any, clock: Any, on_inject: An
             problems.append(Problem(f"faults.inject names the role '{role}', which the rig '{spec.name}' lacks",
                                     Location(pfile, path=("faults", "inject", role)), did_you_mean(role, built)))
     injectors: dict[str, Any] = {}
+    declared = declared_faults(spec, protocol)
     for role, device in list(built.items()):
-        located = [(f, Location(file, path=base_path + ("devices", role, "faults", i)))
-                   for i, f in enumerate(getattr(spec.devices[role], "faults", None) or [])]
-        located += [(f, Location(pfile, path=("faults", "inject", role, i))) for i, f in enumerate(inject.get(role, []))]
+        located = [(f, Location(file, path=base_path + path) if where == "rig" else Location(pfile, path=path))
+                   for f, where, path in declared.get(role, [])]
         if not located:
+            continue
+        why = real_injection_problem(role, backends.get(role, loaded.backend), protocol)
+        if why:
+            problems.append(Problem(why, located[0][1], REAL_INJECTION_HINT))
             continue
         available = public_methods(device)
         for f, where in located:

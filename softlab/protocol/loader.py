@@ -432,6 +432,7 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
                 chk.problems.append(src.problem(("faults", "inject", role),
                                                 f"faults.inject names the role '{role}', which the rig lacks",
                                                 did_you_mean(role, rig.devices)))
+        chk.problems.extend(_real_injection_problems(protocol, rig, backend, src, rig_data, rig_path))
 
     if design_view is not None:
         from softlab.protocol.checks import design_problems
@@ -452,6 +453,26 @@ def check_text(text: str, *, path: Path | None = None, pm=None, backend: str | N
         metric_options=metric_options, participant_model=participant_model, rig_text=rig_text,
     )
     return loaded, []
+
+
+def _real_injection_problems(protocol: Protocol, rig: Rig, backend: str | None, src: Source, rig_data: Any,
+                             rig_path: Path | None) -> list[Problem]:
+    """Injected faults on a device of the real backend, without ``faults.allow_real``: located problems."""
+    from softlab.hardware.faults import REAL_INJECTION_HINT, declared_faults, real_injection_problem
+
+    out = []
+    eff = backend or protocol.backend or rig.backend
+    for role, items in declared_faults(rig, protocol).items():
+        why = real_injection_problem(role, rig.devices[role].backend or eff, protocol)
+        if not why:
+            continue
+        _, where, path = items[0]
+        if where == "protocol" or isinstance(rig_data, dict):
+            loc = src.locate(path if where == "protocol" else ("rig",) + path)
+        else:  # the rig's own file: its lines are not this Source's
+            loc = Location(str(rig_path) if rig_path else None, path=path)
+        out.append(Problem(why, loc, REAL_INJECTION_HINT))
+    return out
 
 
 def _criterion_metric_problems(src: Source, success: dict, criterion_cls: type, criterion_options: Any,

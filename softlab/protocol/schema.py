@@ -302,6 +302,9 @@ class FaultPolicy(Strict):
     retries: int = Field(2, ge=0, le=100)
     inject: dict[str, list[InjectedFault]] = Field(
         default_factory=dict, description="role -> faults injected into that device (added to the rig's own)")
+    allow_real: bool = Field(
+        False, description="allow injected faults on devices of the real backend (a faked reading moves a real "
+        "robot: for rehearsals against the rehearsal servers)")
 
 
 class QuestionItem(Strict):

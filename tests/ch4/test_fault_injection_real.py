@@ -95,7 +95,7 @@ class Bench:
         self.tcp = TcpProxy(("127.0.0.1", self.srv.port))
         self.pose_topic = pose_topic
 
-    def protocol(self, rig_faults: str = "{}", safety: str = "{}", policy: str = "abort"):
+    def protocol(self, rig_faults: str = "{}", safety: str = "{}", policy: str = "abort", allow_real: bool = True):
         pose = "pose_topic: /ee_pose, pose_timeout_s: 0.1," if self.pose_topic else ""
         text = f"""
 format: 1
@@ -116,7 +116,7 @@ method:
   options: {{rate_hz: {RATE:g}, record_rate_hz: {RATE / DECIM:g}, controller: {{rate_hz: {RATE:g}}}, timeout_s: 1.5}}
 phases: [{{name: test, repetitions: 2}}]
 safety: {safety}
-faults: {{policy: {policy}, retries: 0}}
+faults: {{policy: {policy}, retries: 0, allow_real: {"true" if allow_real else "false"}}}
 """
         p = self.tmp / "p.yaml"
         p.write_text(text)
@@ -236,6 +236,23 @@ def test_faults_injected_into_the_real_net_ft(bench, faults, safety, kind):
     injected = store.events(run_id, kind="fault-injected")
     assert injected and injected[0]["data"]["device"] == "ft" and injected[0]["index"] == 0
     assert wait_for(lambda: last_twist_zero(bench.srv))
+
+
+def test_faults_on_a_real_device_need_allow_real(bench):
+    """A faked reading moves a real robot: injecting into a real-backend device is a located error unless
+    the protocol says faults.allow_real (validate and run both refuse it)."""
+    from softlab.cli.validate import check_file
+
+    p = bench.protocol(rig_faults="[{kind: freeze}]", allow_real=False)
+    r = check_file(p)
+    assert not r["ok"]
+    (problem,) = r["problems"]
+    assert problem["key"] == "rig.devices.ft.faults[0]" and problem["line"] and "real backend" in problem["message"]
+    assert "allow_real" in problem["hint"]
+    with pytest.raises(Exception, match="real backend"):
+        run_protocol(p, store=bench.tmp / "s.sqlite")
+    r = check_file(bench.protocol(rig_faults="[{kind: freeze}]"))
+    assert r["ok"] and r["injected_faults"] == {"ft": ["freeze"]}
 
 
 # -- a SoftHand whose serial line drops -------------------------------------------------------
