@@ -10,5 +10,5 @@ devices:
     plugin: pisa_iit_softhand
     options:
       side: left
-      port: /dev/ttyUSB0     # real backend only; socket://127.0.0.1:PORT for the firmware emulator
+      port: /dev/ttyUSB0     # real backend only; socket://127.0.0.1:PORT (+ allow_emulator: true) for the emulator
       device_id: 1
