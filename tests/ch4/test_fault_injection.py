@@ -240,3 +240,39 @@ def test_the_cli_reports_a_bad_fault_as_one_located_line_and_exit_2(tmp_path, ca
     code, out, err = cli(capsys, "run", p, "--store", tmp_path / "s.sqlite")
     assert code == 2 and "Traceback" not in err + out
     assert "faults.inject.ft[1].methods" in err and "'nope' is not a method" in err
+
+
+def test_a_stopped_and_resumed_run_replays_the_same_injected_faults(tmp_path):
+    """p = 0.5 freezes over 6 trials: a run stopped after trial 2 and resumed hits the same trials, at the
+    same times, with the same outcomes as an uninterrupted run of the same seed."""
+    from softlab.engine.runner import resume_run, start_run
+    from softlab.protocol.loader import load_protocol
+
+    p = protocol(tmp_path, inject="inject: {ft: [{kind: freeze, at_s: 0.1, p: 0.5}]}", trials=6, seed=21)
+
+    def summary(store, run_id):
+        s = read_store(store)
+        final = {t["index"]: t for t in s.trial_rows(run_id) if t["final"]}
+        hits = sorted((e["index"], round(e["t"] - final[e["index"]]["t_start"], 9))
+                      for e in s.events(run_id, kind="fault-injected") if e["attempt"] == final[e["index"]]["attempt"])
+        return hits, [(i, t["status"], t["outcome"]) for i, t in sorted(final.items())]
+
+    ref = start_run(load_protocol(p), store=tmp_path / "ref.sqlite")
+    assert ref.wait(60) == "done"
+    reference = summary(tmp_path / "ref.sqlite", ref.run_id)
+    assert 0 < len(reference[0]) < 6  # some trials hit, some not
+
+    box = {}
+
+    def after(d):
+        if d["type"] == "trial-stop" and d["index"] == 2 and d["final"] and "stopped" not in box:
+            box["stopped"] = True
+            box["h"].stop()
+
+    store = tmp_path / "s.sqlite"
+    h = start_run(load_protocol(p), store=store, observers=[after])
+    box["h"] = h
+    assert h.wait(60) == "stopped"
+    h2 = resume_run(h.run_id, store=store)
+    assert h2.wait(60) == "done"
+    assert summary(store, h.run_id) == reference
