@@ -528,7 +528,10 @@ class Engine(OperatorControl):
         elif status != "failed":
             result.success = None
         if fault is not None:
-            result.outcome = result.outcome or f"fault: {type(fault).__name__}"
+            kind = getattr(fault, "kind", None)
+            # a DeviceFault's kind (stale, watchdog, connection ...) says what went wrong; its type alone did not
+            result.outcome = result.outcome or (f"fault: {kind} ({type(fault).__name__})" if kind
+                                                else f"fault: {type(fault).__name__}")
         self._drain()
         self._emit(doc("trial-stop", self.run_id, ctx.t_stop, index=spec.index, attempt=attempt, retry=retry,
                        status=status, success=result.success if status == "done" else None,

@@ -148,6 +148,7 @@ def test_latency_on_the_ft_overruns_every_cycle_and_the_sim_watchdog_stops_the_a
         (0, "failed", False), (0, "failed", True), (1, "done", True)]
     faults, injected = fault_events(store, run_id)
     assert [e["data"]["fault_kind"] for e in faults] == ["watchdog", "watchdog"]
+    assert trials[0]["outcome"] == "fault: watchdog (DeviceFault)"  # the kind, not only the type
     assert [e["attempt"] for e in injected] == [0, 1]
     # the watchdog trips at the fifth overrun cycle: 100 clean cycles, then 5 of 3 ms (2 ms + the tick)
     for e, t in zip(injected, trials):
