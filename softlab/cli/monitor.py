@@ -37,7 +37,7 @@ def monitor(
 
     reader = read_store(store)
     run = reader.resolve(run) if hasattr(reader, "resolve") else run  # unknown ids: SoftlabError with a hint
-    reader.run(run)
+    reader.run(run, schedule=False)  # that the run is there; the monitor reads the rest itself
 
     from softlab.tui import launch_monitor
 

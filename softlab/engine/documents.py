@@ -4,7 +4,9 @@ Every document has ``type`` (one of DOC_TYPES), ``run`` (the run id) and
 ``t`` (run clock time, s). Per type:
 
 - ``run-start``: protocol_name, protocol_text, protocol_hash, versions (package -> version),
-  backend, seed, schedule (list of TrialSpec dicts), participants (list of pseudonymous ids),
+  backend, seed, schedule (a read-only Sequence of TrialSpec dicts computed on demand,
+  softlab.protocol.trials.TrialDicts: take len, index it or iterate it, never copy it into a list;
+  ``cell_summary()`` gives planned trials per cell), participants (list of pseudonymous ids),
   wall_time (ISO 8601, for the record only)
 - ``trial-start``: index, attempt, spec (TrialSpec dict)
 - ``state``: index, state (the method's state-machine state, e.g. "approach")

@@ -134,11 +134,8 @@ class Engine(OperatorControl):
         self.criterion = build_criterion(loaded, pm)
         self.metrics = build_metrics(loaded, pm)
         self._phases = {p.name: p for p in self.protocol.phases}
-        self._last_in_phase: dict[tuple[str, str], int] = {}
-        self._last_of_participant: dict[str, int] = {}
-        for t in schedule.trials:
-            self._last_in_phase[(t.participant, t.phase)] = t.index
-            self._last_of_participant[t.participant] = t.index
+        # from the design, not by walking every trial (softlab.protocol.trials)
+        self._last_in_phase, self._last_of_participant = schedule.trials.lasts()
         self._load_prior(prior or [], prior_events or [])
         # devices last: once built (a real rig connects here) nothing else can fail before start()
         self.rig = build_rig(loaded, pm=pm, roles=dict(getattr(reg.cls, "roles", {}) or {}), world=self.world,
@@ -154,7 +151,7 @@ class Engine(OperatorControl):
         self._completed: dict[str, list[TrialSpec]] = {}
         self._outcomes: dict[tuple[str, str], list] = {}
         self._gate_reported: set[tuple[str, str]] = set()
-        specs = {t.index: t for t in self.schedule.trials}
+        specs = self.schedule.trials.by_index  # on demand: a 10^6-trial schedule is never copied
         for r in sorted(rows, key=lambda r: (r["index"], r["attempt"])):
             i = r["index"]
             self._attempts[i] = max(self._attempts.get(i, 0), r["attempt"] + 1)
@@ -162,7 +159,7 @@ class Engine(OperatorControl):
                 self._retries[i] = self._retries.get(i, 0) + 1
             if r["final"]:
                 self._final.add(i)
-            self._note_completed(specs[i], r["status"], r["final"], r["success"])
+            self._note_completed(specs(i), r["status"], r["final"], r["success"])
         self._q_done = {e["data"].get("key") for e in events if e["kind"] == "questionnaire-answer"}
         # an operator's "ready" before a crash still holds after resume
         self._ready |= {(e["data"].get("participant"), e["data"].get("phase")) for e in events if e["kind"] == "ready"}
@@ -273,7 +270,7 @@ class Engine(OperatorControl):
             # the rig file as resolved now: resume rebuilds the rig from this record, not from the disk
             rig_path=str(Path(self.loaded.rig_path).resolve()) if self.loaded.rig_path else None,
             rig_text=self.loaded.rig_text, versions=package_versions(self.pm, self.protocol),
-            backend=self.loaded.backend, seed=self.seed, schedule=[t.to_dict() for t in self.schedule.trials],
+            backend=self.loaded.backend, seed=self.seed, schedule=self.schedule.trials.dicts(),
             participants=list(self.schedule.participants), participant_kind=self.protocol.participants.kind,
             codes={k: dict(v) for k, v in (self.schedule.codes or {}).items()}, wall_time=wall_now(),
             resumed=self.resumed,

@@ -19,11 +19,16 @@ class ProgressPrinter:
         self.total = total
         self.handle = handle
         self.finished = 0
-        self.specs: dict[int, dict] = {}  # trial index -> its TrialSpec dict (schedule, then trial-start)
+        self.specs: dict[int, dict] = {}  # trial index -> its TrialSpec dict, from trial-start (the latest)
+        self.schedule: Any = ()  # the run-start document's schedule: a lazy sequence, looked up, never copied
 
     def condition(self, index: int) -> str:
         """The trial's levels as ``var=level`` words; blinded variables with their code."""
-        spec = self.specs.get(index) or {}
+        spec = self.specs.get(index)
+        if spec is None and 0 <= index < len(self.schedule):
+            spec = self.schedule[index]
+            spec = spec if isinstance(spec, dict) and int(spec.get("index", index)) == index else None
+        spec = spec or {}
         codes = spec.get("codes") or {}
         return " ".join(f"{k}={v}" + (f" [{codes[k]}]" if k in codes else "")
                         for k, v in sorted((spec.get("levels") or {}).items()))
@@ -38,14 +43,14 @@ class ProgressPrinter:
     def __call__(self, d: dict) -> None:
         t = d["type"]
         if t == "run-start":
-            self.total = len(d.get("schedule") or [])
-            self.specs = {int(x.get("index", i)): dict(x) for i, x in enumerate(d.get("schedule") or [])
-                          if isinstance(x, dict)}
+            self.schedule = d.get("schedule") or ()
+            self.total = len(self.schedule)
+            self.specs = {}
             word = "resuming" if d.get("resumed") else "run"
             self._line(f"{word} {d['run']}: {d['protocol_name']}, {self.total} trials, backend {d['backend']}, "
                        f"seed {d['seed']}")
         elif t == "trial-start" and isinstance(d.get("spec"), dict):
-            self.specs[int(d["index"])] = dict(d["spec"])
+            self.specs = {int(d["index"]): dict(d["spec"])}  # the trial in progress only: memory stays flat
         elif t == "trial-stop":
             if d.get("final"):
                 self.finished += 1

@@ -129,7 +129,9 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
                                rig_file=recorded_rig)
         if loaded.sha256 != info["protocol_hash"]:
             raise SoftlabError(f"run {run_id}: stored protocol text does not match its hash; the store is damaged")
-        trials = [TrialSpec.from_dict(d) for d in info["schedule"]]
+        # the store's compact table as it is (a list of 10^6 TrialSpecs would be a gigabyte)
+        stored = info["schedule"]
+        trials = getattr(stored, "trials", None) or [TrialSpec.from_dict(d) for d in stored]
         schedule = Schedule(trials, list(info["participants"]), info["codes"], int(info["seed"]))
     from softlab.store.lock import RunLock
 

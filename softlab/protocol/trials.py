@@ -42,6 +42,36 @@ def cell_text(levels: dict) -> str:
     return ",".join(f"{k}={v}" for k, v in sorted(levels.items()))
 
 
+def summarise(specs: Iterable[dict]) -> list[dict]:
+    """:meth:`TrialSequence.cell_summary` of TrialSpec dicts (missing keys read as empty)."""
+    rows: dict[tuple, dict] = {}
+    for t in specs:
+        levels = t.get("levels") or {}
+        key = (t.get("phase", ""), tuple(sorted((str(k), str(v)) for k, v in levels.items())))
+        row = rows.get(key)
+        if row is None:
+            row = rows[key] = {"phase": t.get("phase", ""), "levels": dict(levels), "codes": dict(t.get("codes") or {}),
+                               "trials": 0, "optional": 0}
+        row["trials"] += 1
+        row["optional"] += int(bool(t.get("optional")))
+    return list(rows.values())
+
+
+def summarise_counted(rows: Iterable[tuple[str, dict, dict, int, int]]) -> list[dict]:
+    """Cell summaries from (phase, levels, codes, trials, optional) rows in order of first appearance,
+    merging the rows whose levels print alike (as :func:`summarise` would have)."""
+    merged: dict[tuple, dict] = {}
+    for phase, levels, codes, n, o in rows:
+        key = (phase, tuple(sorted((str(k), str(v)) for k, v in levels.items())))
+        row = merged.get(key)
+        if row is None:
+            merged[key] = {"phase": phase, "levels": dict(levels), "codes": dict(codes), "trials": n, "optional": o}
+        else:
+            row["trials"] += n
+            row["optional"] += o
+    return list(merged.values())
+
+
 class TrialSequence(Sequence):
     """Read-only sequence of TrialSpec in run order. Subclasses give ``__len__`` and ``_spec(pos)``."""
 
@@ -103,16 +133,7 @@ class TrialSequence(Sequence):
         ``levels`` and ``codes`` are those of the cell's first trial. This is what a
         monitor needs of the schedule (planned trials per cell), without every spec.
         """
-        rows: dict[tuple, dict] = {}
-        for t in self:
-            key = (t.phase, tuple(sorted((str(k), str(v)) for k, v in t.levels.items())))
-            row = rows.get(key)
-            if row is None:
-                row = rows[key] = {"phase": t.phase, "levels": dict(t.levels), "codes": dict(t.codes),
-                                   "trials": 0, "optional": 0}
-            row["trials"] += 1
-            row["optional"] += int(bool(t.optional))
-        return list(rows.values())
+        return summarise(t.to_dict() for t in self)
 
     def counts(self, participants: int) -> dict:
         """Trials per phase and per cell (optional trials of gated phases counted apart)."""
@@ -320,31 +341,21 @@ class DesignTrials(TrialSequence):
         return in_phase, of_participant
 
     def cell_summary(self) -> list[dict]:
-        # per block: no seeds, no TrialSpecs; a cell's rows are found by its id
-        order: dict[tuple[int, int], dict] = {}
+        # per block: no seeds, no TrialSpecs; (phase, cell id) -> [trials, optional]
+        order: dict[tuple[int, int], list[int]] = {}
         for k in range(len(self._assignments)):
             for i, name in enumerate(self._names):
                 if self._offsets[i + 1] == self._offsets[i]:
                     continue
                 cids, _, opts = self._rows(k, i)
                 for cid, opt in zip(cids, opts):
-                    row = order.get((i, cid))
-                    if row is None:
-                        levels, tcodes = self._cells[cid]
-                        row = order[(i, cid)] = {"phase": name, "levels": dict(levels), "codes": dict(tcodes),
-                                                 "trials": 0, "optional": 0}
-                    row["trials"] += 1
-                    row["optional"] += int(opt)
-        # cells that differ only in the type of a level (1 and "1") print alike: merge as the old counts did
-        merged: dict[tuple, dict] = {}
-        for row in order.values():
-            key = (row["phase"], tuple(sorted((str(k), str(v)) for k, v in row["levels"].items())))
-            if key in merged:
-                merged[key]["trials"] += row["trials"]
-                merged[key]["optional"] += row["optional"]
-            else:
-                merged[key] = row
-        return list(merged.values())
+                    c = order.get((i, cid))
+                    if c is None:
+                        c = order[(i, cid)] = [0, 0]
+                    c[0] += 1
+                    c[1] += int(opt)
+        return summarise_counted((self._names[i], self._cells[cid][0], self._cells[cid][1], n, o)
+                                 for (i, cid), (n, o) in order.items())
 
 
 class TrialTable(TrialSequence):
@@ -418,6 +429,17 @@ class TrialTable(TrialSequence):
                          participant=self._participants[self._participant[pos]], levels=dict(levels),
                          codes=dict(codes), seed=self._seed[pos], repetition=self._rep[pos],
                          optional=bool(self._opt[pos]), participant_index=self._pidx[pos])
+
+    def cell_summary(self) -> list[dict]:
+        plan: dict[tuple[int, int], list[int]] = {}
+        for ph, cid, opt in zip(self._phase, self._cell, self._opt):
+            c = plan.get((ph, cid))
+            if c is None:
+                c = plan[(ph, cid)] = [0, 0]
+            c[0] += 1
+            c[1] += opt
+        return summarise_counted(
+            (self._phases[ph], self._cells[cid][0], self._cells[cid][1], n, o) for (ph, cid), (n, o) in plan.items())
 
     def by_index(self, index: int) -> TrialSpec:
         if self._sorted:  # increasing indices (what a store holds): a binary search, nothing kept

@@ -90,22 +90,25 @@ class StoreReader:
                 "n_finished")
         return [dict(zip(keys, r)) for r in rows]
 
-    def run(self, run_id: str) -> dict:
+    def run(self, run_id: str, schedule: bool = True) -> dict:
+        """The run's record. ``schedule``: a compact read-only Sequence of TrialSpec dicts (one row of
+        small integers a trial, softlab.protocol.trials.TrialTable), or None when not asked for."""
         run_id = self.resolve(run_id)
+        want_schedule = schedule
         (rid, name, path, text, digest, versions, backend, seed, status, reason, codes, ws, we, n) = self._q(
             "SELECT id, protocol_name, protocol_path, protocol_text, protocol_hash, versions, backend, seed, "
             "status, reason, codes, wall_start, wall_stop, n_trials FROM runs WHERE id=?",
             (run_id,),
         )[0]
-        schedule = [
-            {"index": i, "phase": ph, "participant": p, "participant_index": pi, "repetition": rep,
-             "optional": bool(opt), "seed": s, "levels": json.loads(lv), "codes": json.loads(cd)}
-            for (i, ph, p, pi, rep, opt, s, lv, cd) in self._q(
+        schedule = None
+        if want_schedule:  # streamed from the cursor into a compact table: 10^6 rows are not 10^6 dicts
+            from softlab.protocol.trials import TrialTable
+
+            schedule = TrialTable.from_rows(self._con.execute(
                 "SELECT idx, phase, participant, participant_index, repetition, optional, seed, levels, codes "
                 "FROM schedule WHERE run=? ORDER BY idx",
                 (run_id,),
-            )
-        ]
+            ), decode=json.loads).dicts()
         rig_path = rig_text = None  # stores of schema version 1 did not record the rig
         if "rig_text" in {c[1] for c in self._q("PRAGMA table_info(runs)")}:
             rig_path, rig_text = self._q("SELECT rig_path, rig_text FROM runs WHERE id=?", (run_id,))[0]

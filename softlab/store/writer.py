@@ -2,7 +2,7 @@
 
 Durability rules (docs/engine.md, "Crash safety"):
 
-- ``run-start`` (run row, full schedule, participants) is committed with
+- ``run-start`` (run row, full schedule streamed in chunks, participants) is committed with
   ``synchronous=FULL`` before the first trial starts;
 - ``trial-start`` inserts the attempt's row with status "running" at once, so
   a crash leaves a row that ``resume`` marks "cutoff";
@@ -18,6 +18,7 @@ writes, the flusher thread flushes, an operator's late verdict updates a row.
 
 from __future__ import annotations
 
+import itertools
 import json
 import threading
 import time
@@ -30,6 +31,7 @@ from softlab.store.schema import connect
 
 FLUSH_INTERVAL = 0.25  # s of wall time; the promise is 0.5 s, half of it leaves slack
 MAX_BUFFERED_ROWS = 100_000
+SCHEDULE_CHUNK = 10_000  # schedule rows per executemany: bounded memory for any schedule
 URGENT_EVENTS = frozenset({"fault", "estop", "abort", "stop", "pause", "resume", "watchdog", "error"})
 
 
@@ -177,16 +179,23 @@ class Store:
                  "running",
                  _json(d.get("codes", {})), d.get("wall_time") or wall_now(), len(schedule)),
             )
-            self._con.executemany(
-                "INSERT INTO schedule(run, idx, phase, participant, participant_index, repetition, optional, "
-                "seed, levels, codes) VALUES (?,?,?,?,?,?,?,?,?,?)",
-                [
-                    (run, s["index"], s["phase"], s["participant"], s.get("participant_index", 0),
-                     s.get("repetition", 0), int(bool(s.get("optional", False))), int(s["seed"]),
-                     _json(s.get("levels", {})), _json(s.get("codes", {})))
-                    for s in schedule
-                ],
+            # streamed in chunks inside this one transaction: the schedule may be 10^6 trials computed on
+            # demand (softlab.protocol.trials), never a list of them
+            rows = (
+                (run, s["index"], s["phase"], s["participant"], s.get("participant_index", 0),
+                 s.get("repetition", 0), int(bool(s.get("optional", False))), int(s["seed"]),
+                 _json(s.get("levels", {})), _json(s.get("codes", {})))
+                for s in schedule
             )
+            while True:
+                chunk = list(itertools.islice(rows, SCHEDULE_CHUNK))
+                if not chunk:
+                    break
+                self._con.executemany(
+                    "INSERT INTO schedule(run, idx, phase, participant, participant_index, repetition, optional, "
+                    "seed, levels, codes) VALUES (?,?,?,?,?,?,?,?,?,?)",
+                    chunk,
+                )
             kinds = d.get("participant_kind", "virtual")
             self._con.executemany(
                 "INSERT INTO participants(run, id, idx, kind) VALUES (?,?,?,?)",

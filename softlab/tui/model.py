@@ -26,7 +26,7 @@ import re
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 FINAL_TRIAL = ("done", "failed", "aborted", "skipped")
 FINAL_RUN = ("done", "stopped", "aborted", "failed")
@@ -122,7 +122,8 @@ class RunModel:
         self.backend = ""
         self.status = "idle"
         self.reason = ""
-        self.schedule: list[dict] = []
+        self.schedule: Sequence[dict] = []  # a lazy view for a run: index it, never copy it
+        self._cell_plan: list[dict] = []  # per (phase, cell): levels, codes, trials, optional
         self.phases: dict[str, dict] = {}  # phase name -> {"instructions": ..., "gate": ...}
         self.blinded: set[str] = set()
         self.blinded_levels: set[str] = set()
@@ -192,11 +193,19 @@ class RunModel:
         self.set_protocol(data)
 
     def set_schedule(self, schedule: Iterable[Any]) -> None:
-        out = []
-        for spec in schedule or []:
-            out.append(spec.to_dict() if hasattr(spec, "to_dict") else dict(spec))
-        self.schedule = out
-        for spec in out:
+        """Keep the schedule as given (a run's is a lazy Sequence of dicts: indexed, never copied) and
+        what the monitor needs of all of it, once: planned trials per cell (``cell_summary``)."""
+        from softlab.protocol.trials import TrialSequence, summarise
+
+        if isinstance(schedule, TrialSequence):
+            schedule = schedule.dicts()
+        if hasattr(schedule, "cell_summary"):
+            self._cell_plan = schedule.cell_summary()
+        else:  # a plain list (of dicts or TrialSpecs)
+            schedule = [s.to_dict() if hasattr(s, "to_dict") else dict(s) for s in schedule or []]
+            self._cell_plan = summarise(schedule)
+        self.schedule = schedule
+        for spec in self._cell_plan:
             # codes are only ever given for blinded variables
             for var in (spec.get("codes") or {}):
                 if var not in self.blinded:
@@ -420,7 +429,7 @@ class RunModel:
 
         # variables with one level across the whole schedule say nothing about the cell
         seen: dict[str, set] = {}
-        for spec in self.schedule:
+        for spec in self._cell_plan:
             for var, level in (spec.get("levels") or {}).items():
                 seen.setdefault(str(var), set()).add(str(level))
         constant = {v for v, levels in seen.items() if len(levels) == 1 and len(seen) > 1}
@@ -432,12 +441,11 @@ class RunModel:
                 text = text.split("=", 1)[1]
             return text
 
-        for spec in self.schedule:
+        for spec in self._cell_plan:
             key = (str(spec.get("phase", "")), _levels_key(spec.get("levels") or {}))
             if key not in rows:
                 rows[key] = CellRow(key[0], label_of(key[1], _levels_key(spec.get("codes") or {})), 0, 0, 0, 0)
-            if not spec.get("optional"):
-                rows[key].planned += 1
+            rows[key].planned += spec["trials"] - spec["optional"]
         cur = self.trials.get(self.index) if self.index is not None else None
         if cur is not None and cur.status not in FINAL_TRIAL:
             key = (cur.phase, cur.cell)

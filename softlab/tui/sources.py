@@ -151,7 +151,8 @@ class StoreSource:
         """Read what is new in the store into the pending documents."""
         if self._final:
             return
-        run = self.reader.run(self.run_id)
+        # the schedule once, for the run-start document: not 10^6 rows at every poll
+        run = self.reader.run(self.run_id, schedule=not self._started)
         self.run = dict(run)
         docs = self._pending
         if not self._started:
