@@ -16,16 +16,40 @@ def _cut(text: str, width: int) -> str:
     return text if len(text) <= width else text[: max(0, width - 1)] + "…"
 
 
-def plan_document(loaded, schedule) -> dict:
-    """The stable JSON form of a plan."""
+def plan_document(loaded, schedule, trials: bool = True) -> dict:
+    """The stable JSON form of a plan (``trials=False``: without the trials, which plan_json streams)."""
     return {
         "format": 1,
         "protocol": loaded.protocol.name,
         "file": str(loaded.path) if loaded.path is not None else None,
         "sha256": loaded.sha256,
         "backend": loaded.backend,
-        **schedule.to_dict(),
+        **(schedule.to_dict() if trials else schedule.head_dict()),
     }
+
+
+def plan_json(loaded, schedule, chunk: int = 2000):
+    """``json.dumps(plan_document(...), indent=2, sort_keys=True)`` in pieces: the trials one by one.
+
+    "trials" is the last key in sorted order, so the document's head is
+    dumped with an empty list and the trials are streamed into its place.
+    """
+    head = json.dumps({**plan_document(loaded, schedule, trials=False), "trials": []}, indent=2, sort_keys=True)
+    end = '"trials": []\n}'
+    assert head.endswith(end)
+    if not len(schedule.trials):
+        yield head
+        return
+    yield head[: -len("[]\n}")] + "[\n"
+    out: list[str] = []
+    for n, t in enumerate(schedule.trials):
+        text = json.dumps(t.to_dict(), indent=2, sort_keys=True).replace("\n", "\n    ")
+        out.append(("    " if n == 0 else ",\n    ") + text)
+        if len(out) >= chunk:
+            yield "".join(out)
+            out = []
+    out.append("\n  ]\n}")
+    yield "".join(out)
 
 
 def plan_text(loaded, schedule, participant: str | None = None) -> str:
@@ -33,63 +57,95 @@ def plan_text(loaded, schedule, participant: str | None = None) -> str:
 
     ``participant`` shows only that participant's rows; assignments and counts stay whole.
     """
-    trials = [t for t in schedule.trials if participant is None or t.participant == participant]
-    lines: list[str] = []
+    return "\n".join(plan_lines(loaded, schedule, participant))
+
+
+def plan_lines(loaded, schedule, participant: str | None = None):
+    """plan_text's lines, one at a time: the trials are streamed, never listed (10^6 trials print in
+    the memory of a few).
+
+    The column widths come from the design (participants, phases, the cells'
+    codes) when every trial is shown, and from the one participant's trials
+    otherwise.
+    """
+    if participant is not None:
+        trials = schedule.trials.of_participant(participant)
+        n_shown = len(trials)
+        pids = [participant] if trials else []
+        phases = {t.phase for t in trials}
+        code_texts = [",".join(t.codes.values()) for t in trials if t.codes]
+    else:
+        trials = schedule.trials
+        n_shown = len(trials)
+        summary = trials.cell_summary()
+        pids = list(schedule.participants) if n_shown else []
+        phases = {c["phase"] for c in summary}
+        code_texts = [",".join(c["codes"].values()) for c in summary if c["codes"]]
     p = loaded.protocol
-    lines.append(f"plan: {p.name}  seed {schedule.seed}  backend {loaded.backend}  "
-                 f"{len(schedule.trials)} trials, {len(schedule.participants)} participants"
-                 + (f"  (showing {participant})" if participant else ""))
-    w_idx = max(3, len(str(len(trials) - 1)) if trials else 3)
-    w_pid = max([len("participant")] + [len(t.participant) for t in trials])
-    w_phase = min(16, max([5] + [len(t.phase) for t in trials]))
+    yield (f"plan: {p.name}  seed {schedule.seed}  backend {loaded.backend}  "
+           f"{len(schedule.trials)} trials, {len(schedule.participants)} participants"
+           + (f"  (showing {participant})" if participant else ""))
+    w_idx = max(3, len(str(n_shown - 1)) if n_shown else 3)
+    w_pid = max([len("participant")] + [len(x) for x in pids])
+    w_phase = min(16, max([5] + [len(x) for x in phases]))
     w_rep = 3
     w_opt = 3
     w_seed = 16
-    has_codes = any(t.codes for t in trials)
-    w_code = min(14, max([5] + [len(",".join(t.codes.values())) for t in trials])) if has_codes else 0
+    has_codes = bool(code_texts)
+    w_code = min(14, max([5] + [len(x) for x in code_texts])) if has_codes else 0
     fixed = w_idx + w_pid + w_phase + w_rep + w_opt + w_seed + (w_code + 1 if has_codes else 0) + 6
     w_lv = max(10, WIDTH - fixed)
     head = (f"{'#':>{w_idx}} {'participant':<{w_pid}} {'phase':<{w_phase}} {'rep':>{w_rep}} "
             f"{'levels':<{w_lv}} " + (f"{'codes':<{w_code}} " if has_codes else "") + f"{'opt':<{w_opt}} seed")
-    lines.append(head.rstrip())
-    lines.append("-" * min(WIDTH, len(head)))
+    yield head.rstrip()
+    yield "-" * min(WIDTH, len(head))
     for t in trials:
         levels = " ".join(f"{k}={v}" for k, v in t.levels.items())
         codes = ",".join(f"{v}" for v in t.codes.values())
-        row = (f"{t.index:>{w_idx}} {t.participant:<{w_pid}} {_cut(t.phase, w_phase):<{w_phase}} "
+        yield (f"{t.index:>{w_idx}} {t.participant:<{w_pid}} {_cut(t.phase, w_phase):<{w_phase}} "
                f"{t.repetition:>{w_rep}} {_cut(levels, w_lv):<{w_lv}} "
                + (f"{_cut(codes, w_code):<{w_code}} " if has_codes else "")
                + f"{'opt' if t.optional else '':<{w_opt}} {t.seed:016x}")
-        lines.append(row)
     if schedule.assignments and (any(a.between for a in schedule.assignments)
                                  or any(a.order for a in schedule.assignments)):
-        lines.append("")
-        lines.append("assignments:")
+        yield ""
+        yield "assignments:"
         for a in schedule.assignments:
             parts = []
             if a.between:
                 parts.append("group " + " ".join(f"{k}={v}" for k, v in a.between.items()))
             if a.order is not None:
                 parts.append(f"{p.counterbalance.variable} order " + " → ".join(str(x) for x in a.order))
-            lines.append(_cut(f"  {a.participant}: " + "; ".join(parts), WIDTH))
+            yield _cut(f"  {a.participant}: " + "; ".join(parts), WIDTH)
     if schedule.codes:
-        lines.append("")
-        lines.append("blinding codes (operator only):")
+        yield ""
+        yield "blinding codes (operator only):"
         for var, mapping in schedule.codes.items():
-            lines.append(_cut(f"  {var}: " + ", ".join(f"{lv} → {c}" for lv, c in mapping.items()), WIDTH))
+            yield _cut(f"  {var}: " + ", ".join(f"{lv} → {c}" for lv, c in mapping.items()), WIDTH)
     counts = schedule.counts()
-    lines.append("")
-    lines.append(f"counts: {counts['trials']} trials ({counts['required']} required, "
-                 f"{counts['optional']} optional beyond gates), {counts['participants']} participants")
+    yield ""
+    yield (f"counts: {counts['trials']} trials ({counts['required']} required, "
+           f"{counts['optional']} optional beyond gates), {counts['participants']} participants")
     for name, ph in counts["phases"].items():
         opt = f", {ph['optional']} optional" if ph["optional"] else ""
-        lines.append(f"  {name}: {ph['trials']} trials{opt}")
+        yield f"  {name}: {ph['trials']} trials{opt}"
         for cell, c in ph["cells"].items():
             copt = f" ({c['optional']} optional)" if c["optional"] else ""
-            lines.append(_cut(f"    {cell or '(no variables)'}: {c['trials']}{copt}", WIDTH))
-    lines.append("")
-    lines.append("seeds are shown in hex; --json gives them as integers")
-    return "\n".join(lines)
+            yield _cut(f"    {cell or '(no variables)'}: {c['trials']}{copt}", WIDTH)
+    yield ""
+    yield "seeds are shown in hex; --json gives them as integers"
+
+
+def _echo_lines(lines, chunk: int = 2000) -> None:
+    """Write lines in batches (one write per line would dominate a 10^6-trial plan)."""
+    out: list[str] = []
+    for line in lines:
+        out.append(line)
+        if len(out) >= chunk:
+            typer.echo("\n".join(out))
+            out = []
+    if out:
+        typer.echo("\n".join(out))
 
 
 @app.command()
@@ -117,6 +173,8 @@ def plan(
         raise ProtocolError([Problem(f"no participant '{participant}' in this plan", Location(str(file)),
                                      did_you_mean(participant, schedule.participants))])
     if as_json:
-        typer.echo(json.dumps(plan_document(loaded, schedule), indent=2, sort_keys=True))
+        for piece in plan_json(loaded, schedule):
+            typer.echo(piece, nl=False)
+        typer.echo("")
     else:
-        typer.echo(plan_text(loaded, schedule, participant))
+        _echo_lines(plan_lines(loaded, schedule, participant))

@@ -151,6 +151,10 @@ class TrialSequence(Sequence):
         return {"trials": total, "required": total - optional, "optional": optional,
                 "participants": participants, "phases": phases}
 
+    def of_participant(self, participant: str) -> list[TrialSpec]:
+        """One participant's trials, in order (a list: bounded by the design)."""
+        return [t for t in self if t.participant == participant]
+
     def dicts(self) -> "TrialDicts":
         """The same trials as TrialSpec dicts, computed on demand (what the run-start document carries)."""
         return TrialDicts(self)
@@ -323,6 +327,12 @@ class DesignTrials(TrialSequence):
                 block = self._block(k, i)
                 for j in range(len(block[1])):
                     yield self._make(k, i, block, j)
+
+    def of_participant(self, participant: str) -> list[TrialSpec]:
+        for k, a in enumerate(self._assignments):  # contiguous: the participant loop is outermost
+            if a.participant == participant:
+                return self[k * self._per:(k + 1) * self._per]
+        return []
 
     def by_index(self, index: int) -> TrialSpec:
         if not 0 <= index < self._n:

@@ -191,3 +191,65 @@ def test_trial_table_keeps_rows_compactly_and_exactly():
         gappy.by_index(5)
     assert len(table._cells) == 16  # one entry per distinct cell, not per trial
     assert ListTrials(ref).by_index(7) is ref[7]
+
+
+def _reference_plan_text(loaded, schedule, participant=None) -> str:
+    """The table part of the old plan_text: widths from a list of every shown trial."""
+    from softlab.cli.plan import WIDTH, _cut
+
+    trials = [t for t in schedule.trials if participant is None or t.participant == participant]
+    lines = []
+    w_idx = max(3, len(str(len(trials) - 1)) if trials else 3)
+    w_pid = max([len("participant")] + [len(t.participant) for t in trials])
+    w_phase = min(16, max([5] + [len(t.phase) for t in trials]))
+    has_codes = any(t.codes for t in trials)
+    w_code = min(14, max([5] + [len(",".join(t.codes.values())) for t in trials])) if has_codes else 0
+    fixed = w_idx + w_pid + w_phase + 3 + 3 + 16 + (w_code + 1 if has_codes else 0) + 6
+    w_lv = max(10, WIDTH - fixed)
+    head = (f"{'#':>{w_idx}} {'participant':<{w_pid}} {'phase':<{w_phase}} {'rep':>3} "
+            f"{'levels':<{w_lv}} " + (f"{'codes':<{w_code}} " if has_codes else "") + f"{'opt':<3} seed")
+    lines.append(head.rstrip())
+    lines.append("-" * min(WIDTH, len(head)))
+    for t in trials:
+        levels = " ".join(f"{k}={v}" for k, v in t.levels.items())
+        codes = ",".join(f"{v}" for v in t.codes.values())
+        lines.append(f"{t.index:>{w_idx}} {t.participant:<{w_pid}} {_cut(t.phase, w_phase):<{w_phase}} "
+                     f"{t.repetition:>3} {_cut(levels, w_lv):<{w_lv}} "
+                     + (f"{_cut(codes, w_code):<{w_code}} " if has_codes else "")
+                     + f"{'opt' if t.optional else '':<3} {t.seed:016x}")
+    return "\n".join(lines)
+
+
+BETWEEN_BLINDED = {
+    "format": 1, "name": "bb", "rig": {"devices": {}}, "method": {"plugin": "m"},
+    "variables": {"grp": {"levels": ["g_long_name", "h"], "between": True},
+                  "m": {"levels": ["EP", "SP", "XP"]}},
+    "participants": {"count": 12},
+    "phases": [{"name": "train", "repetitions": 1, "gate": {"until": "successes_in_row", "k": 2, "max_trials": 7}},
+               {"name": "a_rather_long_phase_name", "repetitions": 2, "order": "random"}],
+    "blinding": {"variables": ["grp", "m"]},
+    "counterbalance": {"variable": "m", "scheme": "latin_square"},
+}
+
+
+@pytest.mark.parametrize("which", [p.name for p in BUNDLED] + ["between_blinded"])
+def test_plan_streams_what_the_list_printed(which):
+    from types import SimpleNamespace
+
+    from softlab.cli.plan import plan_document, plan_json, plan_text
+    from softlab.protocol.loader import load_protocol
+
+    if which == "between_blinded":
+        proto = Protocol.model_validate(BETWEEN_BLINDED)
+        loaded = SimpleNamespace(protocol=proto, path=None, sha256="x", backend="sim")
+    else:
+        loaded = load_protocol(next(p for p in BUNDLED if p.name == which))
+        proto = loaded.protocol
+    s = expand(proto)
+    whole = json.dumps(plan_document(loaded, s), indent=2, sort_keys=True)
+    assert "".join(plan_json(loaded, s, chunk=3)) == whole
+    assert json.loads(whole)["trials"] == [t.to_dict() for t in _reference(proto)]
+    for participant in [None] + s.participants[:2] + s.participants[-1:]:
+        text = plan_text(loaded, s, participant).split("\n")
+        table = _reference_plan_text(loaded, s, participant).split("\n")
+        assert text[1:1 + len(table)] == table
