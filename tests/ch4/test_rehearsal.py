@@ -114,7 +114,7 @@ def test_rosbridge_ops_by_hand_twists_in_poses_out():
     srv = RosbridgeServer(arm=arm, pose_rate_hz=200)
     try:
         with connect(f"ws://127.0.0.1:{srv.port}") as ws:
-            # publishing before advertising is an error status, as rosbridge answers
+            # publishing on a topic no one advertised: the server cannot know its type
             ws.send('{"op": "publish", "topic": "/cmd", "msg": {}}')
             status = json.loads(ws.recv(timeout=5))
             assert status["op"] == "status" and status["level"] == "error"

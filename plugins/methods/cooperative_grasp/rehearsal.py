@@ -15,7 +15,7 @@ checked by tests that build them by hand:
 - rosbridge v2 (JSON over a websocket): ``advertise`` {topic, type},
   ``publish`` {topic, msg}, ``subscribe`` {topic, type}, ``unsubscribe`` and
   ``unadvertise`` {topic}; each may carry an ``id``. An op the server cannot
-  take is answered with a ``status`` op (level "error"), as rosbridge does.
+  take is answered with a ``status`` op (level "error").
 
 The rehearsal's physics is deliberately small (its assumptions, also in
 docs/ch4_cooperative_grasping.md):
@@ -371,10 +371,13 @@ class RosbridgeServer:
         elif kind == "unsubscribe":
             self.subscriptions[ws].pop(topic, None)
         elif kind == "publish":
-            if topic not in self.advertised[ws]:
-                self._status(ws, f"publish on {topic}, which this client did not advertise", id_)
+            # rosbridge registers a publisher on the first publish, but must know the topic's type:
+            # a topic that no one advertised has none (its error: "cannot infer topic type")
+            types = {t[topic] for t in list(self.advertised.values()) if topic in t}
+            if not types:
+                self._status(ws, f"Cannot infer topic type for topic {topic} as it is not yet advertised", id_)
                 return
-            if self.arm is not None and self.advertised[ws][topic] == "geometry_msgs/TwistStamped":
+            if self.arm is not None and "geometry_msgs/TwistStamped" in types:
                 try:
                     self.arm.command(twist_from_message(op.get("msg")))
                 except ValueError as exc:
