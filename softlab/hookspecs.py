@@ -86,6 +86,18 @@ def validate_protocol(protocol: Any) -> list | None:
 
 
 @hookspec
+def doctor_checks(rig: Any) -> list | None:
+    """Extra environment checks for ``softlab doctor`` (a driver, a licence, a calibration file...).
+
+    ``rig`` is the ``--rig`` file's Rig (None without one). Return a list of
+    dicts ``{"name": str, "status": "ok" | "warn" | "fail", "detail": str,
+    "fix": str}`` (``fix``: what the user should do, for a failure). Keep each
+    check quick: a network probe with a short timeout at most. A hook that
+    raises is reported as a failed check, not a crash.
+    """
+
+
+@hookspec
 def run_started(run: Any) -> None:
     """Fires after a run's schedule is stored and before its first trial. ``run`` is the engine's RunInfo."""
 

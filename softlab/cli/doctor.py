@@ -10,8 +10,10 @@ and whether this user may open them (the ``dialout`` group); with ``--rig``
 hosts (websockets, HTTP), existence and permissions for serial devices, and a
 plain statement that UDP cannot be probed (a datagram has no answer to wait
 for unless the device is streaming); and the free disk space where the store
-lives (``--store``, ``$SOFTLAB_STORE`` or ``./softlab-store.sqlite``). Exit 1
-when a check failed, 0 otherwise; ``--json`` prints the checks as JSON.
+lives (``--store``, ``$SOFTLAB_STORE`` or ``./softlab-store.sqlite``). Plugins
+that failed to load are failures; plugins add their own checks through the
+``doctor_checks`` hook (softlab.hookspecs). Exit 1 when a check failed, 0
+otherwise; ``--json`` prints the checks as JSON.
 """
 
 from __future__ import annotations
@@ -199,14 +201,41 @@ def check_endpoint(ep) -> Check:
     return Check(f"{ep.what} {ep.address}", "warn", f"unknown link kind {ep.kind!r}: not checked")
 
 
-def rig_endpoints(path: Path) -> tuple[str, list]:
-    """(rig name, [(role, Endpoint)]) of a rig file or a protocol's rig; SoftlabError on a bad file."""
-    from softlab.plugins import PluginManager
+def check_plugins(pm) -> list[Check]:
+    """Every plugin that failed to import is a failure (its devices and methods are missing)."""
+    out = [Check(f"plugin {name}", "fail", f"failed to load: {err}",
+                 "fix or uninstall the plugin package (softlab plugins lists what loaded)")
+           for name, err in sorted(pm.failed.items())]
+    return out or [Check("plugins", "ok", f"{len(pm.all())} classes registered, none failed to load")]
+
+
+def plugin_checks(pm, rig) -> list[Check]:
+    """The checks plugins add through the ``doctor_checks`` hook (softlab.hookspecs)."""
+    out = []
+    try:
+        impls = pm.hook.doctor_checks.get_hookimpls()
+    except Exception:
+        return out
+    for impl in impls:
+        try:
+            result = impl.function(**({"rig": rig} if "rig" in impl.argnames else {}))
+            for item in result or []:
+                status = item.get("status")
+                if status not in ("ok", "warn", "fail"):
+                    raise ValueError(f"status {status!r} is not ok, warn or fail")
+                out.append(Check(str(item["name"]), status, str(item.get("detail", "")), str(item.get("fix", ""))))
+        except Exception as exc:  # a plugin's bug is a finding, not a crash of the doctor
+            out.append(Check(f"plugin {impl.plugin_name} doctor check", "fail", f"{type(exc).__name__}: {exc}",
+                             "report it to the plugin's authors"))
+    return out
+
+
+def load_rig(path: Path, pm):
+    """The Rig and its devices' validated options of a rig file or a protocol; SoftlabError on a bad file."""
+    from softlab.errors import ProtocolError
     from softlab.protocol import yamlsrc
     from softlab.protocol.loader import check_rig_text, is_rig_document, load_protocol
-    from softlab.errors import ProtocolError
 
-    pm = PluginManager()
     text = yamlsrc.read_text(path)
     if is_rig_document(text):
         rig, problems = check_rig_text(text, path=path, pm=pm, backend="real")
@@ -216,6 +245,11 @@ def rig_endpoints(path: Path) -> tuple[str, list]:
     else:
         loaded = load_protocol(path, pm=pm, backend="real")
         rig, options = loaded.rig, loaded.device_options
+    return rig, options
+
+
+def rig_endpoints(rig, options: dict, pm) -> list:
+    """[(role, Endpoint)] of a rig's devices (``DevicePlugin.endpoints``)."""
     out = []
     for role, spec in rig.devices.items():
         cls = pm.find_device(spec.plugin).cls
@@ -223,13 +257,13 @@ def rig_endpoints(path: Path) -> tuple[str, list]:
         endpoints = getattr(cls, "endpoints", None)
         for ep in (endpoints(opts) if callable(endpoints) else []):
             out.append((role, ep))
-    return rig.name, out
+    return out
 
 
-def check_rig(path: Path) -> list[Check]:
-    name, endpoints = rig_endpoints(path)
+def check_rig(rig, options: dict, pm) -> list[Check]:
+    endpoints = rig_endpoints(rig, options, pm)
     if not endpoints:
-        return [Check(f"rig {name}", "ok", "its devices name no links to check")]
+        return [Check(f"rig {rig.name}", "ok", "its devices name no links to check")]
     out = []
     for role, ep in endpoints:
         c = check_endpoint(ep)
@@ -261,14 +295,21 @@ def check_disk(store: Path, need: int = MIN_FREE_BYTES) -> Check:
     return Check(f"disk for {store}", "ok", text)
 
 
-def run_checks(rig: Path | None, store: Path) -> list[Check]:
+def run_checks(rig_file: Path | None, store: Path, pm=None) -> list[Check]:
+    from softlab.plugins import PluginManager
+
     checks = [check_python()]
     checks += [check_package(r) for r in requirements()] or [
         Check("packages", "fail", "softlab's metadata is not installed", "pip install -e . (bash scripts/setup.sh)")]
     checks.append(check_mujoco())
+    pm = pm if pm is not None else PluginManager()
+    checks += check_plugins(pm)
     checks += check_serial_ports()
-    if rig is not None:
-        checks += check_rig(rig)
+    rig = None
+    if rig_file is not None:
+        rig, options = load_rig(rig_file, pm)
+        checks += check_rig(rig, options, pm)
+    checks += plugin_checks(pm, rig)
     checks.append(check_disk(store))
     return checks
 

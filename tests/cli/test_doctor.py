@@ -43,6 +43,7 @@ def test_healthy_environment_exits_0_with_json(quick, capsys):
     checks = by_name(out)
     assert checks["package numpy"]["status"] == "ok"
     assert checks["mujoco"]["status"] == "ok"
+    assert checks["plugins"]["status"] == "ok"
     assert any(n.startswith("disk for") and c["status"] == "ok" for n, c in checks.items())
 
 
@@ -187,3 +188,35 @@ def test_a_bad_rig_file_is_one_error_line(quick, capsys):
     assert code == 2 and err.startswith("error:") and "ws:// or wss://" in err
     code, _, err = run(["doctor", "--rig", str(quick / "missing.yaml")], capsys)
     assert code == 2 and err.startswith("error:")
+
+
+def test_plugins_add_checks_through_the_hook_and_a_failing_hook_is_a_failure(quick):
+    import types
+
+    from softlab.hookspecs import hookimpl
+    from softlab.plugins import PluginManager
+
+    good, bad = types.ModuleType("doctor_good_plugin"), types.ModuleType("doctor_bad_plugin")
+
+    @hookimpl
+    def doctor_checks(rig):
+        return [{"name": "licence", "status": "fail", "detail": "expired", "fix": "renew it"},
+                {"name": "driver", "status": "ok", "detail": f"rig {rig.name if rig else None}"}]
+
+    good.doctor_checks = doctor_checks
+    bad.doctor_checks = hookimpl(specname="doctor_checks")(lambda: 1 / 0)
+    pm = PluginManager(extra=[("doctor_good_plugin", good), ("doctor_bad_plugin", bad)])
+    checks = {c.name: c for c in doc.run_checks(None, quick / "s.sqlite", pm=pm)}
+    assert checks["licence"].status == "fail" and checks["licence"].fix == "renew it"
+    assert checks["driver"].status == "ok" and checks["driver"].detail == "rig None"
+    broken = checks["plugin doctor_bad_plugin doctor check"]
+    assert broken.status == "fail" and "ZeroDivisionError" in broken.detail
+
+
+def test_a_plugin_that_failed_to_load_is_a_failure(quick):
+    from softlab.plugins import PluginManager
+
+    pm = PluginManager()
+    pm.failed["lab_gripper"] = "ImportError: No module named 'lab_gripper_driver'"
+    checks = {c.name: c for c in doc.run_checks(None, quick / "s.sqlite", pm=pm)}
+    assert checks["plugin lab_gripper"].status == "fail" and "lab_gripper_driver" in checks["plugin lab_gripper"].detail
