@@ -22,13 +22,15 @@ import typer
 app = typer.Typer(add_completion=False, rich_markup_mode=None)
 
 
-def load_trials(runs: list[str], store: str | None):
-    """The trials of several runs in one DataFrame with a ``run`` column."""
+def load_trials(runs: list[str], store: str | None, reader=None):
+    """The trials of several runs in one DataFrame with a ``run`` column (from ``reader`` if given)."""
     import pandas as pd
 
     from softlab.store.read import read_store
 
-    reader = read_store(store)
+    if reader is None:
+        with read_store(store) as own:
+            return load_trials(runs, store, own)
     frames = []
     for run in runs:
         rid = reader.resolve(run)
@@ -86,20 +88,24 @@ def compare(
 
     if nonparametric not in ("signed_rank", "sign"):
         raise SoftlabError(f"--nonparametric must be signed_rank or sign, not '{nonparametric}'")
-    df = load_trials(runs, store)
-    if df.empty:
-        raise SoftlabError("these runs have no trials", hint="softlab runs lists the runs in the store")
-    rows = compare_trials(
-        df, metric, within=within, between=between, paired_by=paired_by,
-        levels=[x.strip() for x in levels.split(",")] if levels else None,
-        by=[x.strip() for x in by.split(",") if x.strip()] if by else None,
-        alpha=alpha, nonparametric=nonparametric, equal_var=equal_var,
-    )
+    from softlab.store.read import read_store
+
+    with read_store(store) as reader:  # a damaged store: errors here name the damage too
+        df = load_trials(runs, store, reader)
+        if df.empty:
+            raise SoftlabError("these runs have no trials", hint="softlab runs lists the runs in the store")
+        rows = compare_trials(
+            df, metric, within=within, between=between, paired_by=paired_by,
+            levels=[x.strip() for x in levels.split(",")] if levels else None,
+            by=[x.strip() for x in by.split(",") if x.strip()] if by else None,
+            alpha=alpha, nonparametric=nonparametric, equal_var=equal_var,
+        )
     if as_json:
         typer.echo(json.dumps(rows, indent=2, default=str))
-        return
-    if rows:
-        r0 = rows[0]
-        design = f"within {r0['variable']} (paired by {paired_by})" if within else f"between {r0['variable']}"
-        typer.echo(f"{metric}: A = {r0['a']}, B = {r0['b']}; {design}; runs {', '.join(sorted(set(df['run'])))}")
-    typer.echo(format_rows(rows))
+    else:
+        if rows:
+            r0 = rows[0]
+            design = f"within {r0['variable']} (paired by {paired_by})" if within else f"between {r0['variable']}"
+            typer.echo(f"{metric}: A = {r0['a']}, B = {r0['b']}; {design}; runs {', '.join(sorted(set(df['run'])))}")
+        typer.echo(format_rows(rows))
+    reader.raise_if_damaged()  # what was readable is compared above; the damage on stderr (exit code 1)

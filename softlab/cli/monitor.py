@@ -29,16 +29,15 @@ def monitor(
 
     if view not in ("operator", "participant"):
         raise SoftlabError(f"unknown view '{view}'", hint=did_you_mean(view, ["operator", "participant"]))
-    from softlab.store.read import read_store, store_path
+    from softlab.store.read import read_store
 
-    path = store_path(store)
-    if not path.exists():
-        raise SoftlabError(f"store file not found: {path}", hint="give the path used by `softlab run --store`")
-
+    # no store, a directory, a file that is no softlab store ...: one line, exit code 2, before any screen
     reader = read_store(store)
-    run = reader.resolve(run) if hasattr(reader, "resolve") else run  # unknown ids: SoftlabError with a hint
-    reader.run(run, schedule=False)  # that the run is there; the monitor reads the rest itself
+    with reader:
+        run = reader.resolve(run)  # unknown ids: SoftlabError with a hint
+        reader.run(run, schedule=False)  # that the run is there; the monitor reads the rest itself
 
-    from softlab.tui import launch_monitor
+        from softlab.tui import launch_monitor
 
-    launch_monitor(run, store, participant_view=(view == "participant"), reader=reader)
+        launch_monitor(run, store, participant_view=(view == "participant"), reader=reader)
+    reader.raise_if_damaged()  # a damaged store: the monitor showed what it could; the damage, after it

@@ -43,15 +43,15 @@ def runs(
         rows = r.runs()
     if as_json:
         typer.echo(json.dumps(_clean(rows), indent=2))
-        return
-    if not rows:
+    elif not rows:
         typer.echo("no runs")
-        return
-    w = max(len(x["id"]) for x in rows)
-    typer.echo(f"{'run':<{w}}  {'status':<8} {'trials':>11}  {'backend':<7} {'seed':>6}  started")
-    for x in rows:
-        typer.echo(f"{x['id']:<{w}}  {x['status']:<8} {x['n_finished']:>5}/{x['n_trials']:<5}  {x['backend']:<7} "
-                   f"{x['seed']:>6}  {x['started'] or ''}")
+    else:
+        w = max(len(x["id"]) for x in rows)
+        typer.echo(f"{'run':<{w}}  {'status':<8} {'trials':>11}  {'backend':<7} {'seed':>6}  started")
+        for x in rows:
+            typer.echo(f"{x['id']:<{w}}  {x['status']:<8} {x['n_finished']:>5}/{x['n_trials']:<5}  "
+                       f"{x['backend']:<7} {x['seed']:>6}  {x['started'] or ''}")
+    r.raise_if_damaged()  # a damaged store: what was readable is above, the damage on stderr (exit code 1)
 
 
 def summary(reader, run_id: str, pm=None) -> dict:
@@ -84,8 +84,11 @@ def _questionnaires(info: dict, reader) -> list[dict]:
 
     from softlab.analysis.questionnaires import summarize_questionnaires
 
-    doc = yaml.safe_load(info["protocol_text"]) or {}
-    qs = doc.get("questionnaires") or []
+    try:
+        doc = yaml.safe_load(info["protocol_text"]) or {}
+    except yaml.YAMLError:  # a damaged record (the reader has noted that its text does not match its hash)
+        return []
+    qs = (doc.get("questionnaires") if isinstance(doc, dict) else None) or []
     if not qs:
         return []
     return summarize_questionnaires(reader.events(info["id"], kind="questionnaire-answer"), qs)
@@ -316,6 +319,7 @@ def show(
         import shutil
 
         typer.echo(render(s, all_metrics=all_metrics, width=max(60, shutil.get_terminal_size((100, 24)).columns - 2)))
+    r.raise_if_damaged()  # a damaged store: what was readable is above, the damage on stderr (exit code 1)
 
 
 @app.command("export")
@@ -324,13 +328,15 @@ def export(
     fmt: str = typer.Option("csv", "--format", help="csv or parquet"),
     out: Path = typer.Option(..., "--out", help="output directory (created)"),
     store: Optional[Path] = typer.Option(None, "--store", help=STORE_HELP),
+    force: bool = typer.Option(False, "--force", help="overwrite files a previous export left in --out"),
 ) -> None:
     """Export a run's trials, events and streams as CSV or Parquet."""
     from softlab.store.export import export_run
     from softlab.store.read import read_store
 
     with read_store(store) as r:
-        files = export_run(r, r.resolve(run_id), out, fmt)
+        files = export_run(r, r.resolve(run_id), out, fmt, overwrite=force)
     for f in files:
         typer.echo(str(f))
     sys.stdout.flush()
+    r.raise_if_damaged()  # a damaged store: what was readable is exported, the damage on stderr (exit code 1)

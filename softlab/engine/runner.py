@@ -120,6 +120,7 @@ def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, 
     with read_store(store) as reader:
         run_id = reader.resolve(run_id)
         info = reader.run(run_id)
+        reader.check_resumable(run_id, info)  # a damaged record: refused (the store's guard says what is wrong)
         if info["status"] == "done":
             raise SoftlabError(f"run {run_id} is done: nothing to resume",
                                hint=f"softlab show {run_id}")

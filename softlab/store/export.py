@@ -1,4 +1,12 @@
-"""Export of one run as tables: trials, schedule, events and one table per stream (CSV or Parquet)."""
+"""Export of one run as tables: trials, schedule, events and one table per stream (CSV or Parquet).
+
+``--out`` names a directory (created if missing). An export never overwrites
+silently: if any file it would write is already there it refuses, naming
+them, unless ``overwrite`` (``softlab export --force``) is given; an
+``--out`` that is an existing file is refused either way (softlab does not
+replace a file by a directory). A directory that cannot be written (read-only,
+full disk) is one clear error naming the file.
+"""
 
 from __future__ import annotations
 
@@ -10,37 +18,69 @@ from softlab.errors import SoftlabError
 FORMATS = ("csv", "parquet")
 
 
-def export_run(reader, run_id: str, out: str | Path, fmt: str = "csv") -> list[Path]:
-    """Write ``trials``, ``schedule``, ``events``, ``run`` (JSON) and ``stream-<name>`` files; returns them."""
+def _safe(stream: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in stream)
+
+
+def _prepare(out: Path, names: list[str], overwrite: bool) -> None:
+    """Refuse an --out that is a file, or files already there (unless overwrite); create the directory."""
+    from softlab.store.guard import StoreError, explain_os
+
+    if out.exists() and not out.is_dir():
+        raise StoreError(f"--out {out} is an existing file, not a directory",
+                         hint="export writes a directory of files: give a new or existing directory")
+    there = [n for n in names if (out / n).exists()]
+    if there and not overwrite:
+        listed = ", ".join(there[:4]) + (f" and {len(there) - 4} more" if len(there) > 4 else "")
+        raise StoreError(f"export would overwrite {len(there)} file{'s' if len(there) > 1 else ''} in {out} "
+                         f"({listed})", hint="give another --out, or --force to overwrite them")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise explain_os(exc, out, "create the export directory") from None
+
+
+def export_run(reader, run_id: str, out: str | Path, fmt: str = "csv", overwrite: bool = False) -> list[Path]:
+    """Write ``trials``, ``schedule``, ``events``, ``run`` (JSON) and ``stream-<name>`` files; returns them.
+
+    Refuses to overwrite existing files unless ``overwrite`` (see the module's docstring).
+    """
     import pandas as pd
+
+    from softlab.store.guard import explain_os
 
     if fmt not in FORMATS:
         raise SoftlabError(f"unknown export format '{fmt}'", hint="use --format csv or --format parquet")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     run_id = reader.resolve(run_id)
     info = reader.run(run_id)
+    streams = reader.streams(run_id)
+    names = [f"{n}.{fmt}" for n in ("trials", "schedule", "events")] + [f"stream-{_safe(s)}.{fmt}" for s in streams]
+    _prepare(out, names + ["run.json"], overwrite)
     files: list[Path] = []
+
+    def guarded(path: Path, fn) -> None:
+        try:
+            fn()
+        except OSError as exc:  # read-only directory, full disk ...: one line naming the file
+            raise explain_os(exc, path, "write the export file") from None
+        files.append(path)
 
     def write(df, name: str) -> None:
         path = out / f"{name}.{fmt}"
-        if fmt == "csv":
-            df.to_csv(path, index=False)
-        else:
-            df.to_parquet(path, index=False)
-        files.append(path)
+        guarded(path, lambda: df.to_csv(path, index=False) if fmt == "csv" else df.to_parquet(path, index=False))
 
     write(reader.trials(run_id), "trials")
-    files.append(_write_schedule(info["schedule"], out / f"schedule.{fmt}", fmt))
+    sched_path = out / f"schedule.{fmt}"
+    guarded(sched_path, lambda: _write_schedule(info["schedule"], sched_path, fmt))
     ev = reader.events(run_id)
     write(pd.DataFrame([{**e, "data": json.dumps(e["data"], sort_keys=True)} for e in ev],
                        columns=["id", "index", "attempt", "t", "wall", "kind", "message", "data"]), "events")
-    for stream in reader.streams(run_id):
-        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in stream)
-        write(reader.stream(run_id, stream), f"stream-{safe}")
+    for stream in streams:
+        write(reader.stream(run_id, stream), f"stream-{_safe(stream)}")
     meta = out / "run.json"
-    meta.write_text(json.dumps({k: v for k, v in info.items() if k != "schedule"}, indent=2, default=str))
-    files.append(meta)
+    guarded(meta, lambda: meta.write_text(json.dumps({k: v for k, v in info.items() if k != "schedule"}, indent=2,
+                                                     default=str)))
     return files
 
 

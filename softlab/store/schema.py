@@ -116,44 +116,164 @@ CREATE INDEX IF NOT EXISTS chunks_run ON chunks(run, stream, idx, id);
 """
 
 
-def connect(path: str, *, readonly: bool = False, timeout: float = 30.0) -> sqlite3.Connection:
-    """Open the store in WAL mode, creating or checking the schema (writers only create)."""
-    from softlab.errors import SoftlabError
+TABLES = ("runs", "schedule", "participants", "trials", "events", "chunks")
+#: columns a version-1 store lacks (added by the 1 -> 2 migration)
+ADDED_IN = {2: {"runs": ("rig_path", "rig_text")}}
+_COLUMNS: dict[str, tuple[str, ...]] = {}
 
-    if readonly:
-        import os
-        import pathlib
 
-        if not os.path.exists(path):
-            raise SoftlabError(
-                f"no store at {path}", hint="run a protocol first, or pass --store / set SOFTLAB_STORE"
-            )
-        uri = pathlib.Path(path).resolve().as_uri() + "?mode=ro"
-        con = sqlite3.connect(uri, uri=True, timeout=timeout, check_same_thread=False)
+def columns() -> dict[str, tuple[str, ...]]:
+    """Each table's columns in the current schema (read from DDL run in memory, so they never drift)."""
+    if not _COLUMNS:
+        con = sqlite3.connect(":memory:")
+        con.executescript(DDL)
+        for t in TABLES:
+            _COLUMNS[t] = tuple(r[1] for r in con.execute(f"PRAGMA table_info({t})"))
+        con.close()
+    return _COLUMNS
+
+
+def identify(con: sqlite3.Connection, path: str) -> tuple[int, list[str]]:
+    """The store's schema version and what is wrong with its schema (missing tables or columns).
+
+    Raises NotAStore for an SQLite database that is not a softlab store (its
+    tables are none of softlab's), StoreError for a version this softlab does
+    not know, and StoreDamaged when even the schema cannot be read. A blank
+    database (no tables, version 0) is version 0 with nothing wrong: writers
+    create the schema in it (a store whose creation was interrupted is blank).
+    """
+    from softlab.store.guard import NotAStore, StoreError, explain
+
+    try:
+        version = con.execute("PRAGMA user_version").fetchone()[0]
+        names = [r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
+        have = {t: {r[1] for r in con.execute(f"PRAGMA table_info({t})")} for t in TABLES if t in names}
+    except sqlite3.Error as exc:
+        raise explain(exc, path, "read its schema") from None
+    if not names and version == 0:
+        return 0, []
+    if version > SCHEMA_VERSION and (have or not names):  # a later softlab's store (its tables may differ)
+        raise StoreError(f"the store {path} has schema version {version}, newer than this softlab "
+                         f"(it knows versions {', '.join(map(str, READABLE))})", hint="upgrade softlab to read it")
+    if not have:
+        listed = ", ".join(n for n in names if not n.startswith("sqlite_"))[:200] or "none"
+        raise NotAStore(f"{path} is an SQLite database but not a softlab store (its tables: {listed})",
+                        hint="give another --store; softlab leaves this file untouched")
+    notes = []
+    if version not in READABLE:
+        notes.append(f"its schema version is {version} (PRAGMA user_version), not one softlab wrote "
+                     f"({', '.join(map(str, READABLE))}); read as version {SCHEMA_VERSION}")
+        version_seen = SCHEMA_VERSION
     else:
+        version_seen = version
+    optional = {c for v, added in ADDED_IN.items() if version_seen < v for c in added.get("runs", ())}
+    for t, cols in columns().items():
+        if t not in have:
+            notes.append(f"table {t} is missing")
+            continue
+        lost = [c for c in cols if c not in have[t] and not (t == "runs" and c in optional)]
+        if lost:
+            notes.append(f"table {t} has lost column{'s' if len(lost) > 1 else ''} {', '.join(lost)}")
+    return version, notes
+
+
+def _open_readonly(path: str, timeout: float) -> sqlite3.Connection:
+    import pathlib
+
+    uri = pathlib.Path(path).resolve().as_uri()
+    con = sqlite3.connect(uri + "?mode=ro", uri=True, timeout=timeout, check_same_thread=False)
+    try:
+        con.execute("SELECT 1 FROM sqlite_master LIMIT 1").fetchall()
+        return con
+    except sqlite3.OperationalError as exc:
+        if "unable to open" not in str(exc):
+            return con  # identify() explains it
+        con.close()
+    # a WAL store in a directory this process cannot write: SQLite cannot make the -shm file; read the
+    # file as it is (immutable: no locks; a writer, if one could exist there, has its own -shm already)
+    return sqlite3.connect(uri + "?mode=ro&immutable=1", uri=True, timeout=timeout, check_same_thread=False)
+
+
+def connect(path: str, *, readonly: bool = False, timeout: float = 30.0,
+            notes: list | None = None) -> sqlite3.Connection:
+    """Open the store: read-only (never creates, migrates or changes a file) or for writing (WAL mode).
+
+    Every way a path can fail to be a usable store is a SoftlabError here,
+    before anything is written (softlab.store.guard). Writers create the
+    schema in a new, empty or blank file, migrate older versions, and refuse
+    anything else that is not an intact softlab store, leaving it byte-for-byte
+    as it was. Readers open damaged stores too: what is wrong with the schema
+    is appended to ``notes`` (missing tables or columns, a lost version).
+    """
+    from softlab.store.guard import StoreDamaged, check_path, explain
+
+    kind = check_path(path, writing=not readonly)
+    if readonly:
         try:
-            con = sqlite3.connect(path, timeout=timeout, check_same_thread=False, isolation_level=None)
+            con = _open_readonly(path, timeout)
         except sqlite3.Error as exc:
-            raise SoftlabError(f"cannot open the store {path}: {exc}",
-                               hint="--store (or SOFTLAB_STORE) must name a file in a writable directory") from None
+            raise explain(exc, path, "open it for reading") from None
+        try:
+            con.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
+            version, found = identify(con, path)
+        except BaseException:
+            con.close()
+            raise
+        if version == 0 and not found:
+            con.close()
+            from softlab.store.guard import NotAStore
+
+            raise NotAStore(f"{path} is an empty SQLite database, not a softlab store",
+                            hint=f"`softlab run PROTOCOL --store {path}` makes it one")
+        if notes is not None:
+            notes.extend(found)
+        return con
+    try:
+        con = sqlite3.connect(path, timeout=timeout, check_same_thread=False, isolation_level=None)
+    except sqlite3.Error as exc:
+        raise explain(exc, path, "open it") from None
     try:
         con.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
-        version = con.execute("PRAGMA user_version").fetchone()[0]
-    except sqlite3.DatabaseError as exc:
+        version, found = (0, []) if kind != "sqlite" else identify(con, path)
+        if found:
+            raise StoreDamaged(path, found, head=f"the store {path} is damaged; softlab does not write into it")
+        # a write that is rolled back: a read-only file or file system says so now, not at the first trial
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            con.execute(f"PRAGMA user_version={int(version)}")
+        finally:
+            _rollback(con)
+        con.execute("PRAGMA journal_mode=WAL")
+        # Per-transaction durability is chosen by the writer: NORMAL for samples and
+        # events (survives a process crash), FULL for a trial's result (survives power loss).
+        con.execute("PRAGMA synchronous=NORMAL")
+        con.execute("PRAGMA foreign_keys=ON")
+        version = _create_or_migrate(con, version)
+    except sqlite3.Error as exc:
         con.close()
-        raise SoftlabError(f"{path} is not a softlab store ({exc})") from None
-    if readonly:
-        if version not in READABLE:
-            con.close()
-            raise SoftlabError(
-                f"store {path} has schema version {version}, this softlab reads {SCHEMA_VERSION}"
-            )
-        return con
-    con.execute("PRAGMA journal_mode=WAL")
-    # Per-transaction durability is chosen by the writer: NORMAL for samples and
-    # events (survives a process crash), FULL for a trial's result (survives power loss).
-    con.execute("PRAGMA synchronous=NORMAL")
-    con.execute("PRAGMA foreign_keys=ON")
+        raise explain(exc, path, "prepare it for writing") from None
+    except BaseException:
+        con.close()
+        raise
+    if version != SCHEMA_VERSION:  # pragma: no cover - identify() refuses unknown versions first
+        con.close()
+        from softlab.errors import SoftlabError
+
+        raise SoftlabError(f"store {path} has schema version {version}, this softlab writes {SCHEMA_VERSION}",
+                           hint="use a new --store file")
+    return con
+
+
+def _rollback(con: sqlite3.Connection) -> None:
+    """Roll back if a transaction is still open (SQLite ends some itself, e.g. on a full disk)."""
+    if con.in_transaction:
+        try:
+            con.execute("ROLLBACK")
+        except sqlite3.Error:
+            pass
+
+
+def _create_or_migrate(con: sqlite3.Connection, version: int) -> int:
     if version == 0:
         con.execute("BEGIN IMMEDIATE")
         try:
@@ -166,7 +286,7 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0) -> sqli
                 version = SCHEMA_VERSION
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            _rollback(con)
             raise
     if version in MIGRATIONS:
         con.execute("BEGIN IMMEDIATE")
@@ -179,12 +299,6 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0) -> sqli
             con.execute(f"PRAGMA user_version={version}")
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            _rollback(con)
             raise
-    if version != SCHEMA_VERSION:
-        con.close()
-        raise SoftlabError(
-            f"store {path} has schema version {version}, this softlab writes {SCHEMA_VERSION}",
-            hint="use a new --store file",
-        )
-    return con
+    return version

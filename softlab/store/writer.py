@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import sqlite3
 import threading
 import time
 from datetime import datetime, timezone
@@ -27,7 +28,8 @@ from pathlib import Path
 from typing import Any
 
 from softlab.store import codec
-from softlab.store.schema import connect
+from softlab.store.guard import explain
+from softlab.store.schema import _rollback, connect
 
 FLUSH_INTERVAL = 0.25  # s of wall time; the promise is 0.5 s, half of it leaves slack
 MAX_BUFFERED_ROWS = 100_000
@@ -79,6 +81,8 @@ class Store:
         self._closed = False
         self._flusher: threading.Thread | None = None
         self._stop_flusher = threading.Event()
+        self._inflight: tuple | None = None  # buffers taken by a flush whose transaction has not committed
+        self._run: str | None = None  # the run being written (for the hint of a write error)
 
     # -- flushing ------------------------------------------------------------
     def start_flusher(self) -> None:
@@ -103,6 +107,8 @@ class Store:
 
         chunks, self._chunks, self._rows = self._chunks, {}, 0
         events, self._events = self._events, []
+        # until the transaction commits: a rolled-back flush (disk full ...) puts them back, nothing is lost
+        self._inflight = (chunks, events, sum(a.shape[0] for arrays in chunks.values() for a in arrays))
         rows = []
         for (run, idx, attempt, stream, columns), arrays in chunks.items():
             block = arrays[0] if len(arrays) == 1 else np.concatenate(arrays, axis=0)
@@ -123,17 +129,31 @@ class Store:
             )
         self._last_flush = time.monotonic()
 
+    def _rolled_back(self) -> None:
+        """The transaction failed: roll back (if SQLite has not already) and keep its buffered rows."""
+        _rollback(self._con)
+        if self._inflight is not None:
+            chunks, events, n = self._inflight
+            for key, arrays in self._chunks.items():  # rows buffered since (none while the lock is held)
+                chunks.setdefault(key, []).extend(arrays)
+            self._chunks, self._events, self._rows = chunks, events + self._events, n + self._rows
+            self._inflight = None
+
     def flush(self) -> None:
         """Write buffered samples and events (synchronous=NORMAL: survives a process crash)."""
         with self._lock:
             if self._closed or (not self._chunks and not self._events):
                 return
-            self._con.execute("BEGIN IMMEDIATE")
             try:
+                self._con.execute("BEGIN IMMEDIATE")
                 self._flush_locked()
                 self._con.execute("COMMIT")
+                self._inflight = None
+            except sqlite3.Error as exc:
+                self._rolled_back()
+                raise self._explain(exc, "record buffered samples and events") from None
             except BaseException:
-                self._con.execute("ROLLBACK")
+                self._rolled_back()
                 raise
 
     def _commit_full(self, fn) -> None:
@@ -146,15 +166,38 @@ class Store:
                     self._flush_locked()
                     fn()
                     self._con.execute("COMMIT")
+                    self._inflight = None
                 except BaseException:
-                    self._con.execute("ROLLBACK")
+                    self._rolled_back()
                     raise
             finally:
                 self._con.execute("PRAGMA synchronous=NORMAL")
 
+    def _explain(self, exc: sqlite3.Error, doing: str, run: str | None = None):
+        """An SQLite error while writing as one clear StoreError; a full disk says how to go on."""
+        run = run or self._run
+        hint = None
+        if run is not None:
+            hint = (f"free space on the store's disk, then `softlab resume {run}`: every trial committed "
+                    "before is kept")
+        return explain(exc, self.path, doing, hint=hint)
+
     # -- documents -----------------------------------------------------------
     def write(self, d: dict) -> None:
-        getattr(self, "_on_" + d["type"].replace("-", "_"))(d)
+        kind = d["type"]
+        try:
+            getattr(self, "_on_" + kind.replace("-", "_"))(d)
+        except sqlite3.Error as exc:
+            run = d.get("run")
+            if kind == "run-start" and not d.get("resumed"):
+                doing, run = f"record the start of run {run}", None  # nothing of it is stored: run it again
+            elif "index" in d and kind != "samples":
+                doing = f"record {kind} of trial {d['index']} (attempt {d.get('attempt', 0)}) of run {run}"
+            else:
+                doing = f"record {kind} of run {run}"
+            raise self._explain(exc, doing, run) from None
+        if kind == "run-start":
+            self._run = d.get("run")
 
     def _on_run_start(self, d: dict) -> None:
         run = d["run"]
@@ -278,7 +321,10 @@ class Store:
             self._marked = cur.rowcount
 
         self._marked = 0
-        self._commit_full(fn)
+        try:
+            self._commit_full(fn)
+        except sqlite3.Error as exc:
+            raise self._explain(exc, f"mark run {run}'s interrupted attempts as cut off", run) from None
         return self._marked
 
     def set_success(self, run: str, index: int, success: bool | None) -> None:
@@ -289,7 +335,10 @@ class Store:
                 "UPDATE trials SET success=? WHERE run=? AND idx=? AND final=1", (_bool_or_none(success), run, index)
             )
 
-        self._commit_full(fn)
+        try:
+            self._commit_full(fn)
+        except sqlite3.Error as exc:
+            raise self._explain(exc, f"record the verdict on trial {index} of run {run}", run) from None
 
     def close(self) -> None:
         self._stop_flusher.set()

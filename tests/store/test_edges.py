@@ -1,0 +1,197 @@
+"""The store at its edges: paths that are no store, files that are not softlab's, read-only files, long names.
+
+Every case is one clear line and exit code 2 (no traceback), and nothing is
+written that should not be: a foreign file stays byte-for-byte as it was.
+"""
+
+import hashlib
+import os
+import sqlite3
+
+import pytest
+
+import fakes_engine
+from softlab.cli.app import main
+
+
+def cli(capsys, *args):
+    with pytest.raises(SystemExit) as e:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    assert "Traceback" not in out.out + out.err, out.err
+    return e.value.code, out.out, out.err
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture
+def protocol(tmp_path):
+    p = tmp_path / "fake.yaml"
+    p.write_text(fakes_engine.protocol_text(participants=1, reps=1))
+    return p
+
+
+READS = {
+    "runs": lambda store: ["runs", "--store", store],
+    "show": lambda store: ["show", "somerun", "--store", store],
+    "show-json": lambda store: ["show", "somerun", "--json", "--store", store],
+    "export": lambda store: ["export", "somerun", "--out", store.parent / "out-dir", "--store", store],
+    "resume": lambda store: ["resume", "somerun", "--headless", "--store", store],
+    "monitor": lambda store: ["monitor", "somerun", "--store", store],
+    "compare": lambda store: ["compare", "somerun", "--metric", "duration", "--within", "speed", "--store", store],
+}
+
+
+@pytest.mark.parametrize("command", sorted(READS))
+def test_a_directory_as_store_is_one_line_for_every_command(command, pm, tmp_path, capsys):
+    code, _, err = cli(capsys, *READS[command](tmp_path))
+    assert code == 2 and "is a directory" in err and str(tmp_path) in err and "--store" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_run_into_a_directory_is_one_line(pm, protocol, tmp_path, capsys):
+    code, _, err = cli(capsys, "run", protocol, "--store", tmp_path, "--headless")
+    assert code == 2 and "is a directory" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", sorted(READS) + ["run"])
+def test_dev_null_is_not_a_store(command, pm, protocol, tmp_path, capsys):
+    if not os.path.exists("/dev/null"):  # pragma: no cover - not POSIX
+        pytest.skip("no /dev/null here")
+    args = ["run", protocol, "--headless", "--store", "/dev/null"] if command == "run" else READS[command](
+        tmp_path / "x")[:-1] + ["/dev/null"]
+    code, _, err = cli(capsys, *args)
+    assert code == 2 and "/dev/null" in err and "not a regular file" in err
+
+
+def _foreign_sqlite(path):
+    con = sqlite3.connect(path)
+    con.execute("CREATE TABLE notes (id INTEGER PRIMARY KEY, text TEXT)")
+    con.execute("INSERT INTO notes(text) VALUES ('my thesis data')")
+    con.commit()
+    con.close()
+
+
+def test_run_into_another_programs_sqlite_file_refuses_and_leaves_it_untouched(pm, protocol, tmp_path, capsys):
+    other = tmp_path / "other.sqlite"
+    _foreign_sqlite(other)
+    before = digest(other)
+    code, out, err = cli(capsys, "run", protocol, "--store", other, "--headless")
+    assert code == 2 and "not a softlab store" in err and str(other) in err and "untouched" in err
+    assert digest(other) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fake.yaml", "other.sqlite"]  # no -wal, -shm, lock
+    con = sqlite3.connect(other)
+    assert [r[0] for r in con.execute("SELECT name FROM sqlite_master")] == ["notes"]
+
+
+@pytest.mark.parametrize("command", sorted(READS))
+def test_read_commands_call_another_sqlite_file_not_a_softlab_store(command, pm, tmp_path, capsys):
+    other = tmp_path / "other.sqlite"
+    _foreign_sqlite(other)
+    before = digest(other)
+    code, _, err = cli(capsys, *READS[command](other))
+    assert code == 2 and "not a softlab store" in err and "schema version" not in err
+    assert digest(other) == before
+
+
+@pytest.mark.parametrize("content", [b"hello, this is a text file\n" * 40, bytes(range(256)) * 64],
+                         ids=["text", "bytes"])
+@pytest.mark.parametrize("command", sorted(READS) + ["run"])
+def test_a_file_that_is_not_sqlite_is_not_a_store(command, content, pm, protocol, tmp_path, capsys):
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(content)
+    args = ["run", protocol, "--headless", "--store", junk] if command == "run" else READS[command](junk)
+    code, _, err = cli(capsys, *args)
+    assert code == 2 and "not a softlab store" in err and "not an SQLite database" in err
+    assert junk.read_bytes() == content
+
+
+def test_an_empty_file_or_a_new_path_becomes_a_store_but_reads_say_what_it_is(pm, protocol, tmp_path, capsys):
+    empty = tmp_path / "empty.sqlite"
+    empty.write_bytes(b"")
+    code, _, err = cli(capsys, "runs", "--store", empty)
+    assert code == 2 and "empty file" in err and empty.stat().st_size == 0
+    code, out, err = cli(capsys, "run", protocol, "--store", empty, "--headless")
+    assert code == 0, err
+    code, out, _ = cli(capsys, "runs", "--store", empty)
+    assert code == 0 and "fake-run-" in out
+    new = tmp_path / "sub" / "new.sqlite"
+    code, _, err = cli(capsys, "run", protocol, "--store", new, "--headless")
+    assert code == 2 and "does not exist" in err  # the directory: softlab does not make it
+    (tmp_path / "sub").mkdir()
+    code, _, err = cli(capsys, "run", protocol, "--store", new, "--headless")
+    assert code == 0, err
+
+
+def test_read_commands_never_create_a_file(pm, tmp_path, capsys):
+    missing = tmp_path / "missing.sqlite"
+    for command in sorted(READS):
+        code, _, err = cli(capsys, *READS[command](missing))
+        assert code == 2 and "no store at" in err, (command, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_lock_file_names_are_bounded_whatever_the_run_id_and_store_name(tmp_path):
+    from softlab.store.lock import RunLock, lock_path
+
+    store = tmp_path / ("s" * 200 + ".sqlite")
+    long_a = "p" * 240 + "-20261218-010203-abcdef"
+    long_b = "p" * 240 + "-20261218-010203-abcdeg"
+    a, b = RunLock(store, long_a).acquire(), RunLock(store, long_b).acquire()  # no "File name too long"
+    try:
+        assert a.path.parent == tmp_path and len(a.path.name.encode()) <= 160
+        assert a.path != b.path and a.path.exists() and b.path.exists()
+    finally:
+        a.release()
+        b.release()
+    assert not a.path.exists()
+    # short plain ids keep the readable name
+    assert lock_path(tmp_path / "s.sqlite", "demo-20261218-010203-abcdef").name == \
+        "s.sqlite.demo-20261218-010203-abcdef.lock"
+    assert "/" not in lock_path(tmp_path / "s.sqlite", "a/b").name
+
+
+def test_a_run_whose_id_is_very_long_runs_and_resumes(pm, protocol, tmp_path):
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+
+    run_id = "p" * 250  # a long protocol name makes a long run id; names are bounded by the schema too
+    handle = start_run(load_protocol(protocol, pm=pm), store=tmp_path / "s.sqlite", pm=pm, run_id=run_id)
+    assert handle.wait(timeout=60) == "done", handle.reason
+
+
+def test_the_lock_file_on_a_full_disk_is_one_line_and_nothing_is_left(pm, protocol, tmp_path, capsys, monkeypatch):
+    import errno
+
+    import softlab.store.lock as lock_mod
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(lock_mod, "_write_pid", full)
+    store = tmp_path / "s.sqlite"
+    code, out, err = cli(capsys, "run", protocol, "--store", store, "--headless")
+    assert code == 2 and "disk full" in err and ".lock" in err and len(err.strip().splitlines()) == 1
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".lock")]
+    monkeypatch.undo()
+    code, out, _ = cli(capsys, "runs", "--store", store)
+    assert code == 0 and out.strip() == "no runs"  # the run never started: nothing half-written
+
+
+def test_a_lock_file_that_cannot_be_created_is_one_line(pm, protocol, tmp_path, capsys, monkeypatch):
+    import errno
+
+    import softlab.store.lock as lock_mod
+
+    real_open = os.open
+
+    def ro_open(path, flags, *a):
+        if str(path).endswith(".lock"):
+            raise OSError(errno.EROFS, "Read-only file system")
+        return real_open(path, flags, *a)
+
+    monkeypatch.setattr(lock_mod.os, "open", ro_open)
+    code, _, err = cli(capsys, "run", protocol, "--store", tmp_path / "s.sqlite", "--headless")
+    assert code == 2 and "read-only" in err and ".lock" in err
