@@ -92,9 +92,10 @@ DAMAGES: dict[str, Damage] = {
     "json-schedule-codes": D(_sql("UPDATE schedule SET codes='nope' WHERE idx=1"), ("codes",), RUN_READERS),
     "json-trials-metrics": D(_sql("UPDATE trials SET metrics='{{\"duration\": ' WHERE idx=0"), ("metrics",),
                              RUN_READERS),
-    "json-trials-metrics-list": D(_sql("UPDATE trials SET metrics='[1, 2]' WHERE idx=2"), ("metrics",), RUN_READERS),
+    "json-trials-metrics-list": D(_sql("UPDATE trials SET metrics='[1, 2]' WHERE idx=0"), ("metrics",), RUN_READERS),
     "json-trials-data": D(_sql("UPDATE trials SET data='\x01\x02' WHERE idx=1"), ("data",), RUN_READERS - {"compare"}),
-    "json-events-data": D(_sql("UPDATE events SET data='{{]'"), ("events",), RUN_READERS - {"compare"}),
+    "json-events-data": D(_sql("UPDATE events SET data='{{]'"), ("event",),
+                          frozenset({"export-csv", "export-parquet", "monitor", "resume"})),
     "json-chunks-columns": D(_sql("UPDATE chunks SET columns='t,x,y' WHERE id=1"), ("chunk",),
                              frozenset({"export-csv", "export-parquet"})),
     # wrong types
