@@ -58,7 +58,7 @@ def summary(reader, run_id: str, pm=None) -> dict:
     """The `show` document: run, status counts, success table, metric summary and the method's tables."""
     from softlab.analysis.tables import metric_summary, status_counts, success_table
 
-    info = reader.run(run_id)
+    info = reader.run(run_id, schedule=False)  # the trials table joins the schedule; no need to read all of it
     trials = reader.trials(info["id"])
     out = {
         "run": {k: info[k] for k in ("id", "protocol_name", "protocol_hash", "status", "reason", "seed", "backend",

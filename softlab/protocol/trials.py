@@ -369,26 +369,51 @@ class DesignTrials(TrialSequence):
 
 
 class TrialTable(TrialSequence):
-    """A schedule kept compactly: per trial a row of small integers, the distinct strings and cells once.
+    """A schedule kept compactly: per trial a few small integers, the distinct strings and cells once.
 
-    Built from the rows a store holds (:meth:`from_rows`): about 30 bytes a
-    trial instead of a dataclass and two dicts.
+    Built from the rows a store holds (:meth:`from_rows`). Each column is a
+    typed array of the narrowest integer type its values fit (widened as
+    needed), the seed is 8 bytes; the index and the participant index are not
+    kept at all while they are what the run order implies (index = position,
+    one participant index per participant). About 14 bytes a trial instead of
+    a dataclass and two dicts.
     """
 
+    _WIDER = {"b": "h", "h": "i", "i": "q"}
+
     def __init__(self) -> None:
-        self._idx = array("q")
-        self._phase = array("i")
-        self._participant = array("i")
-        self._pidx = array("q")
-        self._rep = array("q")
+        self._idx: array | None = None  # None: index = position
+        self._pidx: array | None = None  # None: the participant's one index, _pidx_of
+        self._pidx_of: list[int] = []
+        self._phase = array("b")
+        self._participant = array("b")
+        self._rep = array("b")
         self._opt = array("b")
         self._seed = array("q")
-        self._cell = array("i")
+        self._cell = array("b")
         self._phases: list[str] = []
         self._participants: list[str] = []
         self._cells: list[tuple[dict, dict]] = []
         self._where: dict[int, int] | None = None
         self._sorted = True
+
+    def _push(self, name: str, value: int) -> None:
+        arr = getattr(self, name)
+        try:
+            arr.append(value)
+        except OverflowError:  # widen the column (once per type, at most three times)
+            code = arr.typecode
+            while True:
+                code = self._WIDER.get(code)
+                if code is None:
+                    raise
+                try:
+                    arr = array(code, arr)
+                    arr.append(value)
+                    break
+                except OverflowError:
+                    continue
+            setattr(self, name, arr)
 
     @classmethod
     def from_rows(cls, rows: Iterable[tuple], decode: Any = None) -> "TrialTable":
@@ -402,15 +427,23 @@ class TrialTable(TrialSequence):
         part_ids: dict[str, int] = {}
         cell_ids: dict[tuple, int] = {}
         last = None
+        n = 0
+        push = self._push
         for (i, ph, p, pi, rep, opt, sd, lv, cd) in rows:
             pid = phase_ids.get(ph)
             if pid is None:
                 pid = phase_ids[ph] = len(self._phases)
                 self._phases.append(ph)
             qid = part_ids.get(p)
+            pi = int(pi)
             if qid is None:
                 qid = part_ids[p] = len(self._participants)
                 self._participants.append(p)
+                self._pidx_of.append(pi)
+            if self._pidx is None and pi != self._pidx_of[qid]:  # not one index per participant: keep them all
+                self._pidx = array("q", (self._pidx_of[q] for q in self._participant))
+            if self._pidx is not None:
+                self._pidx.append(pi)
             key = (lv, cd) if decode is not None else (repr(lv), repr(cd))
             cid = cell_ids.get(key)
             if cid is None:
@@ -420,25 +453,35 @@ class TrialTable(TrialSequence):
             if last is not None and i <= last:
                 self._sorted = False
             last = i
-            self._idx.append(i)
-            self._phase.append(pid)
-            self._participant.append(qid)
-            self._pidx.append(int(pi))
-            self._rep.append(int(rep))
+            if self._idx is None and i != n:  # a gap or a disorder (a damaged store): keep the indices
+                self._idx = array("q", range(n))
+            if self._idx is not None:
+                self._idx.append(i)
+            push("_phase", pid)
+            push("_participant", qid)
+            push("_rep", int(rep))
             self._opt.append(1 if opt else 0)
             self._seed.append(int(sd))
-            self._cell.append(cid)
+            push("_cell", cid)
+            n += 1
         return self
 
+    def nbytes(self) -> int:
+        """The bytes of the per-trial columns."""
+        cols = [self._phase, self._participant, self._rep, self._opt, self._seed, self._cell, self._idx, self._pidx]
+        return sum(len(a) * a.itemsize for a in cols if a is not None)
+
     def __len__(self) -> int:
-        return len(self._idx)
+        return len(self._seed)
 
     def _spec(self, pos: int) -> TrialSpec:
         levels, codes = self._cells[self._cell[pos]]
-        return TrialSpec(index=self._idx[pos], phase=self._phases[self._phase[pos]],
-                         participant=self._participants[self._participant[pos]], levels=dict(levels),
+        q = self._participant[pos]
+        return TrialSpec(index=pos if self._idx is None else self._idx[pos], phase=self._phases[self._phase[pos]],
+                         participant=self._participants[q], levels=dict(levels),
                          codes=dict(codes), seed=self._seed[pos], repetition=self._rep[pos],
-                         optional=bool(self._opt[pos]), participant_index=self._pidx[pos])
+                         optional=bool(self._opt[pos]),
+                         participant_index=self._pidx_of[q] if self._pidx is None else self._pidx[pos])
 
     def cell_summary(self) -> list[dict]:
         plan: dict[tuple[int, int], list[int]] = {}
@@ -452,6 +495,10 @@ class TrialTable(TrialSequence):
             (self._phases[ph], self._cells[cid][0], self._cells[cid][1], n, o) for (ph, cid), (n, o) in plan.items())
 
     def by_index(self, index: int) -> TrialSpec:
+        if self._idx is None:
+            if 0 <= index < len(self):
+                return self._spec(index)
+            raise KeyError(index)
         if self._sorted:  # increasing indices (what a store holds): a binary search, nothing kept
             from bisect import bisect_left
 

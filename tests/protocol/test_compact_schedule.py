@@ -190,7 +190,14 @@ def test_trial_table_keeps_rows_compactly_and_exactly():
     with pytest.raises(KeyError):
         gappy.by_index(5)
     assert len(table._cells) == 16  # one entry per distinct cell, not per trial
+    assert table.nbytes() <= 14 * len(ref)  # index and participant index implied, narrow columns
     assert ListTrials(ref).by_index(7) is ref[7]
+    # a participant index that is not one per participant, and values past a narrow column's range
+    odd = [(i, "p", "P1", i % 3, 1000 * i, False, 2**62 + i, json.dumps({"v": i}), "{}") for i in range(300)]
+    t = TrialTable.from_rows(iter(odd), decode=json.loads)
+    assert [(x.participant_index, x.repetition, x.seed, x.levels) for x in t] == [
+        (i % 3, 1000 * i, 2**62 + i, {"v": i}) for i in range(300)]
+    assert t.cell_summary()[299] == {"phase": "p", "levels": {"v": 299}, "codes": {}, "trials": 1, "optional": 0}
 
 
 def _reference_plan_text(loaded, schedule, participant=None) -> str:
