@@ -176,7 +176,7 @@ class Store:
     def _explain(self, exc: sqlite3.Error, doing: str, run: str | None = None):
         """An SQLite error while writing as one clear StoreError; a full disk says how to go on."""
         run = run or self._run
-        hint = None
+        hint = "free space on the store's disk, then run it again (nothing of this run was stored)"
         if run is not None:
             hint = (f"free space on the store's disk, then `softlab resume {run}`: every trial committed "
                     "before is kept")
@@ -189,12 +189,12 @@ class Store:
             getattr(self, "_on_" + kind.replace("-", "_"))(d)
         except sqlite3.Error as exc:
             run = d.get("run")
+            what = {"run-start": "the start", "run-stop": "the end", "trial-start": "the start",
+                    "trial-stop": "the result", "samples": "samples", "event": "an event", "state": "a state"}
+            trial = f" of trial {d['index']} (attempt {d.get('attempt', 0)})" if d.get("index") is not None else ""
+            doing = f"record {what.get(kind, kind)}{trial} of run {run}"
             if kind == "run-start" and not d.get("resumed"):
-                doing, run = f"record the start of run {run}", None  # nothing of it is stored: run it again
-            elif "index" in d and kind != "samples":
-                doing = f"record {kind} of trial {d['index']} (attempt {d.get('attempt', 0)}) of run {run}"
-            else:
-                doing = f"record {kind} of run {run}"
+                run = None  # nothing of it is stored (one transaction): the hint is to run it again
             raise self._explain(exc, doing, run) from None
         if kind == "run-start":
             self._run = d.get("run")
