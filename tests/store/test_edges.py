@@ -195,3 +195,153 @@ def test_a_lock_file_that_cannot_be_created_is_one_line(pm, protocol, tmp_path, 
     monkeypatch.setattr(lock_mod.os, "open", ro_open)
     code, _, err = cli(capsys, "run", protocol, "--store", tmp_path / "s.sqlite", "--headless")
     assert code == 2 and "read-only" in err and ".lock" in err
+
+
+# -- read-only stores ------------------------------------------------------------------------------------
+@pytest.fixture
+def read_only_store(monkeypatch):
+    """make(path): from now on, SQLite opens ``path`` read-only for writers too, as on a read-only file or
+    file system; SQLite itself then refuses every write (SQLITE_READONLY), as root or not."""
+    real = sqlite3.connect
+
+    def make(path):
+        target = os.path.realpath(path)
+
+        def connect(database, *a, uri=False, **kw):
+            if not uri and os.path.realpath(str(database)) == target:
+                return real(f"file:{target}?mode=ro", *a, uri=True, **kw)
+            return real(database, *a, uri=uri, **kw)
+
+        monkeypatch.setattr(sqlite3, "connect", connect)
+
+    return make
+
+
+def test_run_and_resume_on_a_read_only_store_are_one_line_and_change_nothing(store_copy, pm, protocol, capsys,
+                                                                               read_only_store):
+    store, ids = store_copy
+    before = digest(store)
+    read_only_store(store)
+    code, out, err = cli(capsys, "run", protocol, "--store", store, "--headless")
+    assert code == 2 and "read-only" in err and str(store) in err and len(err.strip().splitlines()) == 1
+    code, out, err = cli(capsys, "resume", ids["stopped"], "--store", store, "--headless")
+    assert code == 2 and "read-only" in err and len(err.strip().splitlines()) == 1
+    assert digest(store) == before
+    assert not [p for p in store.parent.iterdir() if p.name.endswith(".lock")]
+    # reading needs no write access
+    code, out, _ = cli(capsys, "runs", "--store", store)
+    assert code == 0 and ids["done"] in out and ids["stopped"] in out
+
+
+def test_a_store_that_cannot_be_created_is_one_line(pm, protocol, tmp_path, capsys, monkeypatch):
+    real = sqlite3.connect
+
+    def denied(database, *a, **kw):  # what SQLite says for a new file in a directory it may not write
+        if str(database).endswith("new.sqlite"):
+            raise sqlite3.OperationalError("unable to open database file")
+        return real(database, *a, **kw)
+
+    monkeypatch.setattr(sqlite3, "connect", denied)
+    code, _, err = cli(capsys, "run", protocol, "--store", tmp_path / "new.sqlite", "--headless")
+    assert code == 2 and "cannot open the store" in err and "writable directory" in err
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
+                    reason="root ignores file modes (the read-only tests above use SQLite's own read-only mode)")
+def test_a_chmod_read_only_store_and_directory(store_copy, pm, protocol, tmp_path, capsys):  # pragma: no cover
+    store, ids = store_copy
+    before = digest(store)
+    store.chmod(0o444)
+    store.parent.chmod(0o555)
+    try:
+        code, _, err = cli(capsys, "run", protocol, "--store", store, "--headless")
+        assert code == 2 and ("read-only" in err or "cannot open" in err)
+        code, out, _ = cli(capsys, "show", ids["done"], "--store", store)
+        assert code == 0 and ids["done"] in out  # a WAL store in a read-only directory is still readable
+    finally:
+        store.parent.chmod(0o755)
+        store.chmod(0o644)
+    assert digest(store) == before
+
+
+# -- export at its edges -----------------------------------------------------------------------------------
+def test_export_never_overwrites_without_force(store_copy, pm, tmp_path, capsys):
+    store, ids = store_copy
+    a_file = tmp_path / "results.csv"
+    a_file.write_text("keep me\n")
+    code, _, err = cli(capsys, "export", ids["done"], "--out", a_file, "--store", store)
+    assert code == 2 and "existing file, not a directory" in err and a_file.read_text() == "keep me\n"
+    code, _, err = cli(capsys, "export", ids["done"], "--out", a_file, "--force", "--store", store)
+    assert code == 2 and a_file.read_text() == "keep me\n"  # --force never replaces a file by a directory
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trials.csv").write_text("an earlier export\n")
+    (out / "notes.txt").write_text("mine\n")
+    code, _, err = cli(capsys, "export", ids["done"], "--out", out, "--store", store)
+    assert code == 2 and "would overwrite 1 file" in err and "trials.csv" in err and "--force" in err
+    assert (out / "trials.csv").read_text() == "an earlier export\n"
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "trials.csv"]  # nothing written
+    code, stdout, err = cli(capsys, "export", ids["done"], "--out", out, "--force", "--store", store)
+    assert code == 0, err
+    assert (out / "trials.csv").read_text().startswith("index,") and (out / "notes.txt").read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("errno_name, word", [("EACCES", "permission denied"), ("EROFS", "read-only"),
+                                               ("ENOSPC", "disk full")])
+def test_export_into_a_directory_that_cannot_be_written(errno_name, word, store_copy, pm, tmp_path, capsys,
+                                                        monkeypatch):
+    import errno
+
+    import pandas as pd
+
+    store, ids = store_copy
+
+    def refuse(self, path, *a, **kw):
+        raise OSError(getattr(errno, errno_name), os.strerror(getattr(errno, errno_name)), str(path))
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", refuse)
+    out = tmp_path / "out"
+    code, _, err = cli(capsys, "export", ids["done"], "--out", out, "--store", store)
+    assert code == 2 and word in err.lower() and str(out / "trials.csv") in err and len(err.strip().splitlines()) == 1
+
+
+def test_export_whose_directory_cannot_be_made(store_copy, pm, tmp_path, capsys, monkeypatch):
+    import errno
+    from pathlib import Path
+
+    store, ids = store_copy
+
+    def refuse(self, *a, **kw):
+        raise OSError(errno.EROFS, "Read-only file system", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", refuse)
+    code, _, err = cli(capsys, "export", ids["done"], "--out", tmp_path / "new" / "out", "--store", store)
+    assert code == 2 and "read-only" in err and "export directory" in err
+
+
+def test_a_wal_store_in_a_directory_that_cannot_be_written_is_read_as_it_is(store_copy, pm, capsys, monkeypatch):
+    """Where SQLite cannot make the -shm file beside a WAL store (a read-only directory), readers open the
+    file immutable instead of failing."""
+    store, ids = store_copy
+    real = sqlite3.connect
+    tried = []
+
+    def no_shm(database, *a, uri=False, **kw):
+        con = real(database, *a, uri=uri, **kw)
+        if uri and "mode=ro" in str(database) and "immutable=1" not in str(database):
+            tried.append(database)
+            con.close()
+            return _Unopenable()
+        return con
+
+    class _Unopenable:
+        def execute(self, *a):
+            raise sqlite3.OperationalError("unable to open database file")
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(sqlite3, "connect", no_shm)
+    code, out, err = cli(capsys, "show", ids["done"], "--store", store)
+    assert code == 0 and ids["done"] in out and tried
