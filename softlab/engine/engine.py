@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import threading
 import traceback
+from array import array
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +39,7 @@ from softlab.engine.api import (
 from softlab.engine.bus import Bus
 from softlab.engine.context import EngineTrialContext
 from softlab.engine.documents import doc
+from softlab.engine.indexmaps import IndexCounts, IndexSet
 from softlab.engine.evaluate import OPERATOR, build_criterion, build_metrics, evaluate
 from softlab.engine.operator import STOPPED_BY_OPERATOR, OperatorControl
 from softlab.engine.operator import StopRun as _StopRun
@@ -145,10 +147,13 @@ class Engine(OperatorControl):
 
     # -- prior attempts (resume) ------------------------------------------------
     def _load_prior(self, rows: list[dict], events: list[dict]) -> None:
-        self._final: set[int] = set()
-        self._attempts: dict[int, int] = {}
+        # a byte / a word per trial (softlab.engine.indexmaps): a 10^6-trial run's bookkeeping stays small
+        self._final = IndexSet()
+        self._attempts = IndexCounts()
         self._retries: dict[int, int] = {}
-        self._completed: dict[str, list[TrialSpec]] = {}
+        # completed trials by index (the specs are rebuilt from the schedule), the current participant's cached
+        self._completed: dict[str, array] = {}
+        self._completed_cache: tuple[str | None, list[TrialSpec]] = (None, [])
         self._outcomes: dict[tuple[str, str], list] = {}
         self._gate_reported: set[tuple[str, str]] = set()
         specs = self.schedule.trials.by_index  # on demand: a 10^6-trial schedule is never copied
@@ -169,7 +174,7 @@ class Engine(OperatorControl):
         phase = self._phases.get(spec.phase)
         practice = bool(phase is not None and phase.practice)
         if (final and status in COMPLETED) or (practice and status in ("cutoff", "failed")):
-            self._completed.setdefault(spec.participant, []).append(spec)
+            self._completed.setdefault(spec.participant, array("q")).append(spec.index)
         if final and status in COMPLETED:
             self._outcomes.setdefault((spec.participant, spec.phase), []).append(success)
 
@@ -177,8 +182,19 @@ class Engine(OperatorControl):
         return ParticipantState(
             id=spec.participant, kind=self.protocol.participants.kind,
             seed=participant_seed(self.seed, spec.participant_index),
-            model=self.loaded.participant_model, completed=tuple(self._completed.get(spec.participant, ())),
+            model=self.loaded.participant_model, completed=self._completed_specs(spec.participant),
         )
+
+    def _completed_specs(self, participant: str) -> tuple[TrialSpec, ...]:
+        """The participant's completed trials as specs; only the current participant's are kept built."""
+        done = self._completed.get(participant, ())
+        who, specs = self._completed_cache
+        if who != participant or len(specs) > len(done):
+            specs = []
+        by_index = self.schedule.trials.by_index
+        specs.extend(by_index(i) for i in done[len(specs):])
+        self._completed_cache = (participant, specs)
+        return tuple(specs)
 
     # -- documents --------------------------------------------------------------
     def _emit(self, d: dict) -> None:
