@@ -345,3 +345,35 @@ def test_a_wal_store_in_a_directory_that_cannot_be_written_is_read_as_it_is(stor
     monkeypatch.setattr(sqlite3, "connect", no_shm)
     code, out, err = cli(capsys, "show", ids["done"], "--store", store)
     assert code == 0 and ids["done"] in out and tried
+
+
+@pytest.mark.parametrize("name", ["drop-events", "drop-column", "version-removed", "json-runs-versions"])
+def test_run_into_a_damaged_store_is_refused_and_writes_nothing(name, store_copy, pm, protocol, capsys):
+    from damage import DAMAGES
+
+    store, ids = store_copy
+    DAMAGES[name].apply(store, ids)
+    before = digest(store)
+    code, out, err = cli(capsys, "run", protocol, "--store", store, "--headless")
+    if name == "json-runs-versions":  # a bad row of another run: the store's schema is intact, new runs go in
+        assert code == 0, err
+        return
+    assert code == 2 and "damaged" in err and "does not write into it" in err
+    assert digest(store) == before
+
+
+def test_read_commands_do_not_migrate_an_older_store(store_copy, pm, capsys):
+    store, ids = store_copy
+    con = sqlite3.connect(store)  # make it a version-1 store: no recorded rig
+    con.execute("ALTER TABLE runs DROP COLUMN rig_path")
+    con.execute("ALTER TABLE runs DROP COLUMN rig_text")
+    con.execute("PRAGMA user_version=1")
+    con.commit()
+    con.close()
+    before = digest(store)
+    for args in (["runs"], ["show", ids["done"]], ["show", ids["done"], "--json"]):
+        code, out, err = cli(capsys, *args, "--store", store)
+        assert code == 0 and ids["done"] in out, err
+    assert digest(store) == before
+    con = sqlite3.connect(store)
+    assert con.execute("PRAGMA user_version").fetchone()[0] == 1
