@@ -2,7 +2,9 @@
 
 ``open_store(path)`` gives the writer the engine uses; ``read_store(path)``
 (in :mod:`softlab.store.read`) the read API. Path: argument > $SOFTLAB_STORE >
-./softlab-store.sqlite.
+./softlab-store.sqlite. What either does with a path that is no store, a
+read-only or full disk, or a damaged file: :mod:`softlab.store.guard` and
+docs/engine.md ("The store at its edges").
 """
 
 from __future__ import annotations

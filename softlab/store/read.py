@@ -66,6 +66,8 @@ class StoreReader:
         self.close()
         if exc is None or not self.damage or isinstance(exc, StoreDamaged) or not isinstance(exc, Exception):
             return False
+        if hasattr(exc, "exit_code") and not isinstance(exc, SoftlabError):  # typer.Exit and click's errors
+            return False
         if isinstance(exc, SoftlabError):  # e.g. no such run: say so, and that the store is damaged
             err = StoreDamaged(self.path, self.damage, head=f"{exc.problems[0]}; and the store {self.path} is damaged")
             err.exit_code = exc.exit_code

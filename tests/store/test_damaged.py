@@ -144,3 +144,34 @@ def test_quick_check_finds_pages_that_queries_do_not_read(store_copy):
     DAMAGES["trials-root-page"].apply(store, ids)
     with read_store(store) as r:
         assert r.quick_check() or r.damage
+
+
+def test_a_failure_on_data_from_a_damaged_store_is_reported_as_the_damage(store_copy):
+    import typer
+
+    from softlab.errors import SoftlabError
+    from softlab.store.guard import StoreDamaged
+    from softlab.store.read import read_store
+
+    store, ids = store_copy
+    with pytest.raises(ValueError):  # an intact store: an error is what it is (a bug is not hidden)
+        with read_store(store) as r:
+            r.trial_rows(ids["done"])
+            raise ValueError("a bug")
+    DAMAGES["json-trials-metrics"].apply(store, ids)
+    with pytest.raises(StoreDamaged) as e:
+        with read_store(store) as r:
+            r.trial_rows(ids["done"])
+            raise ValueError("a summary choked on what the store gave it")
+    assert e.value.exit_code == 2 and "metrics is not valid JSON" in str(e.value)
+    assert "ValueError: a summary choked" in str(e.value)
+    with pytest.raises(StoreDamaged) as e:  # a user error on a damaged store: both are said, its exit code kept
+        with read_store(store) as r:
+            r.trial_rows(ids["done"])
+            r.resolve("no-such-run")
+    assert "no run 'no-such-run'" in str(e.value) and "damaged" in str(e.value)
+    assert isinstance(e.value, SoftlabError) and e.value.exit_code == 2
+    with pytest.raises(typer.Exit):  # the CLI's own exits pass through
+        with read_store(store) as r:
+            r.trial_rows(ids["done"])
+            raise typer.Exit(0)
