@@ -9,7 +9,7 @@ is printed side by side:
 
 - ``validate FILE`` and ``plan FILE > /dev/null`` (the whole table streamed);
 - ``run FILE --store S``: the start of a run (the schedule expanded and
-  written to the store), stopped with SIGINT after its first trial line;
+  written to the store), stopped with SIGTERM after its first trial line;
 - ``resume RUN --store S``: the schedule read back from the store, stopped
   the same way;
 - ``show RUN --store S``.
@@ -64,7 +64,8 @@ def peak(cmd: list[str], cwd: Path, *, stdout=subprocess.DEVNULL,
     for line in proc.stderr:
         err.append(line)
         if stop_after_first_trial and line.lstrip().startswith("["):
-            proc.send_signal(signal.SIGINT)
+            # SIGTERM, which softlab turns into a stop like Ctrl-C (a shell's background job ignores SIGINT)
+            proc.send_signal(signal.SIGTERM)
             stop_after_first_trial = False
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
