@@ -272,3 +272,46 @@ def test_tare_after_the_rest_restarts_the_stream():
     finally:
         ft.close()
         sim.close()
+
+
+# -- any message: a pose or MalformedMessage, nothing else ------------------------------------
+def _json_values():
+    from hypothesis import strategies as st
+
+    scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30),
+                        st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=4))
+    return st.recursive(scalars, lambda inner: st.one_of(
+        st.lists(inner, max_size=3),
+        st.dictionaries(st.sampled_from(["pose", "position", "orientation", "x", "y", "z", "w", "header"]), inner,
+                        max_size=5)), max_leaves=20)
+
+
+def _near_poses():
+    """Mostly well-formed poses with one field spoilt: the cases a random tree rarely reaches."""
+    from hypothesis import strategies as st
+
+    num = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**20, 10**20), st.booleans(),
+                    st.text(max_size=3), st.none())
+    return st.fixed_dictionaries({"pose": st.fixed_dictionaries({
+        "position": st.fixed_dictionaries({"x": num, "y": num, "z": num}),
+        "orientation": st.fixed_dictionaries({"w": num, "x": num, "y": num, "z": num})})})
+
+
+def test_pose_parser_returns_a_rigid_pose_or_malformed():
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from softlab_plugins.methods.cooperative_grasp.devices import MalformedMessage, pose_from_message
+
+    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.one_of(_json_values(), _near_poses()))
+    def check(msg):
+        try:
+            T = pose_from_message(msg)
+        except MalformedMessage:
+            return
+        assert T.shape == (4, 4) and np.isfinite(T).all()
+        np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+        assert np.abs(T[:3, 3]).max() <= 100.0
+
+    check()
