@@ -118,7 +118,7 @@ def test_cli_monitor_bad_input_exits_2_with_a_message(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["monitor", "run-x", "--store", str(tmp_path / "missing.sqlite")])
     assert exc.value.code == 2
-    assert "store file not found" in capsys.readouterr().err
+    assert "no store at" in capsys.readouterr().err  # the same line as every read command's
     path = tmp_path / "s.sqlite"
     _, store = record(path, upto=1)
     store.close()
