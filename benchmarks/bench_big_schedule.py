@@ -1,7 +1,8 @@
 """Benchmark: peak memory of validate, plan, run, resume and show against the size of the schedule.
 
 Run: ``python benchmarks/bench_big_schedule.py`` (``--quick``: the two smaller
-sizes only). The same fingerpen design (16 cells on the ch5 touchscreen rig,
+sizes only; ``--root DIR``: run the commands of another checkout of softlab,
+e.g. a ``git worktree`` of an older commit, for a before/after table). The same fingerpen design (16 cells on the ch5 touchscreen rig,
 virtual participants) is written with 10 000, 100 000 and 960 000 trials
 (participants x repetitions: 25 x 25, 125 x 50, 1000 x 60). Each command runs
 as its own process and its peak resident memory (``ru_maxrss`` of the child)
@@ -53,11 +54,30 @@ def _softlab(*args: str) -> list[str]:
     return [sys.executable, "-m", "softlab", *args]
 
 
+def _paths() -> list[str]:
+    """PYTHONPATH for the commands: the checkout, and its plugins as softlab_plugins when it is not this one."""
+    root = _root()
+    if root == ROOT:
+        return [str(ROOT)]
+    shim = Path(os.environ["SOFTLAB_BENCH_TMP"]) / "shim"  # inside main()'s temporary directory
+    shim.mkdir(exist_ok=True)
+    link = shim / "softlab_plugins"
+    if not link.exists():
+        link.symlink_to(root / "plugins", target_is_directory=True)
+    return [str(root), str(shim)]
+
+
+def _root() -> Path:
+    if "--root" in sys.argv:
+        return Path(sys.argv[sys.argv.index("--root") + 1]).resolve()
+    return ROOT
+
+
 def peak(cmd: list[str], cwd: Path, *, stdout=subprocess.DEVNULL,
          stop_after_first_trial: bool = False) -> tuple[float, float, str]:
     """(peak RSS in MiB, wall seconds, the stderr text) of one command run to its end."""
     t0 = time.perf_counter()
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(_paths())}
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=stdout, stderr=subprocess.PIPE, text=True, env=env)
     err: list[str] = []
     assert proc.stderr is not None
@@ -94,10 +114,12 @@ def measure(tmp: Path, participants: int, repetitions: int) -> dict:
 def main() -> None:
     sizes = SIZES[:2] if "--quick" in sys.argv else SIZES
     commands = ("validate", "plan", "run", "resume", "show")
-    print("Peak resident memory (MiB) and wall time (s) by schedule size; fingerpen design, 16 cells")
+    print("Peak resident memory (MiB) and wall time (s) by schedule size; fingerpen design, 16 cells"
+          + (f"; softlab from {_root()}" if _root() != ROOT else ""))
     print(f"{'trials':>8}  " + "  ".join(f"{c:>15}" for c in commands) + f"  {'store MiB':>9}")
     rows = []
     with tempfile.TemporaryDirectory() as d:
+        os.environ["SOFTLAB_BENCH_TMP"] = d
         for participants, repetitions in sizes:
             r = measure(Path(d), participants, repetitions)
             rows.append(r)
