@@ -377,3 +377,15 @@ def test_read_commands_do_not_migrate_an_older_store(store_copy, pm, capsys):
     assert digest(store) == before
     con = sqlite3.connect(store)
     assert con.execute("PRAGMA user_version").fetchone()[0] == 1
+
+
+def test_the_longest_protocol_name_into_a_long_store_name_runs(pm, tmp_path, capsys):
+    """A 64-character protocol name (the schema's bound) and a 180-character store file name: the lock file's
+    name would have been 274 bytes, over the file system's 255."""
+    p = tmp_path / "long.yaml"
+    p.write_text(fakes_engine.protocol_text(participants=1, reps=1).replace("name: fake-run", "name: " + "n" * 64))
+    store = tmp_path / ("s" * 173 + ".sqlite")
+    code, out, err = cli(capsys, "run", p, "--store", store, "--headless")
+    assert code == 0, err
+    code, out, err = cli(capsys, "show", out.strip().splitlines()[0], "--store", store)
+    assert code == 0 and "n" * 64 in out
