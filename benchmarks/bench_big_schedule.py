@@ -67,10 +67,11 @@ def _paths() -> list[str]:
     return [str(root), str(shim)]
 
 
+ARGS = None  # main()'s parsed arguments
+
+
 def _root() -> Path:
-    if "--root" in sys.argv:
-        return Path(sys.argv[sys.argv.index("--root") + 1]).resolve()
-    return ROOT
+    return Path(ARGS.root).resolve() if ARGS is not None and ARGS.root else ROOT
 
 
 def peak(cmd: list[str], cwd: Path, *, stdout=subprocess.DEVNULL,
@@ -112,7 +113,15 @@ def measure(tmp: Path, participants: int, repetitions: int) -> dict:
 
 
 def main() -> None:
-    sizes = SIZES[:2] if "--quick" in sys.argv else SIZES
+    import argparse
+
+    global ARGS
+    ap = argparse.ArgumentParser(description="Peak memory of validate, plan, run, resume and show at 10k, 100k "
+                                             "and 960k trials.")
+    ap.add_argument("--quick", action="store_true", help="the two smaller sizes only")
+    ap.add_argument("--root", help="run the commands of this checkout of softlab (e.g. a worktree of an old commit)")
+    ARGS = ap.parse_args()
+    sizes = SIZES[:2] if ARGS.quick else SIZES
     commands = ("validate", "plan", "run", "resume", "show")
     print("Peak resident memory (MiB) and wall time (s) by schedule size; fingerpen design, 16 cells"
           + (f"; softlab from {_root()}" if _root() != ROOT else ""))
