@@ -99,7 +99,12 @@ def doctor_checks(rig: Any) -> list | None:
 
 @hookspec
 def run_started(run: Any) -> None:
-    """Fires after a run's schedule is stored and before its first trial. ``run`` is the engine's RunInfo."""
+    """Fires after a run's schedule is stored and before its first trial. ``run`` is the engine's RunInfo.
+
+    ``run.schedule.trials`` is a read-only Sequence of TrialSpec computed on demand
+    (softlab.protocol.trials): index it, iterate it or take its ``cell_summary()``;
+    copying it into a list costs about a kilobyte a trial.
+    """
 
 
 @hookspec
