@@ -29,16 +29,23 @@ def _store_arg(handle) -> str:
     return f"--store {shlex.quote(str(handle.store_path))}"
 
 
-def final_line(handle, status: str) -> str:
-    """The run's last line: how it ended, where its results are and what to run next."""
+def final_line(handle, status: str, said: set[str] | frozenset = frozenset()) -> str:
+    """The run's last line: how it ended, where its results are and what to run next.
+
+    ``said``: messages the progress lines already printed; a failure's reason is not repeated.
+    """
     total = len(handle.schedule.trials)
     recorded = len(getattr(handle, "_final", ()) or ())
     where = f"in {handle.store_path} (run {handle.run_id})"
     if status == "done":
         return f"done: {recorded} trials recorded {where} — next: softlab show {handle.run_id} {_store_arg(handle)}"
-    head = f"{status} ({handle.reason})" if handle.reason else status
+    shown = handle.reason and any(handle.reason in m or m in handle.reason for m in said if m)
+    head = f"{status} ({handle.reason})" if handle.reason and not shown else status
     if status == "stopped":
         nxt = f"continue with: softlab resume {handle.run_id} {_store_arg(handle)}"
+    elif status == "failed":  # a failed run (a full disk, a crash of the method) is resumable once fixed
+        nxt = (f"see: softlab show {handle.run_id} {_store_arg(handle)}; once the cause is fixed, "
+               f"continue with: softlab resume {handle.run_id} {_store_arg(handle)}")
     else:
         nxt = f"see: softlab show {handle.run_id} {_store_arg(handle)}"
     return f"{head}: {recorded} of {total} trials recorded {where} — {nxt}"
@@ -97,7 +104,8 @@ def _drive(handle, interactive: bool, printer) -> int:
             signal.signal(sig, handler)
     if interactive:
         sys.stdout.write(handle.run_id + "\n")
-    sys.stderr.write(final_line(handle, status) + "\n")
+    said = getattr(printer, "said", frozenset()) if not interactive else frozenset()
+    sys.stderr.write(final_line(handle, status, said) + "\n")
     return 0 if status == "done" else 1
 
 

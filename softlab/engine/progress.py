@@ -19,6 +19,7 @@ class ProgressPrinter:
         self.total = total
         self.handle = handle
         self.finished = 0
+        self.said: set[str] = set()  # messages already printed (an error is said once, not again at the end)
         self.specs: dict[int, dict] = {}  # trial index -> its TrialSpec dict, from trial-start (the latest)
         self.schedule: Any = ()  # the run-start document's schedule: a lazy sequence, looked up, never copied
 
@@ -64,6 +65,7 @@ class ProgressPrinter:
                        + (f"{cond}  " if cond else "")
                        + f"attempt {d['attempt']} {d.get('outcome') or ''} {metrics}".rstrip())
         elif t == "event" and d["kind"] in ("fault", "estop", "error", "stop", "watchdog"):
+            self.said.add(str(d.get("message", "")))
             self._line(f"  {d['kind']}: {d.get('message', '')}")
         elif t == "event" and d["kind"] == "pause":
             self._line(f"  paused: {d.get('message', '')}")
@@ -72,4 +74,9 @@ class ProgressPrinter:
                 self.handle.stop(f"stopped because it paused ({d['data']['reason']}) with no operator to resume it "
                                  "(headless)")
         elif t == "run-stop":
-            self._line(f"run {d['run']} {d['status']}" + (f": {d['reason']}" if d.get("reason") else ""))
+            reason = d.get("reason")
+            if reason and any(reason in m or m in reason for m in self.said if m):
+                reason = None  # printed as the error line above
+            self._line(f"run {d['run']} {d['status']}" + (f": {reason}" if reason else ""))
+            if d.get("reason"):
+                self.said.add(str(d["reason"]))

@@ -70,6 +70,8 @@ def test_disk_full_mid_run_keeps_what_was_committed_and_resume_completes(pm, tmp
     run_id = out.strip().splitlines()[0]
     assert code == 1
     assert "disk full" in err and str(store) in err and f"softlab resume {run_id}" in err
+    assert err.count("disk full") == 1, err  # said once, not again by the run's end lines
+    assert f"softlab resume {run_id}" in err.strip().splitlines()[-1]  # the last line says how to go on
     kept = final_trials(store, run_id)
     assert 0 < len(kept) < 20
     assert kept == {i: expected[i] for i in kept}  # committed trials intact, exactly as with room
