@@ -78,5 +78,3 @@ class ProgressPrinter:
             if reason and any(reason in m or m in reason for m in self.said if m):
                 reason = None  # printed as the error line above
             self._line(f"run {d['run']} {d['status']}" + (f": {reason}" if reason else ""))
-            if d.get("reason"):
-                self.said.add(str(d["reason"]))
