@@ -65,7 +65,8 @@ class ProgressPrinter:
                        + (f"{cond}  " if cond else "")
                        + f"attempt {d['attempt']} {d.get('outcome') or ''} {metrics}".rstrip())
         elif t == "event" and d["kind"] in ("fault", "estop", "error", "stop", "watchdog"):
-            self.said.add(str(d.get("message", "")))
+            if d["kind"] == "error":  # the run's failure: not repeated by the end lines
+                self.said.add(str(d.get("message", "")))
             self._line(f"  {d['kind']}: {d.get('message', '')}")
         elif t == "event" and d["kind"] == "pause":
             self._line(f"  paused: {d.get('message', '')}")
