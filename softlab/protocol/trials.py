@@ -250,6 +250,16 @@ class DesignTrials(TrialSequence):
     def __len__(self) -> int:
         return self._n
 
+    def __getstate__(self) -> dict:  # picklable and deep-copyable: no lock, no cache
+        state = dict(self.__dict__)
+        del state["_lock"]
+        state["_cache"] = OrderedDict()
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
     # -- blocks -------------------------------------------------------------------
     def _cell_id(self, levels: dict, tcodes: dict) -> int:
         key = tuple((v, type(x).__name__, repr(x)) for v, x in levels.items())

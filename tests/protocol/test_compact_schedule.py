@@ -131,6 +131,10 @@ def test_a_trial_handed_out_is_its_own():
     t.codes["m"] = "Z"
     assert s.trials[0].levels["m"] == "EP" and s.trials[0].codes["m"] != "Z"
     assert s.trials[2].levels["m"] == "EP"  # the same cell, another repetition
+    import copy
+    import pickle
+
+    assert pickle.loads(pickle.dumps(s)) == s == copy.deepcopy(s)  # a campaign may ship a schedule elsewhere
     with pytest.raises(IndexError):
         s.trials[len(s.trials)]
 
