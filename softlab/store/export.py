@@ -84,7 +84,7 @@ def export_run(reader, run_id: str, out: str | Path, fmt: str = "csv", overwrite
     return files
 
 
-SCHEDULE_CHUNK = 20_000  # schedule rows per written chunk: an export of 10^6 trials stays small in memory
+SCHEDULE_CHUNK = 5_000  # schedule rows per written chunk: an export of 10^6 trials stays small in memory
 
 
 def _schedule_frame(specs, columns=None):
