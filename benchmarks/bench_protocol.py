@@ -69,7 +69,9 @@ def main() -> None:
     proto = Protocol.model_validate(doc)
     t_exp = best(lambda: expand(proto), repeat=3)
     count = len(expand(proto).trials)
-    print(f"expand {count} trials            {t_exp * 1e3:8.1f} ms   {count / t_exp:,.0f} trials/s")
+    print(f"expand {count} trials            {t_exp * 1e3:8.1f} ms   (lazy: trial records are built on access)")
+    t_all = best(lambda: list(expand(proto).trials), repeat=3)
+    print(f"expand + build all {count} records {t_all * 1e3:8.1f} ms   {count / t_all:,.0f} trials/s")
 
 
 if __name__ == "__main__":
