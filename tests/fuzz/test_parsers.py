@@ -203,3 +203,78 @@ def test_rig_files_give_located_problems_or_a_rig(tmp_path, doc):
             for f in ("max_force", "max_linear_velocity"):
                 v = getattr(spec.limits, f)
                 assert v is None or math.isfinite(v)
+
+
+def _netft_receiver():
+    """A NetFTReal's datagram handling without its socket and thread (the parser under test)."""
+    import threading
+
+    from softlab_plugins.methods.cooperative_grasp.devices import NetFTReal, NetFTRealOptions
+
+    ft = object.__new__(NetFTReal)
+    ft.o = NetFTRealOptions(contact_offset=0.02)
+    ft.scale = np.array([1e-6] * 3 + [1e-6] * 3)
+    ft._lock, ft._seq, ft._latest, ft._stamp, ft._t0 = threading.Lock(), None, None, 0.0, 0.0
+    ft.lost = ft.received = ft.short = ft.status = 0
+    return ft
+
+
+@SHORT
+@given(st.lists(st.binary(max_size=80), max_size=40))
+def test_netft_datagrams_of_any_shape_give_finite_readings_or_are_ignored(datagrams):
+    ft = _netft_receiver()
+    for d in datagrams:
+        took = ft.on_datagram(d)
+        assert took in (True, False)
+        if took:
+            assert ft._latest.shape == (6,) and np.isfinite(ft._latest).all()
+    assert ft.received + ft.short <= len(datagrams)
+
+
+@SHORT
+@given(st.lists(st.integers(0, 2**32 - 1), min_size=1, max_size=30))
+def test_netft_keeps_the_newest_record_whatever_the_arrival_order(seqs):
+    import struct
+
+    from softlab_plugins.methods.cooperative_grasp.devices import seq_diff
+
+    ft = _netft_receiver()
+    newest = None
+    for s in seqs:
+        # record = rdt_sequence, ft_sequence, status, Fx..Tz (big-endian, ATI's RDT record), Fx carries s's low bits
+        ft.on_datagram(struct.pack("!3I6i", s, 0, 0, s % 1000, 0, 0, 0, 0, 0))
+        if newest is None or seq_diff(s, newest) > 0:
+            newest = s
+    assert ft._seq == newest
+
+
+json_docs = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.floats(allow_nan=False), st.integers(-10**30, 10**30), st.text(max_size=8)),
+    lambda ch: st.one_of(st.lists(ch, max_size=4), st.dictionaries(
+        st.sampled_from(["op", "topic", "msg", "pose", "position", "orientation", "x", "y", "z", "w", "header"]),
+        ch, max_size=5)),
+    max_leaves=25,
+)
+
+
+@SHORT
+@given(st.one_of(json_docs.map(lambda d: __import__("json").dumps(d)), st.text(max_size=60), st.binary(max_size=20),
+                 st.just("[" * 5000 + "]" * 5000)))
+def test_rosbridge_messages_of_any_shape_never_kill_the_link_or_the_pose(raw):
+    import logging
+    import threading
+
+    from softlab_plugins.methods.cooperative_grasp.devices import RosbridgeArmOptions, RosbridgeVelocityArm
+
+    arm = object.__new__(RosbridgeVelocityArm)
+    arm.o = RosbridgeArmOptions(pose_topic="/pose")
+    arm._lock, arm._pose, arm._pose_stamp = threading.Lock(), None, 0.0
+    arm.received = arm.malformed = arm._malformed_run = 0
+    arm.last_malformed, arm.error = "", None
+    logging.getLogger("softlab_plugins.methods.cooperative_grasp.devices").disabled = True
+    try:
+        arm.on_message(raw)
+    finally:
+        logging.getLogger("softlab_plugins.methods.cooperative_grasp.devices").disabled = False
+    if arm._pose is not None:
+        assert arm._pose.shape == (4, 4) and np.isfinite(arm._pose).all()

@@ -565,6 +565,7 @@ class NetFTReal:
         self._seq: int | None = None
         self.lost = 0
         self.received = 0
+        self.short = 0  # datagrams shorter than a record
         self.status = 0
         self.offset = np.zeros(6)
         self._stop = threading.Event()
@@ -592,22 +593,32 @@ class NetFTReal:
                     return
                 time.sleep(0.01)
                 continue
-            if len(data) < RDT_RECORD.size:
-                continue
-            rec = RDT_RECORD.unpack_from(data)
-            seq = rec[0]
-            with self._lock:
-                if self._seq is not None:
-                    d = seq_diff(seq, self._seq)
-                    if d <= 0:  # duplicate or reordered: keep the newer one we have
-                        continue
-                    self.lost += d - 1
-                self._seq = seq
-                self.received += 1
-                self.status = rec[2]
-                w = np.asarray(rec[3:], float) * self.scale
-                self._latest = shift_wrench(w, self.o.contact_offset) if self.o.contact_offset else w
-                self._stamp = time.monotonic() - self._t0
+            self.on_datagram(data)
+
+    def on_datagram(self, data: bytes) -> bool:
+        """Take one UDP datagram from the box; True when it became the latest reading.
+
+        Shorter than an RDT record: ignored (counted in ``short``); a duplicate or
+        reordered record (its rdt_sequence not newer): ignored, the newer one kept.
+        """
+        if len(data) < RDT_RECORD.size:
+            self.short += 1
+            return False
+        rec = RDT_RECORD.unpack_from(data)
+        seq = rec[0]
+        with self._lock:
+            if self._seq is not None:
+                d = seq_diff(seq, self._seq)
+                if d <= 0:  # duplicate or reordered: keep the newer one we have
+                    return False
+                self.lost += d - 1
+            self._seq = seq
+            self.received += 1
+            self.status = rec[2]
+            w = np.asarray(rec[3:], float) * self.scale
+            self._latest = shift_wrench(w, self.o.contact_offset) if self.o.contact_offset else w
+            self._stamp = time.monotonic() - self._t0
+        return True
 
     def read(self) -> tuple[np.ndarray, float]:
         with self._lock:
