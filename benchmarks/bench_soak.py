@@ -9,8 +9,9 @@ the samples at each tenth of the run and the figures the docs quote:
 - memory: the growth between the first and the last fifth of the run, in MB
   per 100 trials (flat: about 0; a leak grows with the trials);
 - file descriptors and threads: the range over the run (flat: one value);
-- store: bytes per trial in the first and the second half, and their ratio
-  (linear in the data: about 1).
+- store: bytes per simulated second in the first and the second half, and
+  their ratio (linear in the data: about 1; the streams have fixed rates, so
+  the data grow with the simulated time rather than the trial count).
 
 Not a test (it takes minutes). Run:
 
@@ -117,11 +118,16 @@ def main() -> int:
     fds = [s[3] for s in samples]
     thr = [s[4] for s in samples]
     print(f"file descriptors: {min(fds)}..{max(fds)}; threads: {min(thr)}..{max(thr)}")
+    # the streams are recorded at fixed rates, so the data grow with the simulated time, not the trial
+    # count (trials of the three tasks differ in length and run in blocks)
     half = n // 2
-    b1 = samples[half - 1][5] / half
-    b2 = (samples[-1][5] - samples[half - 1][5]) / (n - half)
-    print(f"store: {b1 / 1e3:.1f} kB per trial in the first half, {b2 / 1e3:.1f} kB in the second "
-          f"(ratio {b2 / b1:.2f}); {final_bytes / 1e6:.1f} MB at the end")
+    t_half, t_end = samples[half - 1][1], samples[-1][1]
+    b1 = samples[half - 1][5] / t_half
+    b2 = (samples[-1][5] - samples[half - 1][5]) / (t_end - t_half)
+    print(f"store: {b1 / 1e3:.1f} kB per simulated second in the first half, {b2 / 1e3:.1f} kB in the second "
+          f"(ratio {b2 / b1:.2f}); {samples[half - 1][5] / half / 1e3:.0f} and "
+          f"{(samples[-1][5] - samples[half - 1][5]) / (n - half) / 1e3:.0f} kB per trial; "
+          f"{final_bytes / 1e6:.1f} MB at the end")
     return 0
 
 
