@@ -13,6 +13,13 @@ Environment:
 - ``SOFTLAB_EXTRA_PLUGINS``: comma-separated importable module names loaded as
   plugins without an installed distribution (origin "env"): handy for a lab's
   scripts and for tests that run ``softlab`` in a subprocess.
+- ``SOFTLAB_TRACE_PLUGINS=1``: print on stderr what loads, from where, and
+  what each plugin registers.
+
+A plugin that fails is recorded in ``failed`` (plugin -> why) and the rest go
+on: one that cannot be imported, one that implements a hook softlab does not
+have (a misspelt ``register_method``: the nearest hook is named), one whose
+``register_*`` hook raises.
 """
 
 from __future__ import annotations
@@ -79,6 +86,14 @@ class Registered:
         }
 
 
+def _trace(message: str) -> None:
+    """With SOFTLAB_TRACE_PLUGINS set (to anything but 0 or empty): what loads, from where, what it registers."""
+    if os.environ.get("SOFTLAB_TRACE_PLUGINS", "") not in ("", "0"):
+        import sys
+
+        sys.stderr.write(f"softlab plugins: {message}\n")
+
+
 def _env_list(name: str) -> list[str] | None:
     raw = os.environ.get(name)
     if raw is None:
@@ -139,6 +154,33 @@ class PluginManager:
         for name, obj in extra:
             self.add(obj, name=name)
         self._registries: dict[str, Registry] | None = None
+        self._check_unknown_hooks()
+
+    def _check_unknown_hooks(self) -> None:
+        """A plugin implementing a hook softlab does not have (``register_method`` for
+        ``register_methods``) would be ignored without a word: it is reported as failed, naming the
+        nearest hook, and unregistered."""
+        from softlab.errors import nearest
+
+        specs = [n for n, c in vars(self.pm.hook).items() if hasattr(c, "has_spec") and c.has_spec()]
+        bad: dict[str, list[str]] = {}
+        for name in list(vars(self.pm.hook)):
+            caller = getattr(self.pm.hook, name, None)
+            if caller is None or not hasattr(caller, "get_hookimpls") or caller.has_spec():
+                continue
+            for impl in caller.get_hookimpls():
+                if not impl.optionalhook:
+                    bad.setdefault(impl.plugin_name, []).append(name)
+        for plugin_name, names in bad.items():
+            parts = []
+            for n in sorted(names):
+                near = nearest(n, specs)
+                parts.append(f"'{n}'" + (f" (did you mean '{near}'?)" if near else ""))
+            self.failed[plugin_name] = f"implements {', '.join(parts)}, which softlab has no hook for"
+            plugin = self.pm.get_plugin(plugin_name)
+            if plugin is not None:
+                self.pm.unregister(plugin, name=plugin_name)
+            self._registries = None
 
     # -- loading -------------------------------------------------------------
     def _load_entry_points(self) -> None:
@@ -155,6 +197,7 @@ class PluginManager:
                 obj = ep.load()
             except Exception as exc:  # a broken third-party plugin must not take softlab down
                 self.failed[ep.name] = f"{type(exc).__name__}: {exc}"
+                _trace(f"{ep.name}: failed to load {ep.value}: {type(exc).__name__}: {exc}")
                 continue
             dist = getattr(ep, "dist", None)
             dist_name = dist.name if dist is not None else None
@@ -162,6 +205,8 @@ class PluginManager:
             version = dist.version if dist is not None else None
             self.pm.register(obj, name=ep.name)
             self._origins[ep.name] = (origin, version)
+            _trace(f"{ep.name}: loaded {ep.value} from {getattr(obj, '__file__', '?')} "
+                   f"({origin}{' ' + version if version else ''})")
         for module_name in _env_list("SOFTLAB_EXTRA_PLUGINS") or []:
             if module_name in block or self.pm.has_plugin(module_name):
                 continue
@@ -171,9 +216,11 @@ class PluginManager:
                 obj = importlib.import_module(module_name)
             except Exception as exc:
                 self.failed[module_name] = f"{type(exc).__name__}: {exc}"
+                _trace(f"{module_name}: failed to import (SOFTLAB_EXTRA_PLUGINS): {type(exc).__name__}: {exc}")
                 continue
             self.pm.register(obj, name=module_name)
             self._origins[module_name] = ("env", None)
+            _trace(f"{module_name}: loaded from {getattr(obj, '__file__', '?')} (SOFTLAB_EXTRA_PLUGINS)")
 
     def add(self, obj: Any, name: str | None = None, origin: str = "local") -> str:
         """Register a plugin object in-process (tests, notebooks). Returns its plugin name."""
@@ -183,6 +230,8 @@ class PluginManager:
         self.pm.register(obj, name=name)
         self._origins[name] = (origin, None)
         self._registries = None
+        if hasattr(self, "_registries"):
+            self._check_unknown_hooks()
         return name
 
     # -- registries ----------------------------------------------------------
@@ -194,15 +243,29 @@ class PluginManager:
                 plugin_name = impl.plugin_name
                 origin, version = self._origins.get(plugin_name, ("local", None))
 
+                got: list[Registered] = []
+
                 def register(cls: type, _kind=kind, _plugin=plugin_name, _o=origin, _v=version) -> None:
                     name = getattr(cls, "name", None)
                     if not name or not isinstance(name, str):
                         raise PluginError(
                             f"plugin '{_plugin}' registered a {_kind} class {cls!r} without a string `name`"
                         )
-                    regs[_kind].add(Registered(_kind, name, cls, _plugin, _o, _v))
+                    got.append(Registered(_kind, name, cls, _plugin, _o, _v))
 
-                impl.function(register=register)
+                # each implementation on its own: one that raises is recorded against its plugin and
+                # the others still register (a duplicate name or a nameless class stays an error)
+                try:
+                    impl.function(register=register)
+                except PluginError:
+                    raise
+                except Exception as exc:
+                    self.failed[plugin_name] = f"{hook_name} raised {type(exc).__name__}: {exc}"
+                    _trace(f"{plugin_name}: {hook_name} raised {type(exc).__name__}: {exc}")
+                    continue
+                for item in got:
+                    regs[kind].add(item)
+                    _trace(f"{plugin_name}: registered {kind} '{item.name}' ({item.cls.__module__}.{item.cls.__qualname__})")
         return regs
 
     @property

@@ -302,10 +302,15 @@ class Engine(OperatorControl):
         return self._state
 
     def _hook(self, name: str, **kw: Any) -> None:
-        try:
-            getattr(self.pm.hook, name)(**kw)
-        except Exception as exc:  # an observer plugin must not stop a run
-            self.emit_event("error", f"hook {name}: {type(exc).__name__}: {exc}")
+        """Call every implementation of an observer hook on its own, in pluggy's order (last registered
+        first): one that raises is recorded as an event naming its plugin, and the others still run."""
+        caller = getattr(self.pm.hook, name)
+        for impl in reversed(caller.get_hookimpls()):
+            try:
+                impl.function(**{a: kw[a] for a in impl.argnames if a in kw})
+            except Exception as exc:  # an observer plugin must not stop a run, nor silence the others
+                self.emit_event("error", f"hook {name} of plugin '{impl.plugin_name}': {type(exc).__name__}: {exc}",
+                                plugin=impl.plugin_name, hook=name)
 
     def _main(self) -> None:
         status, reason = "done", ""
