@@ -71,3 +71,18 @@ def test_no_softlab_plugins_directory_at_the_top():
     """The design card's layout: built-ins in plugins/, no second copy."""
     assert (ROOT / "plugins" / "__init__.py").is_file()
     assert not (ROOT / "softlab_plugins").exists()
+
+
+MAX_LINES = 600
+
+
+@pytest.mark.parametrize("path", list(python_files()), ids=lambda p: str(p.relative_to(ROOT)))
+def test_a_module_over_600_lines_states_why(path):
+    """A module stays readable in one sitting; a longer one says why in its docstring ("Size: ...")."""
+    text = path.read_text(encoding="utf-8")
+    lines = text.count("\n")
+    if lines <= MAX_LINES:
+        return
+    doc = ast.get_docstring(ast.parse(text)) or ""
+    assert "Size:" in doc, (f"{path.relative_to(ROOT)} has {lines} lines (> {MAX_LINES}); split it or say why "
+                            "in its docstring with a line starting 'Size:'")

@@ -24,6 +24,11 @@
     are counted with the signed 32-bit difference of rdt_sequence. The
     wrench is moved from the sensor origin to C (``contact_offset`` along the
     sensor's z). Safe state: stop the stream.
+
+Size: over 600 lines because both devices keep their sim and real backends
+and the checks of every message and option that crosses a real link side by
+side; the real links are shared with the ch. 1 tabletop rig and are to move
+into ``arms/`` and ``sensors/`` (one module each) with it.
 """
 
 from __future__ import annotations
