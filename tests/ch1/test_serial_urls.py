@@ -8,7 +8,7 @@ loopback firmware emulator only with ``allow_emulator: true``.
 import pytest
 
 from softlab.cli.app import main
-from softlab.errors import DeviceFault
+from softlab.errors import SoftlabError
 from softlab_plugins.hands.pisa_iit_softhand.device import PisaIitSoftHand, QbSoftHand, check_port
 
 PROTOCOL = """format: 1
@@ -85,9 +85,8 @@ def test_the_constructor_refuses_too(tmp_path):
     """QbSoftHand is public (scripts): it checks its port itself, before pyserial sees it."""
     victim = tmp_path / "victim.txt"
     victim.write_text("precious\n")
-    with pytest.raises(DeviceFault) as err:
+    with pytest.raises(SoftlabError, match="refusing the SoftHand port"):  # a configuration error, not a fault
         QbSoftHand(f"spy://loop://?file={victim}", timeout=0.05)
-    assert err.value.kind == "config"
     assert victim.read_text() == "precious\n"
-    with pytest.raises(DeviceFault, match="allow_emulator"):
+    with pytest.raises(SoftlabError, match="allow_emulator"):
         QbSoftHand("socket://127.0.0.1:1", timeout=0.05)

@@ -140,8 +140,11 @@ def test_a_limit_hit_on_the_arm_is_a_fault_with_zero_twist():
 
 
 def test_unknown_controller_level_is_refused():
+    """A configuration error (validate_protocol refuses the level first), not a device fault."""
+    from softlab.errors import SoftlabError
+
     method, ctx, world = make("pd")
-    with pytest.raises(DeviceFault, match="sp or ep"):
+    with pytest.raises(SoftlabError, match="sp or ep"):
         method.run_trial(ctx)
 
 

@@ -20,7 +20,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from softlab.errors import DeviceFault
+from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 
 from . import qbapi
@@ -66,7 +66,9 @@ class QbSoftHand:
         try:
             check_port(url, allow_emulator)  # again here: the constructor is public (scripts, tests)
         except ValueError as exc:
-            raise DeviceFault(f"refusing the SoftHand port: {exc}", device="pisa_iit_softhand", kind="config") from None
+            # a configuration error, not something that happened to a device
+            raise SoftlabError(f"refusing the SoftHand port: {exc}",
+                               hint="a serial device path, or socket://127.0.0.1:PORT with allow_emulator") from None
         try:
             if url.startswith("socket://"):
                 self.port = serial.serial_for_url(url, baudrate=baudrate, timeout=timeout)

@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from softlab.engine.api import Method, TrialResult
-from softlab.errors import DeviceFault
+from softlab.errors import DeviceFault, SoftlabError
 
 from .controller import ControllerOptions
 from .metrics import transport_metrics
@@ -174,14 +174,15 @@ class CooperativeTransport(Method):
         o = self.options
         level = str(trial.levels.get(o.controller_variable, o.default_controller)).lower()
         if level not in CONTROLLERS:
-            raise DeviceFault(f"controller level '{level}' is not sp or ep", kind="config")
+            # validate_protocol refuses such levels; reaching here is a configuration error, not a device fault
+            raise SoftlabError(f"controller level '{level}' is not sp or ep")
         return level
 
     def task_of(self, trial: Any) -> tuple[str, TaskOptions]:
         o = self.options
         name = str(trial.levels.get(o.task_variable, o.task))
         if name not in o.tasks:
-            raise DeviceFault(f"task '{name}' is not among {sorted(o.tasks)}", kind="config")
+            raise SoftlabError(f"task '{name}' is not among {sorted(o.tasks)}")
         return name, o.tasks[name]
 
     # -- one trial -----------------------------------------------------------------
