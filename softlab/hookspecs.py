@@ -12,106 +12,156 @@ A registered class carries:
 - ``summary``: one line for ``softlab plugins``;
 - ``Options``: a nested pydantic model (``extra="forbid"``) whose fields have
   descriptions; a protocol's ``options:`` for that plugin are validated by it.
+
+Each hook's docstring says, as pytest's hookspecs do, what each argument is,
+when the hook fires and what it may return. No hook is ``firstresult``: every
+implementation is called, one by one, and one that raises is reported against
+its plugin (a register hook: in ``softlab plugins``; validate_protocol: as a
+problem; an observer: as an ``error`` event of the run) while the others go
+on. docs/plugins.md has a section and an example for every hook; a test fails
+when one is missing.
 """
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Callable
 
 import pluggy
+
+if TYPE_CHECKING:  # the real types, for readers and type checkers; never imported at run time
+    from softlab.engine.api import TrialResult, TrialSpec
+    from softlab.engine.engine import RunInfo
+    from softlab.errors import Problem
+    from softlab.protocol.schema import Protocol, Rig
 
 PROJECT = "softlab"
 
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
 
+#: ``register(cls)``: add one class to the hook's registry (its ``name`` unique within the kind)
 Register = Callable[[type], None]
 
+_REGISTER_DOC = """
 
-@hookspec
+    :param register: call ``register(cls)`` once per class; a duplicate name (naming both plugins) or a
+        class without a string ``name`` is a plugin error.
+
+    Fires once, when the registries are first built (the first ``softlab`` command that needs a
+    plugin), not at import. Returns nothing.
+    """
+
+
+def _register_spec(fn):
+    fn.__doc__ = (fn.__doc__ or "").rstrip() + _REGISTER_DOC
+    return hookspec(fn)
+
+
+@_register_spec
 def register_hands(register: Register) -> None:
-    """Register hand device classes (soft hands, human-hand models). Called once at plugin load."""
+    """Register hand device classes (soft hands, human-hand models): ``DevicePlugin`` subclasses of kind hand."""
 
 
-@hookspec
+@_register_spec
 def register_grippers(register: Register) -> None:
-    """Register gripper device classes (jaw grippers, Mag-Gripper). Called once at plugin load."""
+    """Register gripper device classes (jaw grippers, the Mag-Gripper)."""
 
 
-@hookspec
+@_register_spec
 def register_arms(register: Register) -> None:
-    """Register arm device classes (velocity-controlled manipulators). Called once at plugin load."""
+    """Register arm device classes (velocity-controlled manipulators)."""
 
 
-@hookspec
+@_register_spec
 def register_sensors(register: Register) -> None:
-    """Register sensor device classes (force/torque, touchscreen, motion capture). Called once at plugin load."""
+    """Register sensor device classes (force/torque, touchscreen, motion capture)."""
 
 
-@hookspec
+@_register_spec
 def register_worlds(register: Register) -> None:
-    """Register simulated worlds: the physics that a rig's `sim` devices share. Called once at plugin load."""
+    """Register simulated worlds (``softlab.engine.api.World``): the physics a rig's ``sim`` devices share."""
 
 
-@hookspec
+@_register_spec
 def register_methods(register: Register) -> None:
-    """Register methods: what a trial does (``run_trial(ctx) -> TrialResult``). Called once at plugin load."""
+    """Register methods (``softlab.engine.api.Method``): what a trial does, ``run_trial(ctx) -> TrialResult``."""
 
 
-@hookspec
+@_register_spec
 def register_criteria(register: Register) -> None:
-    """Register success criteria, evaluated on a trial's result and recorded streams."""
+    """Register success criteria (``Criterion``), evaluated on a trial's result and recorded streams."""
 
 
-@hookspec
+@_register_spec
 def register_metrics(register: Register) -> None:
-    """Register metrics, evaluated on a trial's result and recorded streams after the trial."""
+    """Register metrics (``Metric``), evaluated on a trial's result and recorded streams after the trial."""
 
 
-@hookspec
+@_register_spec
 def register_executors(register: Register) -> None:
-    """Register campaign executors (factories of ``concurrent.futures.Executor``)."""
+    """Register campaign executors: classes whose ``create(max_workers)`` returns a ``concurrent.futures.Executor``."""
 
 
 @hookspec
-def validate_protocol(protocol: Any) -> list | None:
+def validate_protocol(protocol: Protocol) -> list[Problem] | None:
     """Check a loaded protocol beyond its schema.
 
-    Called by ``softlab validate`` and before every run, after the schema and
-    the plugins' Options models have accepted it. Return a list of
-    ``softlab.errors.Problem`` (empty or None when all is well); the location's
-    ``path`` is the key path inside the protocol, the loader fills in line and
-    column.
+    :param protocol: the validated ``softlab.protocol.schema.Protocol`` (rig resolved).
+
+    Fires in ``softlab validate``, ``plan`` and before every run, after the schema and the
+    plugins' Options models have accepted the protocol. Return a list of
+    ``softlab.errors.Problem`` (empty or None when all is well); a problem's ``where.path`` is
+    the key path inside the protocol and the loader fills in line and column. Check only
+    protocols of your own plugins (look at ``protocol.method.plugin``).
     """
 
 
 @hookspec
-def doctor_checks(rig: Any) -> list | None:
+def doctor_checks(rig: Rig | None) -> list[dict] | None:
     """Extra environment checks for ``softlab doctor`` (a driver, a licence, a calibration file...).
 
-    ``rig`` is the ``--rig`` file's Rig (None without one). Return a list of
-    dicts ``{"name": str, "status": "ok" | "warn" | "fail", "detail": str,
-    "fix": str}`` (``fix``: what the user should do, for a failure). Keep each
-    check quick: a network probe with a short timeout at most. A hook that
+    :param rig: the ``--rig`` file's ``softlab.protocol.schema.Rig``, or None without one.
+
+    Fires once per ``softlab doctor``. Return a list of dicts ``{"name": str, "status": "ok" |
+    "warn" | "fail", "detail": str, "fix": str}`` (``fix``: what the user should do, for a
+    failure). Keep each check quick: a network probe with a short timeout at most. A hook that
     raises is reported as a failed check, not a crash.
     """
 
 
 @hookspec
-def run_started(run: Any) -> None:
-    """Fires after a run's schedule is stored and before its first trial. ``run`` is the engine's RunInfo.
+def run_started(run: RunInfo) -> None:
+    """Observe a run's start.
 
-    ``run.schedule.trials`` is a read-only Sequence of TrialSpec computed on demand
-    (softlab.protocol.trials): index it, iterate it or take its ``cell_summary()``;
-    copying it into a list costs about a kilobyte a trial.
+    :param run: the engine's ``RunInfo`` (run id, protocol, schedule, seed, store path).
+
+    Fires after the run's schedule is stored and before its first trial (also when a run is
+    resumed). ``run.schedule.trials`` is a read-only Sequence of ``TrialSpec`` computed on
+    demand (softlab.protocol.trials): index it, iterate it or take its ``cell_summary()``;
+    copying it into a list costs about a kilobyte a trial. Returns nothing.
     """
 
 
 @hookspec
-def trial_finished(run: Any, trial: Any, result: Any) -> None:
-    """Fires after a trial's result is committed to the store."""
+def trial_finished(run: RunInfo, trial: TrialSpec, result: TrialResult) -> None:
+    """Observe a finished trial.
+
+    :param run: the engine's ``RunInfo``.
+    :param trial: the trial's ``TrialSpec`` (index, phase, participant, levels, seed).
+    :param result: its ``TrialResult`` after the criterion and the metric plugins (success,
+        outcome, metrics).
+
+    Fires after the trial's result is committed to the store, for every attempt that ends.
+    Returns nothing; keep it quick (it runs on the engine's thread, between trials).
+    """
 
 
 @hookspec
-def run_finished(run: Any) -> None:
-    """Fires once when a run ends (done, stopped or aborted), after its last record is committed."""
+def run_finished(run: RunInfo) -> None:
+    """Observe a run's end.
+
+    :param run: the engine's ``RunInfo``.
+
+    Fires once when a run ends (done, stopped, aborted or failed), after its last record is
+    committed. Returns nothing.
+    """
