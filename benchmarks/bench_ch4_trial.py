@@ -18,7 +18,7 @@ import numpy as np
 
 
 def build(controller: str, seed: int = 3):
-    from softlab.engine.api import ParticipantState, TrialSpec
+    from softlab.api import ParticipantState, TrialSpec
     from softlab.testing import FakeTrialContext
     from softlab_plugins.methods.cooperative_grasp.devices import NetFT, VelocityArm
     from softlab_plugins.methods.cooperative_grasp.method import CooperativeTransport

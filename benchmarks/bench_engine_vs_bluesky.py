@@ -39,7 +39,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import Method, TrialResult
+from softlab.api import Method, TrialResult
 from softlab.hardware.interfaces import DevicePlugin
 from softlab.hookspecs import hookimpl
 

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Callable
 import pluggy
 
 if TYPE_CHECKING:  # the real types, for readers and type checkers; never imported at run time
-    from softlab.engine.api import TrialResult, TrialSpec
+    from softlab.api import TrialResult, TrialSpec
     from softlab.engine.engine import RunInfo
     from softlab.errors import Problem
     from softlab.protocol.schema import Protocol, Rig
@@ -79,12 +79,12 @@ def register_sensors(register: Register) -> None:
 
 @_register_spec
 def register_worlds(register: Register) -> None:
-    """Register simulated worlds (``softlab.engine.api.World``): the physics a rig's ``sim`` devices share."""
+    """Register simulated worlds (``softlab.api.World``): the physics a rig's ``sim`` devices share."""
 
 
 @_register_spec
 def register_methods(register: Register) -> None:
-    """Register methods (``softlab.engine.api.Method``): what a trial does, ``run_trial(ctx) -> TrialResult``."""
+    """Register methods (``softlab.api.Method``): what a trial does, ``run_trial(ctx) -> TrialResult``."""
 
 
 @_register_spec

@@ -307,10 +307,10 @@ class ${cls}:
 
 _IMPORTS = {
     "device": "from softlab.hardware.interfaces import DevicePlugin",
-    "method": "from softlab.engine.api import Method, TrialResult",
-    "world": "from softlab.engine.api import World",
-    "criterion": "from softlab.engine.api import Criterion",
-    "metric": "from softlab.engine.api import Metric",
+    "method": "from softlab.api import Method, TrialResult",
+    "world": "from softlab.api import World",
+    "criterion": "from softlab.api import Criterion",
+    "metric": "from softlab.api import Metric",
     "executor": "",
 }
 

@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 import pytest
 
-from softlab.engine.api import LoopStats, ParticipantState, Tick, TrialContext, TrialSpec
+from softlab.api import LoopStats, ParticipantState, Tick, TrialContext, TrialSpec
 from softlab.hardware.clock import VirtualClock
 from softlab.plugins import PluginManager, get_plugin_manager, set_plugin_manager
 

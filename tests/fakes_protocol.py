@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from softlab.engine.api import Criterion, Method, Metric, TrialResult, World
+from softlab.api import Criterion, Method, Metric, TrialResult, World
 from softlab.errors import Location, Problem
 from softlab.hardware.interfaces import DevicePlugin
 from softlab.hookspecs import hookimpl

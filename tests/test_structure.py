@@ -86,3 +86,47 @@ def test_a_module_over_600_lines_states_why(path):
     doc = ast.get_docstring(ast.parse(text)) or ""
     assert "Size:" in doc, (f"{path.relative_to(ROOT)} has {lines} lines (> {MAX_LINES}); split it or say why "
                             "in its docstring with a line starting 'Size:'")
+
+
+# the core's layers, lowest first: a module may import from its own layer and those below it
+LAYERS = [
+    {"errors", "api", "hookspecs"},
+    {"plugins", "protocol", "hardware", "store", "analysis"},
+    {"engine"},
+    {"cli", "tui", "testing", "testing_net", "scaffold", "__main__"},
+]
+
+
+def _layer(part: str) -> int:
+    for i, names in enumerate(LAYERS):
+        if part in names:
+            return i
+    raise AssertionError(f"softlab.{part} is in no layer of tests/test_structure.py")
+
+
+def test_no_core_module_imports_from_a_layer_above_it():
+    """protocol/ and hardware/ sit below the engine: the contract types live in softlab/api.py, not engine/."""
+    offenders = []
+    for path in sorted((ROOT / "softlab").rglob("*.py")):
+        rel = path.relative_to(ROOT / "softlab").parts
+        if rel == ("__init__.py",):
+            continue
+        mine = _layer(rel[0].removesuffix(".py"))
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        typing_only = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                typing_only |= {id(n) for n in ast.walk(node)}
+        for node in ast.walk(tree):
+            if id(node) in typing_only or not isinstance(node, (ast.Import, ast.ImportFrom)):
+                continue
+            mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            for mod in mods:
+                parts = mod.split(".")
+                if parts[0] != "softlab" or len(parts) < 2:
+                    continue
+                if rel[:2] == ("engine", "api.py") and mod == "softlab.api":
+                    continue
+                if _layer(parts[1]) > mine:
+                    offenders.append(f"softlab/{'/'.join(rel)} imports {mod}")
+    assert not offenders, offenders

@@ -18,7 +18,7 @@ from typing import Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import Criterion, Metric
+from softlab.api import Criterion, Metric
 from softlab.hookspecs import hookimpl
 
 OPS = {"<": _op.lt, "<=": _op.le, ">": _op.gt, ">=": _op.ge, "==": _op.eq, "!=": _op.ne}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from softlab.engine.api import LoopStats, ParticipantState, Tick, TrialContext, TrialSpec
+from softlab.api import LoopStats, ParticipantState, Tick, TrialContext, TrialSpec
 
 
 def trial_rng(seed: int, retry: int):

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from softlab.engine.api import (
+from softlab.api import (
     EmergencyStop, ParticipantState, TrialAborted, TrialResult, TrialSpec,
 )
 from softlab.engine.bus import Bus

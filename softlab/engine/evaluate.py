@@ -12,7 +12,7 @@ import math
 from dataclasses import replace
 from typing import Any
 
-from softlab.engine.api import TrialResult, TrialSpec
+from softlab.api import TrialResult, TrialSpec
 
 OPERATOR = "operator"
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from softlab.engine.api import EmergencyStop, EngineControl, TrialAborted, TrialSpec
+from softlab.api import EmergencyStop, EngineControl, TrialAborted, TrialSpec
 from softlab.engine.documents import doc
 from softlab.errors import SoftlabError
 

@@ -44,7 +44,7 @@ def check_answers(q: Any, answers: Any) -> list[str]:
 def administer(engine: Any, q: Any, participant: str, phase: str | None, key: str) -> bool:
     """Put one questionnaire; True when its outcome was recorded (False: the run was stopped meanwhile)."""
     pi = engine.schedule.participants.index(participant)
-    from softlab.engine.api import TrialSpec
+    from softlab.api import TrialSpec
 
     probe = TrialSpec(index=-1, phase=phase or "", participant=participant, levels={}, codes={}, seed=0,
                       participant_index=pi)
@@ -64,7 +64,7 @@ def administer(engine: Any, q: Any, participant: str, phase: str | None, key: st
         with engine._cv:
             engine._pending[qid] = d
         engine._emit(d)
-        from softlab.engine.api import EmergencyStop, TrialAborted
+        from softlab.api import EmergencyStop, TrialAborted
 
         try:
             answers = engine._wait_for(lambda: (qid in engine._answers, engine._answers.get(qid)))

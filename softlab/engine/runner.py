@@ -110,7 +110,7 @@ def resume_clock(rows: list[dict]) -> float:
 def resume_run(run_id: str, *, store: str | Path | None = None, pm: Any = None, headless: bool = True,
                observers: Iterable[Callable[[dict], None]] = ()) -> Engine:
     """Continue a run after a crash or a stop: same order and seeds; cut-off attempts kept and marked."""
-    from softlab.engine.api import TrialSpec
+    from softlab.api import TrialSpec
     from softlab.protocol.loader import load_protocol
     from softlab.protocol.schedule import Schedule
     from softlab.store import open_store

@@ -210,7 +210,7 @@ class LimitGuard:
 
     def _check_latch(self) -> None:
         if self.latched:
-            from softlab.engine.api import EmergencyStop
+            from softlab.api import EmergencyStop
 
             raise EmergencyStop(f"emergency stop: command to '{self.role}' refused")
 

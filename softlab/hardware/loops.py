@@ -30,7 +30,7 @@ from array import array
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from softlab.engine.api import LoopStats, Tick
+from softlab.api import LoopStats, Tick
 from softlab.errors import DeviceFault
 
 DEFAULT_MISS_LIMIT = 5

@@ -155,7 +155,7 @@ class _Checker:
             if attr != "Options":
                 return None
             # a class without an Options model takes no options
-            from softlab.engine.api import NoOptions
+            from softlab.api import NoOptions
 
             if options:
                 name = getattr(cls, "name", cls.__name__)

@@ -27,7 +27,7 @@ import itertools
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-from softlab.engine.api import TrialSpec
+from softlab.api import TrialSpec
 from softlab.errors import ProtocolError
 from softlab.protocol.checks import design_problems, phase_levels
 from softlab.protocol.schema import Gate, Protocol

@@ -30,7 +30,7 @@ from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Any, Iterable, Iterator
 
-from softlab.engine.api import TrialSpec
+from softlab.api import TrialSpec
 
 #: (participant, phase) blocks a DesignTrials keeps expanded: the engine walks forward, a monitor
 #: looks up the current trial, so a handful is plenty.

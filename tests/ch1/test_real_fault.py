@@ -5,7 +5,7 @@ import types
 
 import pytest
 
-from softlab.engine.api import Method, TrialResult
+from softlab.api import Method, TrialResult
 from softlab.engine.runner import run_protocol
 from softlab.hookspecs import hookimpl
 from softlab.plugins import PluginManager

@@ -243,7 +243,7 @@ def test_method_on_the_real_backends_over_loopback():
     stale commands a zero twist, which rosbridge carries too, and the trial is
     marked.
     """
-    from softlab.engine.api import ParticipantState, TrialSpec
+    from softlab.api import ParticipantState, TrialSpec
     from softlab.hardware.clock import WallClock
     from softlab.hardware.loops import RealtimeLoop
     from softlab.testing import FakeTrialContext

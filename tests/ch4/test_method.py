@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from softlab.engine.api import ParticipantState, TrialSpec
+from softlab.api import ParticipantState, TrialSpec
 from softlab.errors import DeviceFault
 from softlab.testing import FakeTrialContext
 from softlab_plugins.methods.cooperative_grasp.devices import NetFT, VelocityArm

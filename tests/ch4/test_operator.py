@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from softlab.engine.api import ParticipantState, TrialSpec
+from softlab.api import ParticipantState, TrialSpec
 from softlab_plugins.methods.cooperative_grasp.operator import TaskPath, min_jerk, operator_params
 from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
 

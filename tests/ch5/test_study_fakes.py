@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from softlab.engine.api import LoopStats, ParticipantState, Tick, TrialSpec
+from softlab.api import LoopStats, ParticipantState, Tick, TrialSpec
 from softlab.hardware.clock import VirtualClock
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from softlab.engine.api import TrialSpec
+from softlab.api import TrialSpec
 from softlab_plugins.methods.fingerpen.method import FingerPenStudy
 from softlab_plugins.methods.fingerpen.writer import WriterModel, simulate_trial, writer_params
 from softlab_plugins.sensors.touchscreen.plugin import Touchscreen
@@ -127,7 +127,7 @@ def test_trial_without_final_lift_is_reported_not_hidden(screen):
 
 def test_metric_plugins_evaluate_recorded_streams(screen):
     """The registered metric plugins compute the same numbers from the streams as the method."""
-    from softlab.engine.api import TrialResult
+    from softlab.api import TrialResult
     from softlab.plugins import PluginManager
 
     pm = PluginManager()

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import fakes_engine
-from softlab.engine.api import EmergencyStop
+from softlab.api import EmergencyStop
 from softlab.errors import DeviceFault, PluginError
 from softlab.hardware.clock import VirtualClock
 from softlab.hardware.limits import guard_device

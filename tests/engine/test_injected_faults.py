@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from softlab.engine.api import Tick
+from softlab.api import Tick
 from softlab.errors import DeviceFault
 from softlab.hardware import interfaces
 from softlab.hardware.clock import VirtualClock
@@ -64,7 +64,7 @@ def test_the_wrapper_is_the_same_device_to_the_guard():
     guarded.send(2)
     assert dev.sent == [2] and proxy.reads == 0
     guarded._guard.latch()
-    from softlab.engine.api import EmergencyStop
+    from softlab.api import EmergencyStop
 
     with pytest.raises(EmergencyStop):
         guarded.send(0)

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from softlab.engine.api import TrialAborted
+from softlab.api import TrialAborted
 from softlab.errors import DeviceFault
 from softlab.hardware.clock import VirtualClock, WallClock
 from softlab.hardware.loops import RealtimeLoop, run_sim_loop

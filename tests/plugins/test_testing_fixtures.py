@@ -17,7 +17,7 @@ def test_fixtures_work_in_an_outside_test_suite(tmp_path):
     (tmp_path / "test_author.py").write_text(textwrap.dedent(
         """
         import pytest
-        from softlab.engine.api import Method, TrialResult
+        from softlab.api import Method, TrialResult
         from softlab.hookspecs import hookimpl
 
         pytest_plugins = ["softlab.testing"]

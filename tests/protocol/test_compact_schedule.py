@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 
-from softlab.engine.api import TrialSpec
+from softlab.api import TrialSpec
 from softlab.protocol.checks import design_problems, phase_levels
 from softlab.protocol.schedule import _phase_trials, assign, auto_codes, expand
 from softlab.protocol.schema import Protocol

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from softlab.engine.api import EngineControl, TrialSpec
+from softlab.api import EngineControl, TrialSpec
 from softlab.engine.bus import Bus
 from softlab.engine.documents import doc
 from softlab.protocol.schema import Protocol

@@ -21,7 +21,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import Method, TrialResult
+from softlab.api import Method, TrialResult
 
 
 class ClosureSignatureMethod(Method):

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import World
+from softlab.api import World
 
 from .simulate import hand_module, load_model
 

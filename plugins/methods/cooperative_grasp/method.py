@@ -28,7 +28,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from softlab.engine.api import Method, TrialResult
+from softlab.api import Method, TrialResult
 from softlab.errors import DeviceFault, SoftlabError
 
 from .controller import ControllerOptions

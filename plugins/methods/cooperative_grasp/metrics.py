@@ -23,7 +23,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from softlab.engine.api import Metric, TrialResult, TrialSpec
+from softlab.api import Metric, TrialResult, TrialSpec
 
 AXES = ("x", "y", "z")
 # every name transport_metrics can return (validate checks a criterion's metric against them)

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import World
+from softlab.api import World
 
 from .contact import clip_polygon, polygon_moments  # noqa: F401 (the contact region's geometry, re-exported)
 from .operator import Operator, OperatorParams, TaskPath, operator_params

@@ -19,7 +19,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import Method, TrialContext, TrialResult
+from softlab.api import Method, TrialContext, TrialResult
 from softlab_plugins.methods.fingerpen.writer import WriterModel
 
 

@@ -19,7 +19,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from softlab.engine.api import Metric, NoOptions, TrialResult, TrialSpec
+from softlab.api import Metric, NoOptions, TrialResult, TrialSpec
 
 
 def bbox_size(x, y) -> tuple[float, float]:

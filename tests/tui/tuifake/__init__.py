@@ -13,7 +13,7 @@ import time
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from softlab.engine.api import Method, TrialResult, World
+from softlab.api import Method, TrialResult, World
 from softlab.hardware.interfaces import DevicePlugin
 from softlab.hookspecs import hookimpl
 
