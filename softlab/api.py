@@ -230,6 +230,14 @@ class World(PluginBase):
         """Advance the physics by dt seconds."""
         raise NotImplementedError
 
+    def stepper(self) -> Callable[[float], None]:
+        """The callable the virtual clock calls once per control cycle (default: ``self.step``).
+
+        A world whose physics live in another object returns that object's step
+        itself, so the per-cycle path has no extra call; the world stays as written.
+        """
+        return self.step
+
 
 class Criterion(PluginBase):
     """A success criterion: decides success from the result and the recorded streams."""

@@ -48,7 +48,8 @@ class FakeTrialContext(TrialContext):
         )
         self.devices = devices or {}
         self.world = world
-        self.clock = VirtualClock(step=world.step if world is not None else None)
+        stepper = getattr(world, "stepper", None)
+        self.clock = VirtualClock(step=(stepper() if callable(stepper) else world.step) if world is not None else None)
         self.rng = np.random.default_rng(self.trial.seed)
         self.options = options
         self.protocol = None

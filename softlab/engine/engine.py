@@ -129,7 +129,7 @@ class Engine(OperatorControl):
             wopts = loaded.world_options if loaded.world_options is not None else wcls.Options(**self.protocol.world.options)
             self.world = wcls(wopts, seed=self.seed)
         if loaded.backend == "sim":
-            step = self.world.step if self.world is not None else None
+            step = self.world.stepper() if self.world is not None else None
             self.clock = VirtualClock(step=step, dt=float(getattr(self.world, "dt", 1e-3) or 1e-3), start=clock_start)
         else:
             self.clock = WallClock()

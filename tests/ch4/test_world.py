@@ -252,3 +252,21 @@ def test_corner_flags_and_contact_region_agree_with_the_pointwise_pressure(seed)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     numeric = sim.pressure_at(X, Y).sum() * (l1 * l2 / n**2)
     assert sim.normal_force == pytest.approx(numeric, rel=5e-3, abs=1e-3)
+
+
+def test_the_world_does_not_rebind_its_own_step_and_hands_the_clock_the_simulators():
+    """The fast path is explicit (``stepper()``), not an instance attribute shadowing the method."""
+    from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
+
+    w = CooperativeTransportWorld(WorldOptions(), seed=1)
+    assert "step" not in vars(w)
+    assert w.stepper() == w.sim.step  # the bound method of the simulator itself
+    a = CooperativeTransportWorld(WorldOptions(), seed=1)
+    b = CooperativeTransportWorld(WorldOptions(), seed=1)
+    a.reset()
+    b.reset()
+    fast = b.stepper()
+    for _ in range(200):
+        a.step(1e-3)
+        fast(1e-3)
+    assert a.sim.t == b.sim.t and list(a.sim.wrench_plate) == list(b.sim.wrench_plate)  # same computation: bit for bit

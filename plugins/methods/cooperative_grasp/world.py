@@ -569,8 +569,6 @@ class CooperativeTransportWorld(World):
     def __init__(self, options: WorldOptions | None = None, seed: int = 0):
         super().__init__(options, seed)
         self.sim = TransportSim(self.options)
-        # the clock calls step once per control cycle: bound straight to the simulator's
-        self.step = self.sim.step
         self.operator: Operator | None = None
         self.params: OperatorParams | None = None
         self.task: TaskPath | None = None
@@ -593,6 +591,10 @@ class CooperativeTransportWorld(World):
 
     def step(self, dt: float) -> None:
         self.sim.step(dt)
+
+    def stepper(self):
+        # the clock calls this once per control cycle: the simulator's own step, no wrapper between
+        return self.sim.step
 
     @property
     def t(self) -> float:
