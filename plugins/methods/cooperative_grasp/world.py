@@ -593,8 +593,7 @@ class CooperativeTransportWorld(World):
         self.sim.step(dt)
 
     def stepper(self):
-        # the clock calls this once per control cycle: the simulator's own step, no wrapper between
-        return self.sim.step
+        return self.sim.step  # the clock calls it once per control cycle: no wrapper in between
 
     @property
     def t(self) -> float:
