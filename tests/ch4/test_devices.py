@@ -36,14 +36,7 @@ from softlab_plugins.methods.cooperative_grasp.devices import (
 from softlab_plugins.methods.cooperative_grasp.rehearsal import RdtSimulator, RosbridgeServer
 from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
 
-
-def wait_for(cond, cap=5.0):
-    end = time.monotonic() + cap
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.002)
-    return cond()
+from .loopback import wait_for
 
 
 def test_seq_diff_is_signed_and_wraps():

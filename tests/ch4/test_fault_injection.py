@@ -222,13 +222,7 @@ def test_a_fault_naming_a_method_the_device_lacks_is_refused_when_the_rig_is_bui
         run_protocol(p, store=tmp_path / "s2.sqlite")
 
 
-def cli(capsys, *args):
-    from softlab.cli.app import main
-
-    with pytest.raises(SystemExit) as exc:
-        main([str(a) for a in args])
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
+from cli_run import cli
 
 
 def test_the_cli_reports_a_bad_fault_as_one_located_line_and_exit_2(tmp_path, capsys):

@@ -26,6 +26,8 @@ from softlab.testing_net import TcpProxy, UdpProxy
 from softlab_plugins.methods.cooperative_grasp.devices import NetFTReal, NetFTRealOptions
 from softlab_plugins.methods.cooperative_grasp.rehearsal import ArmModel, RdtSimulator, RosbridgeServer
 
+from .loopback import wait_for
+
 RATE = 100.0
 DECIM = 2
 
@@ -33,15 +35,6 @@ DECIM = 2
 def rows_through(cycle: int) -> int:
     """Rows recorded up to a fault in ``cycle``: every DECIM-th cycle before it, and the fault's own."""
     return len(range(0, cycle, DECIM)) + 1
-
-
-def wait_for(cond, cap=5.0):
-    end = time.monotonic() + cap
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.002)
-    return cond()
 
 
 # -- the RDT sequence counter under a lossy link ------------------------------------------

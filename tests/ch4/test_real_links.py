@@ -25,17 +25,10 @@ from softlab_plugins.methods.cooperative_grasp.devices import (
 )
 from softlab_plugins.methods.cooperative_grasp.rehearsal import RdtSimulator, RosbridgeServer
 
+from .loopback import wait_for
+
 GOOD_POSE = {"header": {}, "pose": {"position": {"x": 0.1, "y": 0.2, "z": 0.3},
                                     "orientation": {"w": 1.0, "x": 0.0, "y": 0.0, "z": 0.0}}}
-
-
-def wait_for(cond, cap=5.0):
-    end = time.monotonic() + cap
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.002)
-    return cond()
 
 
 @pytest.fixture

@@ -28,14 +28,7 @@ from softlab_plugins.methods.cooperative_grasp.rehearsal import (
     RosbridgeServer,
 )
 
-
-def wait_for(cond, cap=5.0):
-    end = time.monotonic() + cap
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.002)
-    return cond()
+from .loopback import wait_for
 
 
 def int32(b: bytes) -> int:

@@ -28,11 +28,7 @@ def run_reduced(name, store, seed=None, **overrides):
     return handle.run_id
 
 
-def cli(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(args))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
+from cli_run import cli
 
 
 @pytest.mark.parametrize("name", PROTOCOLS)

@@ -8,11 +8,7 @@ import fakes_engine
 from softlab.cli.app import main
 
 
-def cli(capsys, *args):
-    with pytest.raises(SystemExit) as e:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return e.value.code, out.out, out.err
+from cli_run import cli
 
 
 def test_run_prints_the_run_id_and_progress_then_show_and_export(pm, write_protocol, tmp_path, capsys):

@@ -5,11 +5,7 @@ import pytest
 from softlab.cli.app import main
 
 
-def cli(capsys, *args):
-    with pytest.raises(SystemExit) as e:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return e.value.code, out.out, out.err
+from cli_run import cli
 
 
 def test_show_all_lists_every_metric_line(pm, write_protocol, tmp_path, capsys):

@@ -9,11 +9,7 @@ import pytest
 from softlab.cli.app import main
 
 
-def run_cli(capsys, *args):
-    with pytest.raises(SystemExit) as exit_:
-        main(list(args))
-    out = capsys.readouterr()
-    return exit_.value.code, out.out, out.err
+from cli_run import cli as run_cli
 
 
 def test_plugins_json_lists_every_field(capsys):

@@ -55,11 +55,11 @@ def headless_monitor(monkeypatch):
     return seen
 
 
+from cli_run import cli
+
+
 def run_cli(capsys, args):
-    with pytest.raises(SystemExit) as e:
-        main([str(a) for a in args])
-    out = capsys.readouterr()
-    return e.value.code, out.out, out.err
+    return cli(capsys, *args)
 
 
 def test_the_corpus_is_broad():

@@ -13,12 +13,7 @@ from softlab.cli.app import main
 from softlab.store import writer
 
 
-def run_cli(capsys, *args):
-    with pytest.raises(SystemExit) as e:
-        main([str(a) for a in args])
-    out = capsys.readouterr()
-    assert "Traceback" not in out.out + out.err, out.err
-    return e.value.code, out.out, out.err
+from cli_run import cli as run_cli
 
 
 def cap_pages_after_start(monkeypatch, extra, seen):

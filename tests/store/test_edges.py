@@ -14,12 +14,7 @@ import fakes_engine
 from softlab.cli.app import main
 
 
-def cli(capsys, *args):
-    with pytest.raises(SystemExit) as e:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    assert "Traceback" not in out.out + out.err, out.err
-    return e.value.code, out.out, out.err
+from cli_run import cli
 
 
 def digest(path):
