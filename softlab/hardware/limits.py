@@ -90,21 +90,6 @@ def merge_limits(*sources, where: Location | None = None):
     return Limits(**out)
 
 
-def _clip_magnitude(value, bound: float):
-    """Clip a scalar or each element of an array to |x| <= bound, keeping the sign."""
-    import numpy as np
-
-    if not np.all(np.isfinite(np.asarray(value, dtype=float))):
-        raise DeviceFault(f"non-finite command {value!r}", kind="limit")
-
-    if np.ndim(value) == 0:
-        x = float(value)
-        return max(-bound, min(bound, x)), abs(x) > bound
-    a = np.asarray(value, dtype=float)
-    clipped = np.clip(a, -bound, bound)
-    return clipped, bool(np.any(np.abs(a) > bound))
-
-
 # numpy, imported by the first guard rather than with this module (the CLI imports it at start-up);
 # held here because an import statement in the per-cycle path costs more than the check it serves
 _np: Any = None
@@ -289,7 +274,7 @@ class LimitGuard:
         self._check_latch()
         _require_finite(current, self.role, "current command")
         if self.limits.max_current is not None:
-            applied, hit = _clip_magnitude(current, self.limits.max_current)
+            applied, hit = _clip_range(current, -self.limits.max_current, self.limits.max_current)
             if hit:
                 self._hit("max_current", _tolist(current), _tolist(applied))
             current = applied
@@ -303,7 +288,7 @@ class LimitGuard:
         self._check_latch()
         _require_finite(pressure, self.role, "pressure command")
         if self.limits.max_pressure is not None:
-            applied, hit = _clip_magnitude(pressure, self.limits.max_pressure)
+            applied, hit = _clip_range(pressure, -self.limits.max_pressure, self.limits.max_pressure)
             if hit:
                 self._hit("max_pressure", _tolist(pressure), _tolist(applied))
             pressure = applied
@@ -404,12 +389,12 @@ def _require_finite(x: Any, role: str, what: str, kind: str = "limit") -> None:
 
 
 def _clip_range(value: Any, lo: float, hi: float):
-    """Clip a scalar or each element of an array into [lo, hi]; returns (applied, whether anything moved)."""
+    """Clip a scalar or each element of an array into [lo, hi] (values already checked finite);
+    returns (applied, whether anything moved): a scalar as a float, an array as float64."""
     np = _np or _numpy()
     if np.ndim(value) == 0:
         x = float(value)
-        y = min(hi, max(lo, x))
-        return (y if y != x else value), y != x
+        return min(hi, max(lo, x)), not lo <= x <= hi
     a = np.asarray(value, dtype=float)
     c = np.clip(a, lo, hi)
     return c, bool(np.any(c != a))
