@@ -3,7 +3,7 @@
 Nothing here loads unless a test suite asks for it, so installing softlab
 never changes anyone's pytest runs.
 
-Fixtures:
+Fixtures (defined when pytest is importable; ``FakeTrialContext`` needs only softlab):
 
 - ``softlab_plugins``: an empty PluginManager installed as softlab's
   process-wide manager for the test (add your plugin module with
@@ -21,7 +21,10 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-import pytest
+try:  # FakeTrialContext serves benchmarks too: a plain install (no pytest) imports it, without the fixtures
+    import pytest
+except ImportError:
+    pytest = None
 
 from softlab.api import LoopStats, ParticipantState, Tick, TrialContext, TrialSpec
 from softlab.hardware.clock import VirtualClock
@@ -94,36 +97,35 @@ class FakeTrialContext(TrialContext):
         pass
 
 
-@pytest.fixture
-def softlab_plugins():
-    previous = get_plugin_manager()
-    pm = PluginManager(load_entry_points=False)
-    set_plugin_manager(pm)
-    try:
-        yield pm
-    finally:
-        set_plugin_manager(previous)
+if pytest is not None:
 
+    @pytest.fixture
+    def softlab_plugins():
+        previous = get_plugin_manager()
+        pm = PluginManager(load_entry_points=False)
+        set_plugin_manager(pm)
+        try:
+            yield pm
+        finally:
+            set_plugin_manager(previous)
 
-@pytest.fixture
-def softlab_store(tmp_path, monkeypatch):
-    path = tmp_path / "softlab-store.sqlite"
-    monkeypatch.setenv("SOFTLAB_STORE", str(path))
-    return path
+    @pytest.fixture
+    def softlab_store(tmp_path, monkeypatch):
+        path = tmp_path / "softlab-store.sqlite"
+        monkeypatch.setenv("SOFTLAB_STORE", str(path))
+        return path
 
+    @pytest.fixture
+    def softlab_fake_context():
+        return FakeTrialContext
 
-@pytest.fixture
-def softlab_fake_context():
-    return FakeTrialContext
+    @pytest.fixture
+    def softlab_run(softlab_store):
+        def run(protocol_path, seed: int | None = None, backend: str | None = None):
+            from softlab.engine.runner import run_protocol
+            from softlab.store.read import read_store
 
+            run_id = run_protocol(protocol_path, store=softlab_store, seed=seed, backend=backend)
+            return run_id, read_store(softlab_store)
 
-@pytest.fixture
-def softlab_run(softlab_store):
-    def run(protocol_path, seed: int | None = None, backend: str | None = None):
-        from softlab.engine.runner import run_protocol
-        from softlab.store.read import read_store
-
-        run_id = run_protocol(protocol_path, store=softlab_store, seed=seed, backend=backend)
-        return run_id, read_store(softlab_store)
-
-    return run
+        return run
