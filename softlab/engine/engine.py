@@ -107,6 +107,7 @@ class Engine(OperatorControl):
         self._answers: dict[str, Any] = {}
         self._verdict_wait: int | None = None
         self._verdicts: dict[int, bool | None] = {}
+        self._origins: dict[str, str | None] = {}  # who answered a prompt / verdict (softlab.engine.control)
         self._ready: set[tuple[str, str]] = set()
         self._current: TrialSpec | None = None
         self._last_spec: TrialSpec | None = None

@@ -22,6 +22,12 @@ class StopRun(TrialAborted):
     """The operator stopped the run: the current attempt is cut off."""
 
 
+def _origin(origin: str | None) -> dict:
+    """The event field naming where an action came from (softlab.engine.control: a second terminal);
+    none for the run's own process (its monitor, Ctrl-C, a signal)."""
+    return {"origin": str(origin)} if origin else {}
+
+
 class OperatorControl(EngineControl):
     """Mixin of the Engine: pause, resume, abort, stop, emergency stop, notes, verdicts, answers, ready."""
 
@@ -64,16 +70,16 @@ class OperatorControl(EngineControl):
             self._drain()
 
     # -- operator actions (any thread) -------------------------------------------
-    def pause(self) -> None:
+    def pause(self, origin: str | None = None) -> None:
         with self._cv:
             if self._state not in ("running", "idle"):
                 return
             self._paused = True
             self._state = "paused"
             self._flags()
-        self._post("pause", "paused by the operator", reason="operator")
+        self._post("pause", "paused by the operator", reason="operator", **_origin(origin))
 
-    def resume(self) -> None:
+    def resume(self, origin: str | None = None) -> None:
         with self._cv:
             if self._state != "paused":
                 return
@@ -81,18 +87,18 @@ class OperatorControl(EngineControl):
             self._state = "running"
             self._flags()
             self._cv.notify_all()
-        self._post("resume", "resumed by the operator")
+        self._post("resume", "resumed by the operator", **_origin(origin))
 
-    def abort_trial(self) -> None:
+    def abort_trial(self, origin: str | None = None) -> None:
         with self._cv:
             if self._current is None:
                 return
             self._abort = True
             self._flags()
             idx = self._current.index
-        self._post("abort", "trial aborted by the operator", index=idx)
+        self._post("abort", "trial aborted by the operator", index=idx, **_origin(origin))
 
-    def stop(self, reason: str | None = None) -> None:
+    def stop(self, reason: str | None = None, origin: str | None = None) -> None:
         """Cut the current attempt off and end the run as "stopped" (resumable).
 
         ``reason`` says who or what stopped it, as the run records it
@@ -109,9 +115,9 @@ class OperatorControl(EngineControl):
             self._state = "stopping"
             self._flags()
             self._cv.notify_all()
-        self._post("stop", f"run {why}", reason=why)
+        self._post("stop", f"run {why}", reason=why, **_origin(origin))
 
-    def emergency_stop(self) -> None:
+    def emergency_stop(self, origin: str | None = None) -> None:
         self.rig.latch()
         errs = self.rig.safe_state()  # on the caller's thread, now: not through the method
         with self._cv:
@@ -119,16 +125,18 @@ class OperatorControl(EngineControl):
             self._flags()
             self._cv.notify_all()
             idx = self._current.index if self._current else None
-        self._post("estop", "emergency stop: rig in its safe state", index=idx, safe_state_errors=errs)
+        self._post("estop", "emergency stop: rig in its safe state", index=idx, safe_state_errors=errs,
+                   **_origin(origin))
 
-    def note(self, text: str) -> None:
+    def note(self, text: str, origin: str | None = None) -> None:
         cur = self._current
-        self._post("note", str(text), index=cur.index if cur else None)
+        self._post("note", str(text), index=cur.index if cur else None, **_origin(origin))
 
-    def verdict(self, index: int, success: bool) -> None:
+    def verdict(self, index: int, success: bool, origin: str | None = None) -> None:
         with self._cv:
             if self._verdict_wait == index:
                 self._verdicts[index] = None if success is None else bool(success)
+                self._origins[f"verdict-{index}"] = origin
                 self._cv.notify_all()
                 return
             known = index in self._final
@@ -142,22 +150,23 @@ class OperatorControl(EngineControl):
                 st.set_success(self.run_id, index, success)
                 st.write(doc("event", self.run_id, self.clock.now(), index=index, attempt=None, kind="verdict",
                              message=f"trial {index}: {'success' if success else 'failure'} (late verdict)",
-                             data={"success": success, "late": True}))
+                             data={"success": success, "late": True, **_origin(origin)}))
             finally:
                 st.close()
             return
         self.store.set_success(self.run_id, index, success)
         self._post("verdict", f"trial {index}: {'success' if success else 'failure'} (late verdict)", index=index,
-                   success=success, late=True)
+                   success=success, late=True, **_origin(origin))
 
-    def answer(self, prompt_id: str, value: Any) -> None:
+    def answer(self, prompt_id: str, value: Any, origin: str | None = None) -> None:
         with self._cv:
             if prompt_id not in self._pending:
                 raise SoftlabError(f"no pending prompt '{prompt_id}'", hint="pending: " + ", ".join(self._pending))
             self._answers[prompt_id] = value
+            self._origins[prompt_id] = origin
             self._cv.notify_all()
 
-    def ready(self) -> None:
+    def ready(self, origin: str | None = None) -> None:
         """The operator says the current participant is ready to leave the current (gated) phase."""
         with self._cv:
             cur = self._current or self._last_spec
@@ -165,7 +174,7 @@ class OperatorControl(EngineControl):
                 self._ready.add((cur.participant, cur.phase))
         if cur is not None:
             self._post("ready", f"operator ready: {cur.participant} {cur.phase}", index=cur.index,
-                       participant=cur.participant, phase=cur.phase)
+                       participant=cur.participant, phase=cur.phase, **_origin(origin))
 
     def pending(self) -> list[dict]:
         """Prompts, questionnaires and verdicts awaiting an answer (for observers that attach late)."""
@@ -206,8 +215,10 @@ class OperatorControl(EngineControl):
                 with self._cv:
                     self._pending.pop(pid, None)
                     self._answers.pop(pid, None)
+                    who = self._origins.pop(pid, None)
             source = "operator"
-        self.emit_event("answer", str(value), index, attempt, id=pid, value=value, source=source)
+        self.emit_event("answer", str(value), index, attempt, id=pid, value=value, source=source,
+                        **_origin(who if source == "operator" else None))
         return str(value)
 
     def _operator_verdict(self, spec: TrialSpec, attempt: int) -> bool | None:
@@ -230,6 +241,7 @@ class OperatorControl(EngineControl):
                 self._verdict_wait = None
                 self._pending.pop(d["data"]["id"], None)
                 self._verdicts.pop(spec.index, None)
+                who = self._origins.pop(f"verdict-{spec.index}", None)
         self.emit_event("verdict", f"trial {spec.index}: {'success' if value else 'failure'}", spec.index, attempt,
-                        success=value, source="operator")
+                        success=value, source="operator", **_origin(who))
         return value

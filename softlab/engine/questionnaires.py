@@ -49,7 +49,7 @@ def administer(engine: Any, q: Any, participant: str, phase: str | None, key: st
     probe = TrialSpec(index=-1, phase=phase or "", participant=participant, levels={}, codes={}, seed=0,
                       participant_index=pi)
     state = engine.participant_state(probe)
-    answers, source = None, "none"
+    answers, source, who = None, "none", None
     answerer = getattr(engine.method, "answer_questionnaire", None)
     virtual = engine.protocol.participants.kind == "virtual"
     if virtual and callable(answerer):
@@ -74,11 +74,13 @@ def administer(engine: Any, q: Any, participant: str, phase: str | None, key: st
             with engine._cv:
                 engine._pending.pop(qid, None)
                 engine._answers.pop(qid, None)
+                who = engine._origins.pop(qid, None)
         source = "operator"
     problems = check_answers(q, answers)
     engine.emit_event(
         "questionnaire-answer", f"{q.name} ({participant}): {'answered' if answers is not None else 'unanswered'}",
         key=key, questionnaire=q.name, participant=participant, phase=phase, when=q.when,
         answers=answers, answered=answers is not None, source=source, problems=problems,
+        **({"origin": who} if who else {}),
     )
     return True
