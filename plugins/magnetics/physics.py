@@ -77,7 +77,9 @@ def _separation(r, name: str = "r") -> np.ndarray:
     return r
 
 
-def _finite_result(a: np.ndarray, what: str) -> np.ndarray:
+def _finite_result(compute: Callable[[], np.ndarray], what: str) -> np.ndarray:
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # checked just below, and said once
+        a = compute()
     if not np.isfinite(a).all():
         raise SoftlabError(f"{what} overflows (inf or NaN): the separation is too small or the moments too large for floats")
     return a
@@ -122,7 +124,7 @@ def dipole_field(m1, r) -> np.ndarray:
     """
     m1 = _vectors(m1, "m1")
     r = _separation(r)
-    return _finite_result(dipole_field_kernel(m1, r), "the field")
+    return _finite_result(lambda: dipole_field_kernel(m1, r), "the field")
 
 
 def dipole_force(m1, m2, r) -> np.ndarray:
@@ -135,7 +137,7 @@ def dipole_force(m1, m2, r) -> np.ndarray:
     m1 = _vectors(m1, "m1")
     m2 = _vectors(m2, "m2")
     r = _separation(r)
-    return _finite_result(dipole_force_kernel(m1, m2, r), "the force")
+    return _finite_result(lambda: dipole_force_kernel(m1, m2, r), "the force")
 
 
 def dipole_torque(m1, m2, r) -> np.ndarray:
@@ -155,8 +157,8 @@ def dipole_wrench(m1, m2, r) -> tuple[np.ndarray, np.ndarray]:
     m1 = _vectors(m1, "m1")
     m2 = _vectors(m2, "m2")
     r = _separation(r)
-    force = _finite_result(dipole_force_kernel(m1, m2, r), "the force")
-    torque = np.cross(m2, _finite_result(dipole_field_kernel(m1, r), "the field"))
+    force = _finite_result(lambda: dipole_force_kernel(m1, m2, r), "the force")
+    torque = np.cross(m2, _finite_result(lambda: dipole_field_kernel(m1, r), "the field"))
     return force, torque
 
 
@@ -441,6 +443,7 @@ def integrate_dynamics(
         p_new, v_new = dynamics_step_kernel(p, v, force, mass, damping, dt)
         s = _first_hit(p, p_new - p, centre, contact)
         hit = active & np.isfinite(s)
+        s = np.where(hit, s, 0.0)  # inf * 0 would be NaN in the branch np.where discards
         p_new = np.where(hit[..., None], p + s[..., None] * (p_new - p), p_new)
         v_new = np.where(hit[..., None], 0.0, v_new)
         contact_step = np.where(hit, k, contact_step)
