@@ -1,9 +1,12 @@
 """Watch a run live (or read a finished one) in the terminal UI.
 
-``softlab monitor RUN`` reads the store only: it needs no connection to the
-engine, works for a running run (it polls the run's events and trials by id)
-and for a finished one, and is read-only. ``--view participant`` shows the
-participant-facing view (codes and instructions only) for a second screen.
+``softlab monitor RUN`` reads the store: it works for a running run (it
+polls the run's events and trials by id) and for a finished one. When the
+run is live on this machine its keys (pause, resume, stop, abort, verdicts,
+e-stop) reach the engine through the run's control socket
+(softlab.engine.control); otherwise it is read-only and says so.
+``--view participant`` shows the participant-facing view (codes and
+instructions only) for a second screen.
 """
 
 from __future__ import annotations
@@ -35,9 +38,22 @@ def monitor(
     reader = read_store(store)
     with reader:
         run = reader.resolve(run)  # unknown ids: SoftlabError with a hint
-        reader.run(run, schedule=False)  # that the run is there; the monitor reads the rest itself
+        info = reader.run(run, schedule=False)  # that the run is there; the monitor reads the rest itself
+        control = _control(store, run, str(info.get("status") or ""))
 
         from softlab.tui import launch_monitor
 
-        launch_monitor(run, store, participant_view=(view == "participant"), reader=reader)
+        launch_monitor(run, store, participant_view=(view == "participant"), reader=reader, control=control)
     reader.raise_if_damaged()  # a damaged store: the monitor showed what it could; the damage, after it
+
+
+def _control(store: Optional[Path], run: str, status: str):
+    """A client of the live run's control socket, or None (a finished run, or no socket: read-only)."""
+    if status in ("done", "stopped", "aborted", "failed"):
+        return None
+    from softlab.engine.control_client import ControlClient, ControlUnavailable, default_who
+
+    try:
+        return ControlClient(store, run, who=default_who("softlab monitor")).connect()
+    except ControlUnavailable:
+        return None

@@ -59,9 +59,12 @@ def _drive(handle, interactive: bool, printer) -> int:
     (scripts read it: ``RUN=$(softlab run ... --headless)``); the last line,
     on stderr, says where the results are and what to run next.
     """
-    def on_signal(signum, frame):  # a clean stop: the current attempt is cut off, resumable
-        handle.stop(f"terminated by signal {signal.Signals(signum).name}")
+    from softlab.states import FINAL_STATES
 
+    def on_signal(signum, frame):  # a clean stop: the current attempt is cut off, resumable
+        _stop(handle, f"terminated by signal {signal.Signals(signum).name}")
+
+    server = _control_server(handle)
     old = {}
     for name in STOP_SIGNALS:
         sig = getattr(signal, name, None)
@@ -79,8 +82,8 @@ def _drive(handle, interactive: bool, printer) -> int:
                 launch_live(handle)
             except Exception as exc:  # a broken monitor must not leave the run unattended
                 sys.stderr.write(f"the monitor failed ({type(exc).__name__}: {exc}); stopping the run\n")
-                handle.stop(f"stopped because the monitor failed ({type(exc).__name__})")
-            if handle.state not in ("done", "stopped", "aborted", "failed"):
+                _stop(handle, f"stopped because the monitor failed ({type(exc).__name__})")
+            if handle.state not in FINAL_STATES:
                 printer.handle = handle
                 handle.bus.subscribe(printer)
         else:
@@ -89,11 +92,11 @@ def _drive(handle, interactive: bool, printer) -> int:
         while True:
             try:
                 status = handle.wait(timeout=0.5)
-                if status in ("done", "stopped", "aborted", "failed"):
+                if status in FINAL_STATES:
                     break
             except KeyboardInterrupt:
                 sys.stderr.write("stopping the run (Ctrl-C again to leave at once)...\n")
-                handle.stop("stopped by the operator (Ctrl-C)")
+                _stop(handle, "stopped by the operator (Ctrl-C)")
                 try:
                     status = handle.wait()
                 except KeyboardInterrupt:
@@ -102,11 +105,41 @@ def _drive(handle, interactive: bool, printer) -> int:
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        if server is not None:
+            server.close()  # the socket goes with the run
     if interactive:
         sys.stdout.write(handle.run_id + "\n")
     said = getattr(printer, "said", frozenset()) if not interactive else frozenset()
     sys.stderr.write(final_line(handle, status, said) + "\n")
     return 0 if status == "done" else 1
+
+
+def _control_server(handle):
+    """The run's control socket (softlab.engine.control), for `softlab monitor` / `softlab control` in another
+    terminal; a run whose socket cannot be opened goes on without it, saying so."""
+    from softlab.engine.control import serve
+    from softlab.errors import SoftlabError
+
+    try:
+        server = serve(handle)
+    except SoftlabError as exc:
+        sys.stderr.write(f"warning: no control from a second terminal: {exc}\n")
+        return None
+    if server.replaced == "stale":
+        sys.stderr.write(f"note: replaced a stale control socket {server.entry} (left by a run that crashed)\n")
+    return server
+
+
+def _stop(handle, why: str) -> None:
+    """Ask the run to stop. One that ended meanwhile (a signal racing the run's end) has nothing left to
+    stop; any other refusal (softlab.states.IllegalRequest) is the CLI's `error: ...`, exit 2."""
+    from softlab.states import FINAL_STATES, IllegalRequest
+
+    try:
+        handle.stop(why)
+    except IllegalRequest:
+        if handle.state not in FINAL_STATES:
+            raise
 
 
 def _interactive(headless: bool) -> bool:

@@ -2,7 +2,8 @@
 
 - :func:`launch_live` watches and controls a run started with
   ``softlab.engine.runner.start_run`` (the engine keeps its own thread).
-- :func:`launch_monitor` watches a run through the store only (``softlab monitor``).
+- :func:`launch_monitor` watches a run through the store (``softlab monitor``), and controls it through
+  the run's control socket when it is live (softlab.engine.control).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ def launch_live(handle: Any, participant_view: bool | None = None) -> None:
     should the app end any other way with the run still going, the run is
     stopped cleanly here and waited for, so no recorded data is lost.
     """
+    from softlab.states import FINAL_STATES, IllegalRequest
     from softlab.tui.app import SoftlabApp
     from softlab.tui.sources import LiveSource
 
@@ -27,21 +29,27 @@ def launch_live(handle: Any, participant_view: bool | None = None) -> None:
         app.run()
     finally:
         source.close()
-        if str(getattr(handle, "state", "")) not in ("done", "stopped", "aborted", "failed"):
-            handle.stop()
+        if str(getattr(handle, "state", "")) not in FINAL_STATES:
+            try:
+                handle.stop()
+            except IllegalRequest:  # the run ended meanwhile: nothing left to stop
+                pass
         wait = getattr(handle, "wait", None)
         if callable(wait):
             wait(timeout=60)
 
 
 def launch_monitor(
-    run_id: str, store_path: str | Path | None = None, participant_view: bool = False, reader: Any = None
+    run_id: str, store_path: str | Path | None = None, participant_view: bool = False, reader: Any = None,
+    control: Any = None,
 ) -> None:
-    """Watch a run (running or finished) by reading the store; needs no engine connection. Read-only.
+    """Watch a run (running or finished) by reading the store; read-only unless ``control`` is given.
 
-    ``reader`` is an open ``softlab.store.read.StoreReader`` to reuse (one is opened on ``store_path`` otherwise).
+    ``reader`` is an open ``softlab.store.read.StoreReader`` to reuse (one is opened on ``store_path`` otherwise);
+    ``control`` a connected ``softlab.engine.control.ControlClient`` of the live run (its keys then work).
     """
     from softlab.tui.app import SoftlabApp
     from softlab.tui.sources import StoreSource
 
-    SoftlabApp(StoreSource(run_id, store_path, reader=reader), participant_view=participant_view).run()
+    source = StoreSource(run_id, store_path, reader=reader, control=control)
+    SoftlabApp(source, participant_view=participant_view).run()

@@ -254,7 +254,9 @@ class SoftlabApp(App):
         self.run_screen.show(self.model, self.source.windows())
 
     def action_quit_app(self) -> None:
-        if self.control is None or self.model.run_over or self.source.run_over():
+        # a second terminal's monitor (a remote control, softlab.engine.control) leaves the run to its own process
+        if self.control is None or getattr(self.control, "remote", False) or self.model.run_over \
+                or self.source.run_over():
             self.exit()
             return
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from softlab.tui.feed import LiveFeed
-from softlab.tui.model import FINAL_RUN
+from softlab.states import FINAL_STATES
 
 
 def _protocol_of(loaded: Any) -> Any:
@@ -82,7 +82,7 @@ class LiveSource:
         return self.feed.windows()
 
     def run_over(self) -> bool:
-        return str(getattr(self.handle, "state", "")) in FINAL_RUN
+        return str(getattr(self.handle, "state", "")) in FINAL_STATES
 
     def close(self) -> None:
         self._unsubscribe()
@@ -118,12 +118,18 @@ def _clean(value: Any) -> Any:
 
 
 class StoreSource:
-    """Documents rebuilt from the store by polling, for a running or a finished run. Read-only."""
+    """Documents rebuilt from the store by polling, for a running or a finished run.
+
+    Read-only, unless ``control`` is given: a client of the run's control
+    socket (softlab.engine.control.ControlClient), through which the keys of
+    ``softlab monitor`` in a second terminal reach the running engine.
+    """
 
     live = False
-    control = None
 
-    def __init__(self, run_id: str, store_path: str | Path | None = None, reader: Any = None, max_points: int = 320):
+    def __init__(self, run_id: str, store_path: str | Path | None = None, reader: Any = None, max_points: int = 320,
+                 control: Any = None):
+        self.control = control
         if reader is None:
             from softlab.store.read import read_store
 
@@ -184,7 +190,7 @@ class StoreSource:
         if self._streams:
             self.streams_changed = True
         status = str(run.get("status") or "")
-        if status in FINAL_RUN:
+        if status in FINAL_STATES:
             self._final = True
             stop = {"type": "run-stop", "run": self.run_id, "t": self._t_last(trials), "status": status,
                     "reason": run.get("reason") or ""}
@@ -308,9 +314,10 @@ class StoreSource:
         return self._final
 
     def close(self) -> None:
-        close = getattr(self.reader, "close", None)
-        if callable(close):
-            close()
+        for part in (self.control, self.reader):
+            close = getattr(part, "close", None)
+            if callable(close):
+                close()
 
 
 def _as_rows(frame: Any):
