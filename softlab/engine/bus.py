@@ -16,30 +16,33 @@ Subscriber = Callable[[dict], None]
 
 class Bus:
     def __init__(self) -> None:
-        self._subs: list[Subscriber] = []
+        # copy-on-write: publish (once per document, on the hot path) reads the tuple without locking;
+        # the rare subscribe/unsubscribe replace it whole under the lock
+        self._subs: tuple[Subscriber, ...] = ()
         self._lock = threading.Lock()
         self.errors: list[str] = []
 
     def subscribe(self, fn: Subscriber) -> Callable[[], None]:
         """Add a subscriber; returns a function that removes it."""
         with self._lock:
-            self._subs.append(fn)
+            self._subs = (*self._subs, fn)
 
         def unsubscribe() -> None:
-            with self._lock:
-                if fn in self._subs:
-                    self._subs.remove(fn)
+            self._remove(fn)
 
         return unsubscribe
 
-    def publish(self, document: dict) -> None:
+    def _remove(self, fn: Subscriber) -> None:
         with self._lock:
             subs = list(self._subs)
-        for fn in subs:
+            if fn in subs:
+                subs.remove(fn)
+                self._subs = tuple(subs)
+
+    def publish(self, document: dict) -> None:
+        for fn in self._subs:
             try:
                 fn(document)
             except Exception as exc:  # a broken observer must not stop a run
                 self.errors.append(f"{getattr(fn, '__qualname__', fn)}: {type(exc).__name__}: {exc}")
-                with self._lock:
-                    if fn in self._subs:
-                        self._subs.remove(fn)
+                self._remove(fn)

@@ -220,9 +220,13 @@ class Engine(OperatorControl):
 
     def emit_event(self, kind: str, message: str = "", index: int | None = None, attempt: int | None = None,
                    **data: Any) -> None:
-        self._drain()
-        self._emit(doc("event", self.run_id, self.clock.now(), index=index, attempt=attempt, kind=kind,
-                       message=message, data=data))
+        if self._outbox:
+            self._drain()
+        # doc("event", ...) spelt out: a method may emit one per control tick, and this is the same dict
+        d = {"type": "event", "run": self.run_id, "t": float(self.clock.now()), "index": index, "attempt": attempt,
+             "kind": kind, "message": message, "data": data}
+        self.store.write(d)
+        self.bus.publish(d)
 
     def emit_state(self, index: int, attempt: int, state: str) -> None:
         self._emit(doc("state", self.run_id, self.clock.now(), index=index, attempt=attempt, state=state))

@@ -37,13 +37,23 @@ SCHEDULE_CHUNK = 10_000  # schedule rows per executemany: bounded memory for any
 URGENT_EVENTS = frozenset({"fault", "estop", "abort", "stop", "pause", "resume", "watchdog", "error"})
 
 
+_wall = (-1, "")  # (millisecond, its ISO text): a simulated run stamps thousands of rows per ms
+
+
 def wall_now() -> str:
-    """Wall-clock time for the record only (ISO 8601, UTC); never used for control."""
-    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+    """Wall-clock time for the record only (ISO 8601, UTC, ms); never used for control.
 
-
-def _json(value: Any) -> str:
-    return json.dumps(value, default=_json_default, sort_keys=True)
+    The text is that of ``datetime.now(timezone.utc).isoformat(timespec="milliseconds")``,
+    formatted once per millisecond (the field's resolution) instead of once per row.
+    """
+    global _wall
+    ms = int(time.time() * 1000)
+    cached = _wall  # one tuple, replaced whole: another thread sees a consistent pair
+    if ms == cached[0]:
+        return cached[1]
+    text = datetime.fromtimestamp(ms / 1000, timezone.utc).isoformat(timespec="milliseconds")
+    _wall = (ms, text)
+    return text
 
 
 def _json_default(o: Any):
@@ -61,6 +71,50 @@ def _json_default(o: Any):
     if isinstance(o, Path):
         return str(o)
     return repr(o)
+
+
+def _slow_json(value: Any) -> str:
+    return json.dumps(value, default=_json_default, sort_keys=True)
+
+
+def _make_json():
+    """``_slow_json`` with its C encoder made once: ``json.dumps`` builds an encoder on every call.
+
+    The text is byte for byte ``json.dumps(value, default=_json_default, sort_keys=True)``
+    (checked here on a sample, else the plain call is used). The encoder's
+    circular-reference markers are reused, so after any error it is rebuilt.
+    """
+    try:
+        from json.encoder import c_make_encoder, encode_basestring_ascii
+    except ImportError:  # pragma: no cover - CPython without the _json accelerator
+        return _slow_json
+    if c_make_encoder is None:  # pragma: no cover
+        return _slow_json
+
+    def build():
+        return c_make_encoder({}, _json_default, encode_basestring_ascii, None, ": ", ", ", True, False, True)
+
+    try:
+        sample = {"b": [1, 2.5, float("nan"), None, True], "a": {"z": "é\n", "y": (1,)}, "c": Path("x")}
+        if "".join(build()(sample, 0)) != _slow_json(sample):
+            return _slow_json
+    except Exception:  # pragma: no cover - another interpreter's _json
+        return _slow_json
+    enc = [build()]
+
+    def _json(value: Any) -> str:
+        if not value and type(value) is dict:
+            return "{}"
+        try:
+            return "".join(enc[0](value, 0))
+        except BaseException:
+            enc[0] = build()
+            raise
+
+    return _json
+
+
+_json = _make_json()
 
 
 def _bool_or_none(v: Any) -> int | None:
@@ -186,7 +240,12 @@ class Store:
     def write(self, d: dict) -> None:
         kind = d["type"]
         try:
-            getattr(self, "_on_" + kind.replace("-", "_"))(d)
+            if kind == "event":  # the per-tick kinds first: no name building on the hot path
+                self._on_event(d)
+            elif kind == "samples":
+                self._on_samples(d)
+            else:
+                getattr(self, "_on_" + kind.replace("-", "_"))(d)
         except sqlite3.Error as exc:
             run = d.get("run")
             what = {"run-start": "the start", "run-stop": "the end", "trial-start": "the start",
@@ -262,11 +321,12 @@ class Store:
         )
 
     def _on_event(self, d: dict) -> None:
-        row = (d["run"], d.get("index"), d.get("attempt"), float(d["t"]), wall_now(), d["kind"],
+        kind = d["kind"]
+        row = (d["run"], d.get("index"), d.get("attempt"), float(d["t"]), wall_now(), kind,
                d.get("message", ""), _json(d.get("data", {})))
         with self._lock:
             self._events.append(row)
-            if d["kind"] in URGENT_EVENTS:
+            if kind in URGENT_EVENTS:
                 self.flush()
 
     def _on_samples(self, d: dict) -> None:
