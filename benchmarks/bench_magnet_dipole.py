@@ -60,7 +60,10 @@ def main() -> None:
     if args.n < 1 or args.repeat < 1:
         ap.error("--n and --repeat must be at least 1")
 
-    import magpylib
+    try:
+        import magpylib
+    except ImportError:
+        sys.exit("bench_magnet_dipole compares against magpylib: pip install 'magpylib>=5.1' (it comes with the dev extras)")
 
     from softlab_plugins.magnetics import physics as ph
 

@@ -6,7 +6,7 @@ benchmarks/ a fresh interpreter with pytest made unimportable
 module the file imports anywhere, including the imports inside functions
 (which is where benchmarks keep their heavy or optional ones). A module that
 is not installed at all is reported separately: only the benchmark-only
-comparisons (bluesky, ophyd, roslibpy) may be missing.
+comparisons (bluesky, ophyd, roslibpy, magpylib) may be missing.
 """
 
 import ast
@@ -20,7 +20,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = sorted((ROOT / "benchmarks").glob("bench_*.py"))
 #: what benchmarks compare against, installed apart (never softlab dependencies), absent from a plain install
-OPTIONAL = {"bluesky", "ophyd", "roslibpy"}
+OPTIONAL = {"bluesky", "ophyd", "roslibpy", "magpylib"}
 
 PROBE = r"""
 import importlib, json, sys
