@@ -78,6 +78,7 @@ from softlab.engine.control_client import (  # noqa: F401  (the client, re-expor
     entry_path, max_socket_path, peer_credentials, read_pointer, runtime_dir,
 )
 from softlab.errors import SoftlabError
+from softlab.states import FINAL_STATES
 
 #: clients connected at once; one more is told so and closed
 MAX_CLIENTS = 16
@@ -87,7 +88,6 @@ MAX_WHO = 80
 MAX_TEXT = 2000
 #: how often the accept loop checks whether the run has ended, in seconds
 POLL_S = 0.2
-FINAL_STATES = ("done", "stopped", "aborted", "failed")
 
 _UMASK_LOCK = threading.Lock()
 
@@ -365,10 +365,9 @@ class ControlServer:
     def _client(self, conn: socket.socket) -> None:
         try:
             pid, uid = peer_credentials(conn)
-            if uid is not None and uid != os.getuid():
-                self._send(conn, {"ok": False, "error": f"refused: the client runs as uid {uid}, the run as uid "
-                                                        f"{os.getuid()}"})
-                return
+            refused = None
+            if uid is not None and uid != os.getuid():  # answered as its first request's reply, then closed
+                refused = {"ok": False, "error": f"refused: the client runs as uid {uid}, the run as uid {os.getuid()}"}
             buf = b""
             while not self._closed:
                 chunk = conn.recv(65536)
@@ -379,6 +378,9 @@ class ControlServer:
                     line, buf = buf.split(b"\n", 1)
                     if len(line) > MAX_LINE:
                         self._send(conn, self._too_long())
+                        return
+                    if refused is not None:
+                        self._send(conn, refused)
                         return
                     if line.strip():
                         self._send(conn, self.request(line, pid))
