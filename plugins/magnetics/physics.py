@@ -77,6 +77,15 @@ def _separation(r, name: str = "r") -> np.ndarray:
     return r
 
 
+def _compatible(**arrays: np.ndarray) -> None:
+    """The arrays broadcast together (shapes (..., 3) with compatible leading axes), or a SoftlabError."""
+    try:
+        np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    except ValueError:
+        shapes = ", ".join(f"{k} {a.shape}" for k, a in arrays.items())
+        raise SoftlabError(f"the shapes do not broadcast together: {shapes}") from None
+
+
 def _finite_result(compute: Callable[[], np.ndarray], what: str) -> np.ndarray:
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # checked just below, and said once
         a = compute()
@@ -124,6 +133,7 @@ def dipole_field(m1, r) -> np.ndarray:
     """
     m1 = _vectors(m1, "m1")
     r = _separation(r)
+    _compatible(m1=m1, r=r)
     return _finite_result(lambda: dipole_field_kernel(m1, r), "the field")
 
 
@@ -137,19 +147,24 @@ def dipole_force(m1, m2, r) -> np.ndarray:
     m1 = _vectors(m1, "m1")
     m2 = _vectors(m2, "m2")
     r = _separation(r)
+    _compatible(m1=m1, m2=m2, r=r)
     return _finite_result(lambda: dipole_force_kernel(m1, m2, r), "the force")
 
 
 def dipole_torque(m1, m2, r) -> np.ndarray:
     """Torque (N·m) on dipole 2 about its own centre, Eq. 2.5: ``tau = m2 x B1(r)``."""
     m2 = _vectors(m2, "m2")
-    return np.cross(m2, dipole_field(m1, r))
+    b = dipole_field(m1, r)
+    _compatible(m2=m2, field=b)
+    return np.cross(m2, b)
 
 
 def dipole_energy(m1, m2, r) -> np.ndarray:
     """Potential energy (J) of dipole 2 in dipole 1's field: ``U = -m2·B1(r)`` (symmetric in 1 and 2)."""
     m2 = _vectors(m2, "m2")
-    return -_dot(m2, dipole_field(m1, r))
+    b = dipole_field(m1, r)
+    _compatible(m2=m2, field=b)
+    return -_dot(m2, b)
 
 
 def dipole_wrench(m1, m2, r) -> tuple[np.ndarray, np.ndarray]:
@@ -157,6 +172,7 @@ def dipole_wrench(m1, m2, r) -> tuple[np.ndarray, np.ndarray]:
     m1 = _vectors(m1, "m1")
     m2 = _vectors(m2, "m2")
     r = _separation(r)
+    _compatible(m1=m1, m2=m2, r=r)
     force = _finite_result(lambda: dipole_force_kernel(m1, m2, r), "the force")
     torque = np.cross(m2, _finite_result(lambda: dipole_field_kernel(m1, r), "the field"))
     return force, torque
@@ -289,6 +305,8 @@ def funnel_step(p, m_moving, m_fixed, step, fixed_at=(0.0, 0.0, 0.0), contact=No
     m_moving = _vectors(m_moving, "m_moving")
     m_fixed = _vectors(m_fixed, "m_fixed")
     fixed_at = _vectors(fixed_at, "fixed_at")
+    if fixed_at.shape != (3,) or m_moving.shape != (3,) or m_fixed.shape != (3,):
+        raise SoftlabError("m_moving, m_fixed and fixed_at must be single vectors (3 components) for a funnel")
     step = float(_positive(step, "step", "m"))
     contact = step if contact is None else float(_positive(contact, "contact distance", "m"))
     dirs = NEIGHBOUR_DIRECTIONS if directions is None else _vectors(directions, "directions").reshape(-1, 3)
@@ -363,6 +381,7 @@ def dynamics_step(p, v, force, mass, damping, dt):
     p = _vectors(p, "p")
     v = _vectors(v, "v")
     force = _vectors(force, "force")
+    _compatible(p=p, v=v, force=force)
     mass = _inertia(mass, "mass", positive=True)
     damping = _inertia(damping, "damping", positive=False)
     dt = float(_positive(dt, "dt", "s"))
@@ -417,10 +436,13 @@ def integrate_dynamics(
     independent trajectories (a Monte-Carlo batch).
     """
     p = _vectors(p0, "p0")
-    v = np.broadcast_to(_vectors(v0, "v0"), p.shape).copy()
+    v = _vectors(v0, "v0")
+    _compatible(p0=p, v0=v)
+    p, v = (np.broadcast_to(a, np.broadcast_shapes(p.shape, v.shape)).copy() for a in (p, v))
     m_moving = _vectors(m_moving, "m_moving")
     m_fixed = _vectors(m_fixed, "m_fixed")
     centre = _vectors(fixed_at, "fixed_at")
+    _compatible(p0=p, m_moving=m_moving, m_fixed=m_fixed, fixed_at=centre)
     mass = _inertia(mass, "mass", positive=True)
     damping = _inertia(damping, "damping", positive=False)
     dt = float(_positive(dt, "dt", "s"))

@@ -317,6 +317,11 @@ def test_a_fast_step_through_the_magnet_is_caught():
         lambda: ph.integrate_dynamics([0, 0, 1e-3], [0, 0, 0], [0, 0, 1], [0, 0, 1], 0.01, 0.1, 1e-3, 10, contact=5e-3),
         lambda: ph.integrate_dynamics([0, 0, 0.1], [0, 0, 0], [0, 0, 1], [0, 0, 1], np.diag([1.0, -1.0, 1.0]), 0.1, 1e-3, 10),
         lambda: ph.dynamics_step([0, 0, 0.1], [0, 0, 0], [0, 0, 0], 0.01, -0.1, 1e-3),
+        lambda: ph.dipole_force(np.ones((2, 3)), [0, 0, 1], np.ones((3, 3))),  # leading axes do not broadcast
+        lambda: ph.dipole_torque([0, 0, 1], np.ones((2, 3)), np.ones((3, 3))),
+        lambda: ph.dipole_energy([0, 0, 1], np.ones((4, 3)), np.ones((3, 3))),
+        lambda: ph.integrate_dynamics(np.ones((2, 3)) * 0.1, np.zeros((3, 3)), [0, 0, 1], [0, 0, 1], 0.01, 0.1, 1e-3, 10),
+        lambda: ph.funnel_step([0, 0, 0.01], [0, 0, 1], [0, 0, 1], step=1e-3, fixed_at=np.zeros((2, 3))),
     ],
 )
 def test_bad_input_is_a_softlab_error(call):
