@@ -79,7 +79,7 @@ POSE = {"header": {}, "pose": {"position": {"x": 0.1, "y": 0.2, "z": 0.3},
 def bench_softlab(n_msgs: int, n_poses: int) -> tuple[float, list[float]]:
     import numpy as np
 
-    from softlab_plugins.methods.cooperative_grasp.devices import RosbridgeArmOptions, RosbridgeVelocityArm
+    from softlab_plugins.arms.velocity_arm import RosbridgeArmOptions, RosbridgeVelocityArm
     from softlab_plugins.methods.cooperative_grasp.rehearsal import RosbridgeServer
 
     srv = RosbridgeServer()
@@ -110,7 +110,7 @@ def bench_softlab(n_msgs: int, n_poses: int) -> tuple[float, list[float]]:
 def bench_roslibpy(n_msgs: int, n_poses: int, transport: str) -> tuple[float, list[float]]:
     import roslibpy
 
-    from softlab_plugins.methods.cooperative_grasp.devices import twist_message
+    from softlab_plugins.rosbridge import twist_message
     from softlab_plugins.methods.cooperative_grasp.rehearsal import RosbridgeServer
 
     srv = RosbridgeServer()

@@ -20,7 +20,8 @@ import numpy as np
 def build(controller: str, seed: int = 3):
     from softlab.api import ParticipantState, TrialSpec
     from softlab.testing import FakeTrialContext
-    from softlab_plugins.methods.cooperative_grasp.devices import NetFT, VelocityArm
+    from softlab_plugins.arms.velocity_arm import VelocityArm
+    from softlab_plugins.sensors.netft import NetFT
     from softlab_plugins.methods.cooperative_grasp.method import CooperativeTransport
     from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
 

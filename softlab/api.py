@@ -13,6 +13,8 @@ from typing import Any, Callable, ClassVar, Iterable, Mapping
 
 from pydantic import BaseModel, ConfigDict
 
+from softlab.states import RunState
+
 
 class NoOptions(BaseModel):
     """No options."""
@@ -273,15 +275,20 @@ class EngineControl:
     questionnaire). Operator verdicts: an ``event`` of kind "verdict-needed"
     (data: index) is answered with ``verdict(index, success)``. Gated phases
     with ``until: operator_ready`` proceed when ``ready()`` is called.
+
+    ``state`` is a :class:`softlab.states.RunState`; a request the state
+    refuses (softlab.states.TRANSITIONS: pause once the run is done, resume
+    when it is not paused ...) raises :class:`softlab.states.IllegalRequest`
+    and changes nothing. ``emergency_stop`` is never refused.
     """
 
-    state: str  # idle, running, paused, stopping, aborted, done
+    state: RunState  # idle, running, paused, stopping, then done | stopped | aborted | failed
 
     def pause(self) -> None: ...
     def resume(self) -> None: ...
     def abort_trial(self) -> None: ...
     def stop(self, reason: str | None = None) -> None: ...  # reason: who or what stopped the run
-    def emergency_stop(self) -> None: ...
+    def emergency_stop(self) -> str | None: ...  # what was done, for the operator
     def note(self, text: str) -> None: ...
     def verdict(self, index: int, success: bool) -> None: ...
     def answer(self, prompt_id: str, value) -> None: ...

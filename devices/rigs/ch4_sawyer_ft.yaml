@@ -2,6 +2,10 @@
 # (Sawyer through MoveIt Servo) with an ATI Gamma on an ATI Net F/T box and a flat compliant plate.
 # sim: the cooperative_transport_world moves the plate and produces the wrench (see
 # docs/ch4_cooperative_grasping.md). real: rosbridge v2 on port 9090, Net F/T RDT on UDP port 49152.
+# What the simulation knows beyond arm and sensor is offered as roles too, so that the method reads
+# devices only: box (motion capture; real: a PoseStamped topic over rosbridge), operator and contact
+# (sim only: a real rig's operator is a person and its plate has no corner sensors; leave those two
+# roles out of a real rig, the method then ends a trial when the plate rests at the target).
 format: 1
 name: ch4_sawyer_ft
 description: Velocity-controlled arm with a six-axis F/T sensor and a compliant contact plate.
@@ -28,3 +32,15 @@ devices:
         counts_per_force: 1000000    # counts/N (cfgcpf of the Gamma's calibration)
         counts_per_torque: 1000000   # counts/(N·m) (cfgcpt)
         contact_offset: 0.02         # m, sensor origin to the plate's surface
+  box:
+    plugin: mocap_pose
+    options:
+      body: box                                   # sim: the world's box
+      real:
+        url: ws://localhost:9090                  # rosbridge v2
+        topic: /mocap/box/pose                    # geometry_msgs/PoseStamped of the box's rigid body
+        stale_timeout_s: 0.5                      # s without a pose -> fault
+  operator:
+    plugin: virtual_operator                      # sim only
+  contact:
+    plugin: patch_contact                         # sim only

@@ -66,6 +66,7 @@ def control(
     """Control a running run from another terminal: pause, resume, stop, abort a trial, e-stop."""
     from softlab.engine.control_client import ControlClient, ControlUnavailable
     from softlab.errors import SoftlabError, did_you_mean
+    from softlab.states import FINAL_STATES
     from softlab.store.read import read_store
 
     if action not in ACTIONS:
@@ -79,7 +80,7 @@ def control(
         try:
             reply = client.request(ACTIONS[action][0], **args)
         except ControlUnavailable as exc:
-            if status in ("done", "stopped", "aborted", "failed"):
+            if status in FINAL_STATES:
                 raise SoftlabError(f"run {run_id} is not live: it ended {status}",
                                    hint=f"softlab show {run_id}" + ("" if status == "done" else
                                                                    f"; softlab resume {run_id}")) from None

@@ -49,7 +49,9 @@ def monitor(
 
 def _control(store: Optional[Path], run: str, status: str):
     """A client of the live run's control socket, or None (a finished run, or no socket: read-only)."""
-    if status in ("done", "stopped", "aborted", "failed"):
+    from softlab.states import FINAL_STATES
+
+    if status in FINAL_STATES:
         return None
     from softlab.engine.control_client import ControlClient, ControlUnavailable, default_who
 

@@ -59,8 +59,10 @@ def _drive(handle, interactive: bool, printer) -> int:
     (scripts read it: ``RUN=$(softlab run ... --headless)``); the last line,
     on stderr, says where the results are and what to run next.
     """
+    from softlab.states import FINAL_STATES
+
     def on_signal(signum, frame):  # a clean stop: the current attempt is cut off, resumable
-        handle.stop(f"terminated by signal {signal.Signals(signum).name}")
+        _stop(handle, f"terminated by signal {signal.Signals(signum).name}")
 
     server = _control_server(handle)
     old = {}
@@ -80,8 +82,8 @@ def _drive(handle, interactive: bool, printer) -> int:
                 launch_live(handle)
             except Exception as exc:  # a broken monitor must not leave the run unattended
                 sys.stderr.write(f"the monitor failed ({type(exc).__name__}: {exc}); stopping the run\n")
-                handle.stop(f"stopped because the monitor failed ({type(exc).__name__})")
-            if handle.state not in ("done", "stopped", "aborted", "failed"):
+                _stop(handle, f"stopped because the monitor failed ({type(exc).__name__})")
+            if handle.state not in FINAL_STATES:
                 printer.handle = handle
                 handle.bus.subscribe(printer)
         else:
@@ -90,11 +92,11 @@ def _drive(handle, interactive: bool, printer) -> int:
         while True:
             try:
                 status = handle.wait(timeout=0.5)
-                if status in ("done", "stopped", "aborted", "failed"):
+                if status in FINAL_STATES:
                     break
             except KeyboardInterrupt:
                 sys.stderr.write("stopping the run (Ctrl-C again to leave at once)...\n")
-                handle.stop("stopped by the operator (Ctrl-C)")
+                _stop(handle, "stopped by the operator (Ctrl-C)")
                 try:
                     status = handle.wait()
                 except KeyboardInterrupt:
@@ -126,6 +128,18 @@ def _control_server(handle):
     if server.replaced == "stale":
         sys.stderr.write(f"note: replaced a stale control socket {server.entry} (left by a run that crashed)\n")
     return server
+
+
+def _stop(handle, why: str) -> None:
+    """Ask the run to stop. One that ended meanwhile (a signal racing the run's end) has nothing left to
+    stop; any other refusal (softlab.states.IllegalRequest) is the CLI's `error: ...`, exit 2."""
+    from softlab.states import FINAL_STATES, IllegalRequest
+
+    try:
+        handle.stop(why)
+    except IllegalRequest:
+        if handle.state not in FINAL_STATES:
+            raise
 
 
 def _interactive(headless: bool) -> bool:

@@ -1,6 +1,7 @@
 """The run engine: walks a run's schedule on its own thread, one trial at a time, and records everything.
 
-States: idle → running ⇄ paused → stopping → done | stopped | aborted | failed.
+States (softlab.states, drawn in docs/engine.md): idle → running ⇄ paused → stopping → done | stopped |
+aborted | failed; every change is checked against softlab.states.TRANSITIONS (``_move``).
 
 - ``pause``/``resume`` take effect at the method's next ``ctx.checkpoint()``
   (and every simulated control-loop tick) and between trials;
@@ -33,16 +34,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from softlab.api import (
-    EmergencyStop, ParticipantState, TrialAborted, TrialResult, TrialSpec,
-)
+from softlab.api import EmergencyStop, ParticipantState, TrialAborted, TrialResult, TrialSpec
 from softlab.engine.bus import Bus
 from softlab.engine.context import EngineTrialContext
-from softlab.engine.documents import doc
+from softlab.engine.documents import doc, jsonable
 from softlab.engine.indexmaps import IndexCounts, IndexSet
 from softlab.engine.evaluate import OPERATOR, build_criterion, build_metrics, evaluate
 from softlab.engine.operator import STOPPED_BY_OPERATOR, OperatorControl
 from softlab.engine.operator import StopRun as _StopRun
+from softlab.states import FINISH, Action, RunState
 from softlab.store.writer import wall_now
 
 COMPLETED = ("done", "failed")
@@ -97,7 +97,7 @@ class Engine(OperatorControl):
         self.bus = Bus()
         self.resumed = prior is not None
         self._cv = threading.Condition(threading.RLock())
-        self._state = "idle"
+        self._state = RunState.IDLE  # from here on it changes only through _move (the checked table)
         self._paused = self._abort = self._stop = self._estop = False
         self._stop_reason = STOPPED_BY_OPERATOR  # set by stop(reason): who or what stopped the run
         self._attention = False
@@ -240,8 +240,8 @@ class Engine(OperatorControl):
         cur = self._current
         self._emit(doc("event", self.run_id, self.clock.now(), index=cur.index if cur else None,
                        attempt=self._current_attempt, kind="limit", message=f"{role}: {limit}",
-                       data={"device": role, "limit": limit, "requested": _jsonable(requested),
-                             "applied": _jsonable(applied)}))
+                       data={"device": role, "limit": limit, "requested": jsonable(requested),
+                             "applied": jsonable(applied)}))
 
     def _on_inject(self, role: str, fault: Any, number: int, t: float, call: int) -> None:
         """An injected fault took effect (softlab.hardware.faults): the trial records which, when and where."""
@@ -297,12 +297,12 @@ class Engine(OperatorControl):
             resumed=self.resumed,
         ))
         self.store.start_flusher()
-        self._set_state("running")
+        self._move(Action.START)
         self._thread = threading.Thread(target=self._main, name=f"softlab-engine-{self.run_id}", daemon=True)
         self._thread.start()
         return self
 
-    def wait(self, timeout: float | None = None) -> str:
+    def wait(self, timeout: float | None = None) -> RunState:
         self._done.wait(timeout)
         return self._state
 
@@ -381,8 +381,10 @@ class Engine(OperatorControl):
             self.errors.append(f"store close: {exc}")
         if self.run_lock is not None:
             self.run_lock.release()
-        self._set_state(status)
-        self._done.set()
+        try:
+            self._move(FINISH[RunState(status)])
+        finally:  # whatever the table says, nobody waits for ever
+            self._done.set()
 
     def _between_trials(self) -> bool:
         """Block while paused; False when the run is to stop."""
@@ -395,7 +397,7 @@ class Engine(OperatorControl):
                 if estop:  # an emergency stop between trials: nothing to abort, pause
                     self._estop = False
                     self._paused = True
-                    self._state = "paused"
+                    self._move(Action.HOLD)
                     self._flags()
             if estop:
                 self.emit_event("pause", "emergency stop between trials: the run is paused", reason="estop")
@@ -410,7 +412,7 @@ class Engine(OperatorControl):
             if self._stop:
                 return
             self._paused = True
-            self._state = "paused"
+            self._move(Action.HOLD)
             self._flags()
         self.emit_event("pause", message, reason=reason)
 
@@ -559,7 +561,7 @@ class Engine(OperatorControl):
         self._emit(doc("trial-stop", self.run_id, ctx.t_stop, index=spec.index, attempt=attempt, retry=retry,
                        status=status, success=result.success if status == "done" else None,
                        outcome=result.outcome, metrics=result.metrics, notes=result.notes,
-                       data=_jsonable(result.data), final=final))
+                       data=jsonable(result.data), final=final))
         with self._cv:
             self._current = None
             self._current_attempt = None
@@ -592,13 +594,3 @@ class Engine(OperatorControl):
                 continue
             if administer(self, q, participant, phase, key):
                 self._q_done.add(key)
-
-
-def _jsonable(x: Any) -> Any:
-    if hasattr(x, "tolist"):
-        return x.tolist()
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    return x

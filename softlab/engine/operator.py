@@ -4,6 +4,12 @@ Every action is thread-safe. Events an action makes are queued (``_post``)
 and published by the engine's thread, so a subscriber is never called on
 the operator's thread; the emergency stop's safe state is the one thing done
 on the caller's thread, at once.
+
+Every action is checked against the run's state machine (softlab.states)
+first, under the engine's lock: one the state refuses raises
+``IllegalRequest`` ("cannot resume: the run is not paused") and changes
+nothing. The emergency stop is never refused. ``_move`` is the only place a
+run's state changes.
 """
 
 from __future__ import annotations
@@ -13,8 +19,8 @@ from typing import Any
 from softlab.api import EmergencyStop, EngineControl, TrialAborted, TrialSpec
 from softlab.engine.documents import doc
 from softlab.errors import SoftlabError
+from softlab.states import FINAL_STATES, Action, IllegalRequest, RunState, transition
 
-FINAL_STATES = ("done", "stopped", "aborted", "failed")
 STOPPED_BY_OPERATOR = "stopped by the operator"
 
 
@@ -33,13 +39,15 @@ class OperatorControl(EngineControl):
 
     # -- state ------------------------------------------------------------------
     @property
-    def state(self) -> str:  # type: ignore[override]
+    def state(self) -> RunState:  # type: ignore[override]
         return self._state
 
-    def _set_state(self, s: str) -> None:
+    def _move(self, action: Action) -> RunState:
+        """Apply ``action`` to the run's state, checked by the table (IllegalRequest when refused)."""
         with self._cv:
-            self._state = s
+            self._state = transition(self._state, action)
             self._cv.notify_all()
+            return self._state
 
     def _flags(self) -> None:
         self._attention = self._paused or self._abort or self._stop or self._estop or bool(self._outbox)
@@ -72,27 +80,23 @@ class OperatorControl(EngineControl):
     # -- operator actions (any thread) -------------------------------------------
     def pause(self, origin: str | None = None) -> None:
         with self._cv:
-            if self._state not in ("running", "idle"):
-                return
+            self._move(Action.PAUSE)
             self._paused = True
-            self._state = "paused"
             self._flags()
         self._post("pause", "paused by the operator", reason="operator", **_origin(origin))
 
     def resume(self, origin: str | None = None) -> None:
         with self._cv:
-            if self._state != "paused":
-                return
+            self._move(Action.RESUME)
             self._paused = False
-            self._state = "running"
             self._flags()
-            self._cv.notify_all()
         self._post("resume", "resumed by the operator", **_origin(origin))
 
     def abort_trial(self, origin: str | None = None) -> None:
         with self._cv:
-            if self._current is None:
-                return
+            self._move(Action.ABORT_TRIAL)
+            if self._current is None:  # running or paused between trials: nothing to abort
+                raise IllegalRequest(self._state, Action.ABORT_TRIAL, "no trial is running")
             self._abort = True
             self._flags()
             idx = self._current.index
@@ -104,36 +108,50 @@ class OperatorControl(EngineControl):
         ``reason`` says who or what stopped it, as the run records it
         (``softlab show``, the run's last line): "stopped by the operator"
         when not given; the CLI passes "terminated by signal SIGTERM" and the
-        like. The first stop wins: a later one is ignored.
+        like. The first stop wins: a later one (the run is stopping) is
+        accepted and changes nothing. Refused (IllegalRequest) before the run
+        starts and once it is over.
         """
         why = " ".join(str(reason).split()) if reason else STOPPED_BY_OPERATOR
         with self._cv:
-            if self._state in FINAL_STATES or self._stop:
+            self._move(Action.STOP)
+            if self._stop:
                 return
             self._stop = True
             self._stop_reason = why
-            self._state = "stopping"
             self._flags()
-            self._cv.notify_all()
         self._post("stop", f"run {why}", reason=why, **_origin(origin))
 
-    def emergency_stop(self, origin: str | None = None) -> None:
+    def emergency_stop(self, origin: str | None = None) -> str:
+        """Latch the guards and put the rig in its safe state on this thread, now; never refused.
+
+        During a run the trial ends "aborted" and the run pauses (the engine's
+        ``hold``). Once the run is over the rig is put in its safe state again
+        and nothing else changes (its record is closed). Returns what was done,
+        for the operator.
+        """
         self.rig.latch()
         errs = self.rig.safe_state()  # on the caller's thread, now: not through the method
         with self._cv:
+            state = self._move(Action.EMERGENCY_STOP)
+            if state in FINAL_STATES:
+                return f"emergency stop: rig in its safe state (the run is already {state}: nothing else to stop)"
             self._estop = True
             self._flags()
             self._cv.notify_all()
             idx = self._current.index if self._current else None
         self._post("estop", "emergency stop: rig in its safe state", index=idx, safe_state_errors=errs,
                    **_origin(origin))
+        return "emergency stop: rig in its safe state"
 
     def note(self, text: str, origin: str | None = None) -> None:
+        self._move(Action.NOTE)  # refused once the run is over: its record is closed
         cur = self._current
         self._post("note", str(text), index=cur.index if cur else None, **_origin(origin))
 
     def verdict(self, index: int, success: bool, origin: str | None = None) -> None:
         with self._cv:
+            self._move(Action.VERDICT)
             if self._verdict_wait == index:
                 self._verdicts[index] = None if success is None else bool(success)
                 self._origins[f"verdict-{index}"] = origin
@@ -160,6 +178,7 @@ class OperatorControl(EngineControl):
 
     def answer(self, prompt_id: str, value: Any, origin: str | None = None) -> None:
         with self._cv:
+            self._move(Action.ANSWER)
             if prompt_id not in self._pending:
                 raise SoftlabError(f"no pending prompt '{prompt_id}'", hint="pending: " + ", ".join(self._pending))
             self._answers[prompt_id] = value
@@ -169,6 +188,7 @@ class OperatorControl(EngineControl):
     def ready(self, origin: str | None = None) -> None:
         """The operator says the current participant is ready to leave the current (gated) phase."""
         with self._cv:
+            self._move(Action.READY)
             cur = self._current or self._last_spec
             if cur is not None:
                 self._ready.add((cur.participant, cur.phase))

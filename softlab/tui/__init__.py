@@ -19,6 +19,7 @@ def launch_live(handle: Any, participant_view: bool | None = None) -> None:
     should the app end any other way with the run still going, the run is
     stopped cleanly here and waited for, so no recorded data is lost.
     """
+    from softlab.states import FINAL_STATES, IllegalRequest
     from softlab.tui.app import SoftlabApp
     from softlab.tui.sources import LiveSource
 
@@ -28,8 +29,11 @@ def launch_live(handle: Any, participant_view: bool | None = None) -> None:
         app.run()
     finally:
         source.close()
-        if str(getattr(handle, "state", "")) not in ("done", "stopped", "aborted", "failed"):
-            handle.stop()
+        if str(getattr(handle, "state", "")) not in FINAL_STATES:
+            try:
+                handle.stop()
+            except IllegalRequest:  # the run ended meanwhile: nothing left to stop
+                pass
         wait = getattr(handle, "wait", None)
         if callable(wait):
             wait(timeout=60)

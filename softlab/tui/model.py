@@ -28,8 +28,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-FINAL_TRIAL = ("done", "failed", "aborted", "skipped")
-FINAL_RUN = ("done", "stopped", "aborted", "failed")
+from softlab.states import FINAL_STATES, FINAL_TRIAL  # the one definition of how runs and trials end
+
 REDACTED = "▒▒▒"
 
 
@@ -382,7 +382,7 @@ class RunModel:
 
     @property
     def run_over(self) -> bool:
-        return self.status in FINAL_RUN
+        return self.status in FINAL_STATES
 
     def eta(self) -> float | None:
         """Wall seconds left: the run's measured pace (wall seconds since the first trial started, per

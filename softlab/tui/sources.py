@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from softlab.tui.feed import LiveFeed
-from softlab.tui.model import FINAL_RUN
+from softlab.states import FINAL_STATES
 
 
 def _protocol_of(loaded: Any) -> Any:
@@ -82,7 +82,7 @@ class LiveSource:
         return self.feed.windows()
 
     def run_over(self) -> bool:
-        return str(getattr(self.handle, "state", "")) in FINAL_RUN
+        return str(getattr(self.handle, "state", "")) in FINAL_STATES
 
     def close(self) -> None:
         self._unsubscribe()
@@ -190,7 +190,7 @@ class StoreSource:
         if self._streams:
             self.streams_changed = True
         status = str(run.get("status") or "")
-        if status in FINAL_RUN:
+        if status in FINAL_STATES:
             self._final = True
             stop = {"type": "run-stop", "run": self.run_id, "t": self._t_last(trials), "status": status,
                     "reason": run.get("reason") or ""}

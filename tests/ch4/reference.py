@@ -29,7 +29,29 @@ CASES = [
     ("sensitivity", "ch4_sensitivity.yaml",
      {"variables.task.levels": ["pick_and_place"]}),
 ]
+# what test_reference.py runs (a few seconds): the same trials as the first ones of CASES
+SUBSET = [
+    ("characterization", "ch4_characterization.yaml",
+     {"phases.0.repetitions": 1, "variables.task.levels": ["x"]}),
+    ("pick_and_place", "ch4_pick_and_place.yaml",
+     {"participants.count": 1, "phases": "test_only"}),
+]
 STREAMS = ("wrench", "twist", "plate", "status", "box")
+
+
+def platform_key() -> dict:
+    """What the bits of a sim trial depend on beyond this code: the trial's path is pure-Python float
+    arithmetic except a few 3x3 products and norms through numpy's BLAS (the virtual operator's impedance
+    and placement check), numpy's random streams and libm; BLAS picks its kernel by the CPU's features."""
+    import platform
+
+    import numpy as np
+
+    cfg = np.show_config(mode="dicts")
+    blas = (cfg.get("Build Dependencies") or {}).get("blas") or {}
+    return {"machine": platform.machine(), "python": platform.python_version(), "libc": list(platform.libc_ver()),
+            "numpy": np.__version__, "blas": f"{blas.get('name')} {blas.get('version')}",
+            "simd": sorted((cfg.get("SIMD Extensions") or {}).get("found") or [])}
 
 
 def _edit(data: dict, edits: dict) -> dict:
@@ -111,7 +133,8 @@ def main(argv: list[str]) -> int:
         print(f"{r['case']:16s} trial {r['index']} {r['outcome']:10s} {s}")
     print(f"all: {digest(rows)}")
     if "--write" in argv:
-        PINNED.write_text(json.dumps({"digest": digest(rows), "trials": rows}, indent=1, sort_keys=True) + "\n")
+        PINNED.write_text(json.dumps({"digest": digest(rows), "platform": platform_key(), "trials": rows},
+                                     indent=1, sort_keys=True) + "\n")
         print(f"wrote {PINNED.name}")
     return 0
 

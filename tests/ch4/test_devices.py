@@ -18,20 +18,17 @@ import numpy as np
 import pytest
 
 from softlab.errors import DeviceFault
-from softlab_plugins.methods.cooperative_grasp.devices import (
+from softlab_plugins.arms.velocity_arm import RosbridgeArmOptions, RosbridgeVelocityArm, VelocityArm
+from softlab_plugins.rosbridge import pose_from_message, twist_message
+from softlab_plugins.sensors.netft import (
     NetFT,
     NetFTReal,
     NetFTRealOptions,
-    RosbridgeArmOptions,
-    RosbridgeVelocityArm,
     SimFTOptions,
     SimNetFT,
-    VelocityArm,
     fetch_counts,
-    pose_from_message,
     seq_diff,
     shift_wrench,
-    twist_message,
 )
 from softlab_plugins.methods.cooperative_grasp.rehearsal import RdtSimulator, RosbridgeServer
 from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions

@@ -23,7 +23,7 @@ from softlab.engine.runner import run_protocol
 from softlab.errors import DeviceFault, RunFailed
 from softlab.store.read import read_store
 from softlab.testing_net import TcpProxy, UdpProxy
-from softlab_plugins.methods.cooperative_grasp.devices import NetFTReal, NetFTRealOptions
+from softlab_plugins.sensors.netft import NetFTReal, NetFTRealOptions
 from softlab_plugins.methods.cooperative_grasp.rehearsal import ArmModel, RdtSimulator, RosbridgeServer
 
 from .loopback import wait_for

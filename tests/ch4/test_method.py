@@ -11,7 +11,8 @@ import pytest
 from softlab.api import ParticipantState, TrialSpec
 from softlab.errors import DeviceFault
 from softlab.testing import FakeTrialContext
-from softlab_plugins.methods.cooperative_grasp.devices import NetFT, VelocityArm
+from softlab_plugins.arms.velocity_arm import VelocityArm
+from softlab_plugins.methods.cooperative_grasp.devices import sim_devices
 from softlab_plugins.methods.cooperative_grasp.method import CooperativeTransport
 from softlab_plugins.methods.cooperative_grasp.metrics import transport_metrics
 from softlab_plugins.methods.cooperative_grasp.tables import (
@@ -28,13 +29,13 @@ def make(controller="ep", task="short", ft_options=None, arm=None, **method_opts
     world = CooperativeTransportWorld(WorldOptions(), seed=0)
     method = CooperativeTransport(CooperativeTransport.Options(tasks=SHORT, task=task, controller={},
                                                                **method_opts))
-    devices = {
-        "arm": arm(world) if arm else VelocityArm.build(VelocityArm.Options(), "sim", world, "arm"),
-        "ft": NetFT.build(NetFT.Options(sim=ft_options or {}), "sim", world, "ft"),
-    }
+    devices = sim_devices(world, ft_options)
+    if arm:
+        devices["arm"] = arm(world)
     trial = TrialSpec(index=0, phase="test", participant="P01", levels={"controller": controller}, codes={}, seed=5)
     part = ParticipantState(id="P01", kind="virtual", seed=5, model={"skill": "skilled"})
     ctx = FakeTrialContext(trial=trial, devices=devices, world=world, participant=part)
+    world.reset(trial, part)  # as the engine does before each trial
     return method, ctx, world
 
 
@@ -229,16 +230,19 @@ def test_a_trial_does_not_depend_on_the_trials_before_it():
     """Resume: trial B run after trial A on the same rig equals trial B run alone (same seed, same history)."""
     def rig():
         world = CooperativeTransportWorld(WorldOptions(), seed=0)
-        return world, {"arm": VelocityArm.build(VelocityArm.Options(), "sim", world, "arm"),
-                       "ft": NetFT.build(NetFT.Options(), "sim", world, "ft")}
+        return world, sim_devices(world)
+
+    def run(trial, devices, world):
+        world.reset(trial, part)  # as the engine does before each trial
+        return method.run_trial(FakeTrialContext(trial=trial, devices=devices, world=world, participant=part))
 
     part = ParticipantState(id="P01", kind="virtual", seed=5, model={"skill": "skilled"})
     a = TrialSpec(index=0, phase="test", participant="P01", levels={"controller": "sp"}, codes={}, seed=11)
     b = TrialSpec(index=1, phase="test", participant="P01", levels={"controller": "ep"}, codes={}, seed=12)
     method = CooperativeTransport(CooperativeTransport.Options(tasks=SHORT, task="short"))
     world, devices = rig()
-    method.run_trial(FakeTrialContext(trial=a, devices=devices, world=world, participant=part))
-    after_a = method.run_trial(FakeTrialContext(trial=b, devices=devices, world=world, participant=part))
+    run(a, devices, world)
+    after_a = run(b, devices, world)
     world2, devices2 = rig()
-    alone = method.run_trial(FakeTrialContext(trial=b, devices=devices2, world=world2, participant=part))
+    alone = run(b, devices2, world2)
     assert after_a.metrics == alone.metrics

@@ -27,11 +27,16 @@ def test_rig_file_validates():
     from softlab.protocol.schema import Rig
 
     rig = Rig.model_validate(yaml.safe_load((ROOT / "devices" / "rigs" / "ch4_sawyer_ft.yaml").read_text()))
-    assert {d.plugin for d in rig.devices.values()} == {"velocity_arm", "ati_netft"}
-    from softlab_plugins.methods.cooperative_grasp.devices import NetFT, VelocityArm
+    assert {r: d.plugin for r, d in rig.devices.items()} == {
+        "arm": "velocity_arm", "ft": "ati_netft", "box": "mocap_pose", "operator": "virtual_operator",
+        "contact": "patch_contact"}
+    from softlab_plugins.arms.velocity_arm import VelocityArm
+    from softlab_plugins.sensors.mocap import MocapPose
+    from softlab_plugins.sensors.netft import NetFT
 
     VelocityArm.Options.model_validate(rig.devices["arm"].options)
     NetFT.Options.model_validate(rig.devices["ft"].options)
+    MocapPose.Options.model_validate(rig.devices["box"].options)
 
 
 def test_characterization_design():

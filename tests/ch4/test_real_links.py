@@ -15,14 +15,9 @@ import pytest
 
 from softlab.cli.app import main
 from softlab.errors import DeviceFault
-from softlab_plugins.methods.cooperative_grasp.devices import (
-    NetFTReal,
-    NetFTRealOptions,
-    RosbridgeArmOptions,
-    RosbridgeVelocityArm,
-    check_host,
-    check_ws_url,
-)
+from softlab_plugins.arms.velocity_arm import RosbridgeArmOptions, RosbridgeVelocityArm
+from softlab_plugins.rosbridge import check_ws_url
+from softlab_plugins.sensors.netft import NetFTReal, NetFTRealOptions, check_host
 from softlab_plugins.methods.cooperative_grasp.rehearsal import RdtSimulator, RosbridgeServer
 
 from .loopback import wait_for
@@ -294,7 +289,7 @@ def test_pose_parser_returns_a_rigid_pose_or_malformed():
     from hypothesis import HealthCheck, given, settings
     from hypothesis import strategies as st
 
-    from softlab_plugins.methods.cooperative_grasp.devices import MalformedMessage, pose_from_message
+    from softlab_plugins.rosbridge import MalformedMessage, pose_from_message
 
     @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(st.one_of(_json_values(), _near_poses()))

@@ -209,7 +209,7 @@ def _netft_receiver():
     """A NetFTReal's datagram handling without its socket and thread (the parser under test)."""
     import threading
 
-    from softlab_plugins.methods.cooperative_grasp.devices import NetFTReal, NetFTRealOptions
+    from softlab_plugins.sensors.netft import NetFTReal, NetFTRealOptions
 
     ft = object.__new__(NetFTReal)
     ft.o = NetFTRealOptions(contact_offset=0.02)
@@ -236,7 +236,7 @@ def test_netft_datagrams_of_any_shape_give_finite_readings_or_are_ignored(datagr
 def test_netft_keeps_the_newest_record_whatever_the_arrival_order(seqs):
     import struct
 
-    from softlab_plugins.methods.cooperative_grasp.devices import seq_diff
+    from softlab_plugins.sensors.netft import seq_diff
 
     ft = _netft_receiver()
     newest = None
@@ -264,17 +264,17 @@ def test_rosbridge_messages_of_any_shape_never_kill_the_link_or_the_pose(raw):
     import logging
     import threading
 
-    from softlab_plugins.methods.cooperative_grasp.devices import RosbridgeArmOptions, RosbridgeVelocityArm
+    from softlab_plugins.arms.velocity_arm import RosbridgeArmOptions, RosbridgeVelocityArm
 
     arm = object.__new__(RosbridgeVelocityArm)
     arm.o = RosbridgeArmOptions(pose_topic="/pose")
     arm._lock, arm._pose, arm._pose_stamp = threading.Lock(), None, 0.0
     arm.received = arm.malformed = arm._malformed_run = 0
     arm.last_malformed, arm.error = "", None
-    logging.getLogger("softlab_plugins.methods.cooperative_grasp.devices").disabled = True
+    logging.getLogger("softlab_plugins.arms.velocity_arm").disabled = True
     try:
         arm.on_message(raw)
     finally:
-        logging.getLogger("softlab_plugins.methods.cooperative_grasp.devices").disabled = False
+        logging.getLogger("softlab_plugins.arms.velocity_arm").disabled = False
     if arm._pose is not None:
         assert arm._pose.shape == (4, 4) and np.isfinite(arm._pose).all()

@@ -1,4 +1,4 @@
-"""Plugin module of cooperative grasping (thesis ch. 4): registers the method, the world, the devices and the metrics.
+"""Plugin module of cooperative grasping (thesis ch. 4): registers the method, the world, its sim-only devices, the metrics.
 
 Kept light on purpose (imported whenever the registries load): the classes
 are imported inside the hooks; they import numpy only, and the controller's
@@ -25,17 +25,13 @@ def register_worlds(register):
 
 
 @hookimpl
-def register_arms(register):
-    from softlab_plugins.methods.cooperative_grasp.devices import VelocityArm
-
-    register(VelocityArm)
-
-
-@hookimpl
 def register_sensors(register):
-    from softlab_plugins.methods.cooperative_grasp.devices import NetFT
+    # what only the transport simulation knows; the arm, the F/T sensor and motion capture are
+    # shared devices, registered by softlab_plugins.arms.plugin and softlab_plugins.sensors.plugin
+    from softlab_plugins.methods.cooperative_grasp.devices import PatchContact, VirtualOperator
 
-    register(NetFT)
+    register(VirtualOperator)
+    register(PatchContact)
 
 
 @hookimpl

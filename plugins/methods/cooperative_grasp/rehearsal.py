@@ -433,7 +433,7 @@ class PoseSubscriber:
     def __init__(self, url: str, topic: str, timeout: float = 3.0):
         from websockets.sync.client import connect
 
-        from .devices import MalformedMessage, pose_from_message
+        from softlab_plugins.rosbridge import MalformedMessage, pose_from_message
 
         self._parse, self._bad = pose_from_message, MalformedMessage
         self.ws = connect(url, open_timeout=timeout)

@@ -58,3 +58,14 @@ def rotvec(R: np.ndarray) -> np.ndarray:
 def rotation_angle(R: np.ndarray) -> float:
     """Angle (rad, in [0, π]) of a 3×3 rotation matrix."""
     return math.hypot(*rotvec9(*np.asarray(R, float).ravel().tolist()))
+
+
+def detachment_angles(R_plate: np.ndarray, R_box: np.ndarray) -> tuple[float, float]:
+    """Angles (rad) between the patch and the box face about the plate's x and y axes.
+
+    The box face's inward normal (box +z) expressed in the plate frame is
+    n = (nx, ny, nz); the face is tilted by atan2(-ny, nz) about plate x and
+    by atan2(nx, nz) about plate y (zero when the two surfaces are parallel).
+    """
+    n = R_plate.T @ R_box[:, 2]
+    return math.atan2(-n[1], n[2]), math.atan2(n[0], n[2])

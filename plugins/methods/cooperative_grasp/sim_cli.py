@@ -128,7 +128,7 @@ def netft(
     duration: float = typer.Option(None, help="s, stop after this long (default: until Ctrl-C or SIGTERM)"),
 ) -> None:
     """An ATI Net F/T: RDT records over UDP and its calibration XML over HTTP; a spring contact with an operator."""
-    from .devices import check_ros_name, check_ws_url
+    from softlab_plugins.rosbridge import check_ros_name, check_ws_url
     from .rehearsal import CalibrationServer, ContactRehearsal, PoseSubscriber, RdtSimulator
 
     _port("--port", port)

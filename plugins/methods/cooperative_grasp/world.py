@@ -1,8 +1,9 @@
 """The cooperative-transport world: a rigid box pressed by a human hand against a compliant patch on the robot.
 
-This is the physics the ch. 4 sim devices share (the ``velocity_arm`` sim
-backend moves the patch, the ``ati_netft`` sim backend reads its wrench) and
-the virtual operator of :mod:`.operator` drives. Model, in the thesis's frame
+This is the physics the ch. 4 sim devices share (``velocity_arm`` moves the
+patch, ``ati_netft`` reads its wrench, ``mocap_pose`` the box's pose,
+``patch_contact`` its corners, ``virtual_operator`` gives the operator the
+task) and the virtual operator of :mod:`.operator` drives. Model, in the thesis's frame
 (x to the operator's right, y up, z towards the operator; gravity along -y):
 
 - the box: a 6-DoF rigid body (mass, box inertia, quaternion orientation) with
@@ -47,6 +48,7 @@ from softlab.api import World
 
 from .contact import clip_polygon, polygon_moments  # noqa: F401 (the contact region's geometry, re-exported)
 from .operator import Operator, OperatorParams, TaskPath, operator_params
+from .rotations import detachment_angles  # noqa: F401 (re-exported)
 
 G = 9.81
 
@@ -90,17 +92,6 @@ def quat_from_axis_angle(axis, angle: float):
     ax = ax / np.linalg.norm(ax)
     s = math.sin(angle / 2)
     return (math.cos(angle / 2), ax[0] * s, ax[1] * s, ax[2] * s)
-
-
-def detachment_angles(R_plate: np.ndarray, R_box: np.ndarray) -> tuple[float, float]:
-    """Angles (rad) between the patch and the box face about the plate's x and y axes.
-
-    The box face's inward normal (box +z) expressed in the plate frame is
-    n = (nx, ny, nz); the face is tilted by atan2(-ny, nz) about plate x and
-    by atan2(nx, nz) about plate y (zero when the two surfaces are parallel).
-    """
-    n = R_plate.T @ R_box[:, 2]
-    return math.atan2(-n[1], n[2]), math.atan2(n[0], n[2])
 
 
 # -- options ---------------------------------------------------------------------
@@ -541,14 +532,6 @@ class TransportSim:
         self._pose_cache = None
 
     # -- observations ----------------------------------------------------------------
-    def box_state(self) -> tuple[tuple, tuple]:
-        """The box centre (m) and its rotation matrix (9 floats, row-major), as plain floats."""
-        return self._xb, self._Rb
-
-    def corner_contact(self) -> np.ndarray:
-        """Which of the patch's four corners press on the box: (-,-), (-,+), (+,-), (+,+) in plate x, y."""
-        return np.array(self.in_contact, bool)
-
     def detachment(self) -> tuple[float, float]:
         """Angles (rad) between patch and box face about the plate's x and y axes."""
         Rb, Rp = self._Rb, self._Rp
@@ -572,10 +555,14 @@ class CooperativeTransportWorld(World):
         self.operator: Operator | None = None
         self.params: OperatorParams | None = None
         self.task: TaskPath | None = None
-        self._last_trial: Any = None
+        self._trial: Any = None
+        self._participant: Any = None
+
+    bodies = ("box",)  # what motion capture tracks here (the mocap_pose device's sim backend)
 
     def reset(self, trial: Any = None, participant: Any = None, task: TaskPath | None = None, start=None) -> None:
-        """Initial state for a trial; idempotent. The method passes its task; the engine may call it without."""
+        """Initial state for a trial (the engine calls it before each); with a task, the operator takes it up."""
+        self._trial, self._participant = trial, participant
         self.sim.reset(box_position=start)
         # per-trial randomness (operator noise, sensor noise) is seeded by the trial, so a resumed
         # run replays exactly what an uninterrupted one would have done
@@ -588,6 +575,16 @@ class CooperativeTransportWorld(World):
             seed = int(getattr(trial, "seed", self.seed) or 0)
             self.operator = Operator(self.params, task, self.sim, seed=seed)
             self.sim.operator = self.operator
+
+    def begin_task(self, task: TaskPath) -> None:
+        """The operator is told the trial's task (the virtual_operator device): the trial's reset, with it."""
+        self.reset(self._trial, self._participant, task=task, start=task.start)
+
+    def body_pose(self, name: str) -> np.ndarray:
+        """The pose (4x4, m) of a tracked body (:attr:`bodies`), as the sim motion capture reports it."""
+        if name != "box":
+            raise KeyError(f"the transport world tracks {self.bodies}, not {name!r}")
+        return self.sim.box_pose()
 
     def step(self, dt: float) -> None:
         self.sim.step(dt)
