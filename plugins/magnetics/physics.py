@@ -422,6 +422,7 @@ def integrate_dynamics(
     fixed_at=(0.0, 0.0, 0.0),
     contact=1e-3,
     extra_force: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    record_every: int = 1,
 ) -> Trajectory:
     """Integrate Eq. 2.2 for a dipole ``m_moving`` moving in the field of ``m_fixed`` at ``fixed_at``.
 
@@ -433,7 +434,9 @@ def integrate_dynamics(
     would bring the centres closer than ``contact`` (m), the point is put
     where its segment meets that sphere, its velocity set to zero and it stays
     (``contact_step`` records the step). Leading axes of ``p0``/``v0`` are
-    independent trajectories (a Monte-Carlo batch).
+    independent trajectories (a Monte-Carlo batch). ``record_every`` keeps
+    every k-th step (and the last) in ``t``, ``p`` and ``v``: a large batch
+    over many steps need not hold every state in memory.
     """
     p = _vectors(p0, "p0")
     v = _vectors(v0, "v0")
@@ -448,16 +451,17 @@ def integrate_dynamics(
     dt = float(_positive(dt, "dt", "s"))
     steps = int(_positive(steps, "steps", "steps"))
     contact = float(_positive(contact, "contact distance", "m"))
+    every = float(_positive(record_every, "record_every", "steps"))
+    if every != int(every):
+        raise SoftlabError(f"record_every must be a whole number of steps, got {record_every!r}")
+    every = int(every)
     r0 = p - centre
     if not (np.sqrt(_dot(r0, r0)) > contact).all():
         raise SoftlabError(f"p0 must start farther than the contact distance ({contact:g} m) from the fixed magnet")
     batch = p.shape[:-1]
-    ps = np.empty((steps + 1, *p.shape))
-    vs = np.empty_like(ps)
-    ps[0], vs[0] = p, v
+    ks, ps, vs = [0], [p], [v]
     contact_step = np.full(batch, -1, dtype=int)
     active = np.ones(batch, dtype=bool)
-    n_done = steps
     for k in range(1, steps + 1):
         force = dipole_force_kernel(m_fixed, m_moving, p - centre)
         if extra_force is not None:
@@ -472,11 +476,13 @@ def integrate_dynamics(
         active = active & ~hit
         p = np.where(active[..., None] | hit[..., None], p_new, p)
         v = np.where(active[..., None], v_new, 0.0)
-        ps[k], vs[k] = p, v
         if not np.isfinite(p).all():
             raise SoftlabError("the dynamics diverged (inf/NaN): reduce dt or check mass and damping")
-        if not active.any():
-            n_done = k
+        done = not active.any()
+        if k % every == 0 or done or k == steps:
+            ks.append(k)
+            ps.append(p)
+            vs.append(v)
+        if done:
             break
-    t = dt * np.arange(n_done + 1)
-    return Trajectory(t, ps[: n_done + 1], vs[: n_done + 1], contact_step)
+    return Trajectory(dt * np.array(ks, dtype=float), np.array(ps), np.array(vs), contact_step)

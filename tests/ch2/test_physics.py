@@ -281,6 +281,16 @@ def test_attraction_ends_at_contact_on_the_contact_sphere():
     assert len(tr.t) == tr.contact_step.max() + 1  # it stops when every trajectory has arrived
 
 
+def test_record_every_keeps_every_kth_state_and_the_last():
+    zero = [0.0, 0.0, 0.0]
+    args = ([0.1, 0, 0], [0.2, -0.1, 0.05], zero, zero, 0.02, 0.1, 1e-3, 25)
+    full = ph.integrate_dynamics(*args)
+    thin = ph.integrate_dynamics(*args, record_every=10)
+    np.testing.assert_allclose(thin.t, [0.0, 0.01, 0.02, 0.025], rtol=1e-12)
+    np.testing.assert_array_equal(thin.p, full.p[[0, 10, 20, 25]])
+    np.testing.assert_array_equal(thin.v, full.v[[0, 10, 20, 25]])
+
+
 def test_a_fast_step_through_the_magnet_is_caught():
     """A step that would jump over the fixed magnet is stopped on the contact sphere, not beyond it."""
     zero = [0.0, 0.0, 0.0]
@@ -317,6 +327,7 @@ def test_a_fast_step_through_the_magnet_is_caught():
         lambda: ph.integrate_dynamics([0, 0, 1e-3], [0, 0, 0], [0, 0, 1], [0, 0, 1], 0.01, 0.1, 1e-3, 10, contact=5e-3),
         lambda: ph.integrate_dynamics([0, 0, 0.1], [0, 0, 0], [0, 0, 1], [0, 0, 1], np.diag([1.0, -1.0, 1.0]), 0.1, 1e-3, 10),
         lambda: ph.dynamics_step([0, 0, 0.1], [0, 0, 0], [0, 0, 0], 0.01, -0.1, 1e-3),
+        lambda: ph.integrate_dynamics([0, 0, 0.1], [0, 0, 0], [0, 0, 1], [0, 0, 1], 0.01, 0.1, 1e-3, 10, record_every=0),
         lambda: ph.dipole_force(np.ones((2, 3)), [0, 0, 1], np.ones((3, 3))),  # leading axes do not broadcast
         lambda: ph.dipole_torque([0, 0, 1], np.ones((2, 3)), np.ones((3, 3))),
         lambda: ph.dipole_energy([0, 0, 1], np.ones((4, 3)), np.ones((3, 3))),
