@@ -18,6 +18,10 @@ import typer
 from typer import _click as click  # typer vendors click; use the same classes
 from typer.core import TyperArgument, TyperGroup
 
+from softlab.cli import coerce
+
+coerce.install()  # plain str/int/float/path values without typer's pydantic adapters (softlab/cli/coerce.py)
+
 # name -> (module, one-line help). The module exposes `app` (a typer.Typer).
 CORE_COMMANDS: dict[str, tuple[str, str]] = {
     "validate": ("softlab.cli.validate", "Check protocol files; every problem with file, line and key."),
