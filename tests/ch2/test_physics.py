@@ -127,6 +127,21 @@ def test_newtons_third_law_and_the_balance_of_angular_momentum():
     assert (np.linalg.norm(tau1 + tau2, axis=1) / scale).max() > 1e-3  # so the r x F term matters
 
 
+def test_the_field_has_no_divergence_and_no_curl_away_from_the_dipole():
+    """Maxwell in free space: div B = 0 and curl B = 0 outside the source (central differences of Eq. 2.3)."""
+    rng = np.random.default_rng(7)
+    m1, _, r = random_pairs(rng, 100)
+    h = 1e-5 * np.linalg.norm(r, axis=1)
+    jac = np.empty((len(r), 3, 3))  # jac[:, i, k] = dB_i / dx_k
+    for k in range(3):
+        dr = np.zeros_like(r)
+        dr[:, k] = h
+        jac[:, :, k] = (ph.dipole_field(m1, r + dr) - ph.dipole_field(m1, r - dr)) / (2 * h[:, None])
+    scale = np.linalg.norm(jac, axis=(1, 2))
+    assert (np.abs(np.trace(jac, axis1=1, axis2=2)) / scale).max() < 1e-6
+    assert (np.linalg.norm(jac - np.transpose(jac, (0, 2, 1)), axis=(1, 2)) / scale).max() < 1e-6
+
+
 def test_energy_is_symmetric_in_the_two_dipoles():
     rng = np.random.default_rng(4)
     m1, m2, r = random_pairs(rng, 100)
@@ -218,6 +233,19 @@ def test_funnel_step_is_the_argmin_of_the_energy_over_the_neighbourhood():
     brute = ph.dipole_energy(m_fixed, m_moving, s.candidates)  # the public function, independently
     np.testing.assert_allclose(s.energy, brute, rtol=1e-12)
     assert s.index == int(np.argmin(brute)) and s.index != 0
+
+
+def test_a_funnel_step_goes_downhill_along_the_force():
+    """The least-energy neighbour lies on the side the magnetic force (Eq. 2.4, -grad U) points to."""
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        m_fixed, m_moving, p = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3) * 0.03
+        if np.linalg.norm(p) < 0.01:
+            continue
+        s = ph.funnel_step(p, m_moving, m_fixed, step=1e-4)
+        force = ph.dipole_force(m_fixed, m_moving, p)
+        assert s.index != 0
+        assert (s.next - p) @ force > 0
 
 
 def test_funnel_path_descends_to_the_fixed_magnet():
