@@ -1,4 +1,4 @@
-"""Built-in campaign executors: inprocess (one after the other), thread, and process (spawn pool).
+"""Built-in campaign executors: inprocess (one after the other), thread, process (spawn pool), dask (executors_dask).
 
 An executor plugin class has ``name``, ``summary`` and ``create(max_workers)``
 returning a ``concurrent.futures.Executor``. Set ``shares_memory = True`` on
@@ -68,3 +68,6 @@ def register_executors(register):
     register(InProcess)
     register(Threads)
     register(Processes)
+    from softlab_plugins.executors_dask import DaskCluster  # dask itself is imported only by create()
+
+    register(DaskCluster)

@@ -10,6 +10,12 @@ SoftlabError before any run starts. Then the jobs go to an executor: any
 ``inprocess`` — one after the other in this process, ``thread``, and
 ``process`` — a spawn-context process pool).
 
+An executor whose workers share no disk with the caller (``stores_on_client``,
+e.g. ``dask``) gets :func:`run_job_documents` instead: the worker runs the job
+into a scratch store and returns every document; the caller, the one writer,
+records them (:func:`record_documents`), so a run is in the store whole or
+not at all.
+
 Stores: a job's ``store`` if it has one, else the campaign's ``store``
 argument, else the default store. Many jobs may share one file: SQLite in
 WAL mode serialises writers, each with a 30 s busy timeout, and every
@@ -116,18 +122,64 @@ def run_job(job: CampaignJob, store: str | Path | None = None, pm: Any = None) -
     return handle.run_id
 
 
-def get_executor(name: str, max_workers: int | None = None, pm: Any = None):
+def run_job_documents(job: CampaignJob, text: str) -> tuple[str, list[dict]]:
+    """Run one job on a worker that shares no disk with the caller; returns (run id, every document, in order).
+
+    ``text`` is the protocol as the caller read it, used where the job's path
+    does not exist on the worker. The run goes to a scratch store deleted
+    afterwards; what is kept is what the bus saw, which is what the store got.
+    """
+    import dataclasses
+    import tempfile
+
+    from softlab.engine.runner import start_run
+
+    p = job.protocol
+    a_path = isinstance(p, Path) or "\n" not in str(p)
+    if not (a_path and Path(str(p)).exists()):
+        job = dataclasses.replace(job, protocol=text)
+    loaded = prepare(job)
+    docs: list[dict] = []
+
+    def keep(d: dict) -> None:
+        if d["type"] == "run-start":  # the schedule is a lazy view of the engine's: a list travels
+            d = {**d, "schedule": list(d["schedule"])}
+        docs.append(d)
+
+    with tempfile.TemporaryDirectory(prefix="softlab-job-") as tmp:
+        handle = start_run(loaded, store=Path(tmp) / "job.sqlite", seed=job.seed, headless=True, observers=[keep])
+        handle.wait()
+    if handle.bus.errors:  # a dropped observer would return a run with documents missing
+        raise RuntimeError(f"run {handle.run_id}: documents not collected: {handle.bus.errors[0]}")
+    return handle.run_id, docs
+
+
+def record_documents(docs: list[dict], store: str | Path | None = None) -> None:
+    """Write a run's documents (from :func:`run_job_documents`) into the store, as its engine would have."""
+    from softlab.store import open_store
+
+    st = open_store(store)
+    try:
+        for d in docs:
+            st.write(d)
+    finally:
+        st.close()
+
+
+def get_executor(name: str, max_workers: int | None = None, pm: Any = None, options: dict | None = None):
+    """The executor ``name`` (``options``: keyword arguments of its ``create``, e.g. dask's ``address``)."""
     if pm is None:
         from softlab.plugins import get_plugin_manager
 
         pm = get_plugin_manager()
     cls = pm.get("executor", name).cls
-    return cls.create(max_workers)
+    return cls.create(max_workers, **(options or {}))
 
 
 def run_campaign(jobs: list[CampaignJob], executor: str = "process", max_workers: int | None = None,
                  progress: Callable[[int, int, CampaignJob, Any], None] | None = None, *,
-                 store: str | Path | None = None, pm: Any = None) -> list[str]:
+                 store: str | Path | None = None, pm: Any = None,
+                 executor_options: dict | None = None) -> list[str]:
     """Run every job; returns the run ids in job order. Raises CampaignError if any job failed."""
     if pm is None:
         from softlab.plugins import get_plugin_manager
@@ -135,20 +187,29 @@ def run_campaign(jobs: list[CampaignJob], executor: str = "process", max_workers
         pm = get_plugin_manager()
     for job in jobs:  # every job valid before any starts
         prepare(job, pm)
-    ex = get_executor(executor, max_workers, pm)
+    ex = get_executor(executor, max_workers, pm, executor_options)
     in_process = getattr(ex, "shares_memory", False)
+    on_client = getattr(ex, "stores_on_client", False)
     # a process pool's workers load their own plugin manager (same environment); in-process ones share ours
     fn = functools.partial(run_job, store=store, pm=pm if in_process else None)
     results: list[str | None] = [None] * len(jobs)
     errors: dict[int, str] = {}
     with ex:
-        futures = {ex.submit(fn, job): i for i, job in enumerate(jobs)}
+        if on_client:
+            futures = {ex.submit(run_job_documents, job, _source(job)[0]): i for i, job in enumerate(jobs)}
+        else:
+            futures = {ex.submit(fn, job): i for i, job in enumerate(jobs)}
         done = 0
         for fut in as_completed(futures):
             i = futures[fut]
             done += 1
             try:
-                results[i] = fut.result()
+                if on_client:
+                    run_id, docs = fut.result()
+                    record_documents(docs, jobs[i].store or store)
+                    results[i] = run_id
+                else:
+                    results[i] = fut.result()
                 outcome: Any = results[i]
             except Exception as exc:
                 errors[i] = f"{type(exc).__name__}: {exc}"
