@@ -403,3 +403,28 @@ def test_a_refused_stop_of_a_live_run_is_the_clis_error(pm, write_protocol, tmp_
     finally:
         e.rig.close()
         e.store.close()
+
+
+def test_softlab_control_shows_a_refusal_as_one_error_line_exit_2(start, tmp_path, monkeypatch, capsys):
+    """`softlab control RUN resume` on a run that is not paused: the engine's refusal, word for word."""
+    import shutil
+    import tempfile
+
+    from cli_run import cli
+    from softlab.engine.control import ControlServer
+
+    short = tempfile.mkdtemp(prefix="sls")  # AF_UNIX paths are short: the socket's runtime directory
+    monkeypatch.setenv("XDG_RUNTIME_DIR", short)
+    gate = threading.Event()
+    fakes_engine.FakeMethod.on_checkpoint = lambda ctx, i: gate.wait(30) if ctx.trial.index == 0 else None
+    h = start(method_options="{checkpoints: 1}", participants=1, reps=1)
+    server = ControlServer(h).start()
+    try:
+        code, out, err = cli(capsys, "control", h.run_id, "resume", "--store", tmp_path / "store.sqlite")
+    finally:
+        gate.set()
+        h.wait(30)
+        server.close()
+        shutil.rmtree(short, ignore_errors=True)
+    assert code == 2 and out == ""
+    assert err.startswith("error: ") and "cannot resume: the run is not paused" in err and err.count("\n") == 1
