@@ -330,3 +330,19 @@ def funnel(
         lines.append(f"figure written to {plot}")
         data["plot"] = str(plot)
     _emit(as_json, data, lines)
+
+
+# -- chart (the design sweep's; implemented with the magnetic_actuation method) -----------------------
+
+
+@app.command("chart", short_help="Design chart of a ch2_design_sweep run (PNG/PDF/SVG).",
+             help="Plot P(guidance succeeds) of a design-sweep run (protocols/ch2_design_sweep.yaml) against the "
+                  "displacement, one panel per permanent magnet, one line per electromagnet.")
+def chart(
+    run: str = typer.Argument(..., help="run id (or a unique prefix) of a design sweep"),
+    out: Path = typer.Option(..., "--out", metavar="OUT.png", help="the chart to write (PNG, PDF or SVG)"),
+    store: Path | None = typer.Option(None, "--store", help="store file (default $SOFTLAB_STORE or ./softlab-store.sqlite)"),
+) -> None:
+    from softlab_plugins.methods.magnetic_actuation.chart import chart_command
+
+    typer.echo(chart_command(run, out, store))
