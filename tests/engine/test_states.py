@@ -163,10 +163,11 @@ def test_the_final_states_are_written_out_once():
 
 
 def test_the_engine_changes_state_only_through_the_checked_transition():
-    """Every assignment to the run's state is in OperatorControl._move (or the engine's first, idle)."""
+    """Every assignment to the run's state in the core is in OperatorControl._move (or the engine's first, idle)."""
     places = []
-    for name in ("engine.py", "operator.py"):
-        tree = ast.parse((ROOT / "softlab" / "engine" / name).read_text(encoding="utf-8"))
+    for path in sorted((ROOT / "softlab").rglob("*.py")):
+        name = path.name
+        tree = ast.parse(path.read_text(encoding="utf-8"))
         for fn in ast.walk(tree):
             if not isinstance(fn, ast.FunctionDef):
                 continue
