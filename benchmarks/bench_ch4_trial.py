@@ -12,37 +12,45 @@ runs) and the cost of one 1 ms cycle of the world physics and the controller. Ru
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+BEFORE = Path(__file__).with_name("_ch4_method_before.py")
+sys.path.insert(0, str(BEFORE.parent))
 
-def build(controller: str, seed: int = 3):
+
+def build(controller: str, seed: int = 3, impl: str = "trial"):
+    """The method, its context and the world of one pick-and-place trial; ``impl`` "before": the method as it
+    was before the Trial object (benchmarks/_ch4_method_before.py, world read directly, arm and F/T only)."""
     from softlab.api import ParticipantState, TrialSpec
     from softlab.testing import FakeTrialContext
-    from softlab_plugins.arms.velocity_arm import VelocityArm
-    from softlab_plugins.sensors.netft import NetFT
+    from softlab_plugins.methods.cooperative_grasp.devices import sim_devices
     from softlab_plugins.methods.cooperative_grasp.method import CooperativeTransport
     from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
 
     world = CooperativeTransportWorld(WorldOptions(box={"size": [0.365, 0.34, 0.11], "mass": 0.4}), seed=seed)
-    method = CooperativeTransport(CooperativeTransport.Options(task="pick_and_place"))
-    devices = {
-        "arm": VelocityArm.build(VelocityArm.Options(), "sim", world, "arm"),
-        "ft": NetFT.build(NetFT.Options(), "sim", world, "ft"),
-    }
+    if impl == "before":
+        from _ch4_method_before import CooperativeTransportBefore as cls
+    else:
+        cls = CooperativeTransport
+    method = cls(cls.Options(task="pick_and_place"))
+    devices = sim_devices(world, observers=impl != "before")
     trial = TrialSpec(index=0, phase="test", participant="P01", levels={"controller": controller}, codes={}, seed=seed)
     part = ParticipantState(id="P01", kind="virtual", seed=seed, model={"skill": "naive"}, completed=())
     ctx = FakeTrialContext(trial=trial, devices=devices, world=world, participant=part)
+    world.reset(trial, part)  # as the engine does before each trial
     return method, ctx, world
 
 
-def run_trial(controller: str) -> tuple[float, float, float, dict]:
-    method, ctx, world = build(controller)
+def run_trial(controller: str, impl: str = "trial") -> tuple[float, float, float, dict, int]:
+    method, ctx, world = build(controller, impl=impl)
     t0, c0 = time.perf_counter(), time.process_time()
     result = method.run_trial(ctx)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return world.sim.t, wall, cpu, result.metrics
+    return world.sim.t, wall, cpu, result.metrics, round(world.sim.t * 1000)
 
 
 def parts(n: int = 3000) -> dict[str, float]:
@@ -94,10 +102,25 @@ def main() -> None:
     t = np.arange(0, 1, 0.01)
     transport_metrics({"plate": {"t": t, "x": t, "y": t * 0, "z": t * 0, "rx": t * 0, "ry": t * 0, "rz": t * 0}})
     for ctrl in ("sp", "ep"):
-        sim_t, wall, cpu, m = run_trial(ctrl)
+        sim_t, wall, cpu, m, ticks = run_trial(ctrl)
         print(f"  {ctrl}: simulated {sim_t:7.2f} s in {wall:6.2f} s wall ({cpu:6.2f} s CPU) -> "
               f"{sim_t / wall:5.1f}x real time by the wall clock, {sim_t / cpu:5.1f}x by CPU time "
               f"(goal >= 20x); completion {m.get('completion_time', float('nan')):.1f} s")
+    if BEFORE.exists():
+        # the same trials through the method as it was (closure run_trial), alternated with the Trial
+        # object three times each so that machine load hits both alike; CPU microseconds per 1 ms cycle
+        print("  one whole cycle (world + controller + method), CPU us, best of 3, same trial:")
+        for ctrl in ("sp", "ep"):
+            best = {"before": float("inf"), "trial": float("inf")}
+            metrics = {}
+            for _ in range(3):
+                for impl in ("before", "trial"):
+                    _, _, cpu, m, ticks = run_trial(ctrl, impl)
+                    best[impl] = min(best[impl], cpu / ticks * 1e6)
+                    metrics[impl] = m
+            same = "identical metrics" if metrics["before"] == metrics["trial"] else "METRICS DIFFER"
+            print(f"  {ctrl}: before (closure) {best['before']:5.1f} us, Trial object {best['trial']:5.1f} us, "
+                  f"ratio {best['trial'] / best['before']:.3f} ({same})")
     p = parts()
     total = 1e3  # us of real time per cycle
     print(f"  one cycle: world {p['world_us']:.1f} us, controller {p['controller_us']:.1f} us "

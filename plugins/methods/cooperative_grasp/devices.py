@@ -58,6 +58,7 @@ class SimOperator:
 
     def __init__(self, world: Any):
         self._world = world
+        self._op: Any = None  # the world's operator of this trial (assign makes it)
 
     def assign(self, displacement: Any, rotation_axis: Any, rotation_deg: float) -> None:
         """Tell the operator the task: move the box by ``displacement`` (m, world frame), turning it by
@@ -76,21 +77,22 @@ class SimOperator:
             rotation_axis=tuple(rotation_axis),
             rotation=math.radians(rotation_deg),
         ))
+        self._op = w.operator
 
     def _operator(self) -> Any:
-        op = self._world.operator
-        if op is None:
-            raise SoftlabError("the virtual operator has no task: assign() it first")
-        return op
+        if self._op is None or self._op is not self._world.operator:
+            raise SoftlabError("the virtual operator has no task for this trial: assign() it first")
+        return self._op
 
+    # asked every control cycle in their phase: the operator object directly, no checks
     def started(self) -> float | None:
-        return self._world.operator.t_start
+        return self._op.t_start
 
     def path_done(self) -> bool:
-        return self._world.operator.phase >= 1.0
+        return self._op.phase >= 1.0
 
     def placed(self) -> bool:
-        return self._world.operator.done
+        return self._op.t_done is not None
 
     def goal(self) -> tuple[tuple, tuple]:
         op = self._operator()

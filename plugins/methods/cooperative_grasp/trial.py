@@ -149,7 +149,9 @@ class Trial:
         self.goal = self.operator.goal() if self.operator is not None else None
         self.dt = 1.0 / o.rate_hz
         self.place_tol, self.place_hold = o.place_tolerance, o.place_hold_s
-        self.rot, self.pos = _IDENTITY9, (0.0, 0.0, 0.0)  # the last pose read
+        self.last = (_IDENTITY9, (0.0, 0.0, 0.0))  # the last pose read: rotation (9 floats), position
+        # the per-cycle calls, bound once (one attribute load per cycle instead of two each)
+        self._hot = (self.arm.pose, self.ft.read, self.control, self.normal, self.arm.command_twist)
         self.p0: tuple | None = None
         self.t_contact = self.t_start = self.t_end = self.fault_cycle = self.zero_cycle = None
         self.faults, self.fault_kind, self.rest, self.done = 0, "", 0.0, False
@@ -166,19 +168,20 @@ class Trial:
     def step(self, tick: Any) -> bool:
         """One control cycle; False ends the loop."""
         t = tick.t
+        pose, read, control, normal, command = self._hot
         try:
             # the pose too: a robot that stops publishing its state is a fault of this cycle
-            self.rot, self.pos = rot, pos = _pose_floats(self.arm.pose())
-            wrench, stamp = self.ft.read()
-            v0, v1, v2, w0, w1, w2 = self.control(wrench, self.normal, stamp)
+            self.last = rot, pos = _pose_floats(pose())
+            wrench, stamp = read()
+            v0, v1, v2, w0, w1, w2 = control(wrench, normal, stamp)
             r0, r1, r2, r3, r4, r5, r6, r7, r8 = rot
             # both halves into the base frame: R [v w]
             cmd_t = (r0 * v0 + r1 * v1 + r2 * v2, r3 * v0 + r4 * v1 + r5 * v2, r6 * v0 + r7 * v1 + r8 * v2,
                      r0 * w0 + r1 * w1 + r2 * w2, r3 * w0 + r4 * w1 + r5 * w2, r6 * w0 + r7 * w1 + r8 * w2)
-            self.arm.command_twist(np.array(cmd_t))
+            command(np.array(cmd_t))
         except DeviceFault as exc:
             self.fault(exc, tick)
-            rot, pos = self.rot, self.pos  # the last pose read
+            rot, pos = self.last  # the last pose read
             wrench, cmd_t = self.zero, _ZERO_TWIST
         f_n = self.diag.f_n
         if self.p0 is None:

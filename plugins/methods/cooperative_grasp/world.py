@@ -265,10 +265,8 @@ class TransportSim:
         return T.copy()
 
     def box_pose(self) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = self.R_b
-        T[:3, 3] = self._xb
-        return T
+        (r0, r1, r2, r3, r4, r5, r6, r7, r8), (x, y, z) = self._Rb, self._xb  # from a flat tuple, as plate_pose
+        return np.array((r0, r1, r2, x, r3, r4, r5, y, r6, r7, r8, z, 0.0, 0.0, 0.0, 1.0)).reshape(4, 4)
 
     # -- physics -------------------------------------------------------------------
     @property
