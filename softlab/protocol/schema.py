@@ -246,6 +246,8 @@ class Stream(Strict):
 
     rate_hz: float = Field(gt=0, le=100000)
     description: str = ""
+    # column -> unit, for the monitor's plots (e.g. {fx: N, mx: N·m}); columns not named are shown plain
+    units: dict[_name("a column name"), Annotated[str, Field(max_length=16)]] = Field(default_factory=dict)
 
 
 FAULT_KINDS = ("latency", "jitter", "freeze", "noise_burst", "raise")

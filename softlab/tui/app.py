@@ -10,9 +10,16 @@ drives the store source in ``softlab monitor``.
 Keys: ``!``/F12 emergency stop (F12 is a priority binding, so it works even
 while typing in a text field, where ``!`` is just a character), p pause,
 r resume, a abort trial, s stop run (the app leaves once the run has
-stopped), n note, v verdict, g ready, b operator/participant view, q quit
-(asks to stop a run that is still going). In ``softlab monitor`` (no engine
-connection) the control keys are hidden and do nothing.
+stopped), n note, v verdict, g ready, t which plots, b operator/participant
+view, q quit (asks to stop a run that is still going). Textual's ``Footer``
+shows the keys of the screen in front (each modal screen has its own), and
+``check_action`` hides the keys that would do nothing: every control key in
+``softlab monitor`` (no engine connection), the run's controls once it is
+over, p while paused and r while not, g unless a phase waits for it, v unless
+a request was put off, t in the participant's view or with no stream. The
+bindings are refreshed only when one of those changes (``_bindings_key``), so
+the footer is rebuilt a few times a run, never per redraw. Every operator
+call goes through ``_send`` to ``self.control`` (the source's controller).
 """
 
 from __future__ import annotations
@@ -25,7 +32,8 @@ from textual.binding import Binding
 
 from softlab.tui.messages import EngineActivity
 from softlab.tui.model import RunModel
-from softlab.tui.screens import NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, VerdictScreen
+from softlab.tui.screens import (NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, StreamsScreen,
+                                 VerdictScreen)
 
 MAX_REDRAW_HZ = 4.0
 UI_CPU_BUDGET = 0.02  # share of wall time the UI thread may spend between redraws
@@ -48,8 +56,9 @@ class SoftlabApp(App):
         Binding("a", "abort_trial", "abort"),
         Binding("s", "stop_run", "stop"),
         Binding("n", "note", "note"),
-        Binding("v", "verdict", "Verdict", show=False),
+        Binding("v", "verdict", "verdict"),
         Binding("g", "ready", "ready"),
+        Binding("t", "pick_streams", "plots"),
         Binding("b", "toggle_view", "view"),
         Binding("q", "quit_app", "quit"),
         Binding("ctrl+q", "quit_app", "Quit", priority=True, show=False),  # Textual's own quit would not ask
@@ -76,6 +85,9 @@ class SoftlabApp(App):
         self._stop_requested = False
         self._deferred: set[str] = set()  # requests put off with esc, until `v` brings them back
         self.sent: list[tuple] = []  # control calls made, for the record (and tests)
+        self._pause_sent: bool | None = None  # p/r pressed, until the run's status says so itself
+        self._status_seen = self.model.status
+        self._bindings_shown: tuple | None = None
 
     # -- life cycle -----------------------------------------------------------------
     def on_mount(self) -> None:
@@ -136,7 +148,12 @@ class SoftlabApp(App):
         windows = self.source.windows() if self.source.streams_changed else None
         if self.model.version != before or windows is not None:
             self.run_screen.show(self.model, windows)
-        if any(d.get("type") == "event" and d.get("kind") == "estop" for d in docs):
+        kinds = {d.get("kind") for d in docs if d.get("type") == "event"}
+        if self.model.status != self._status_seen or kinds & {"pause", "resume"}:
+            self._status_seen = self.model.status
+            self._pause_sent = None  # the documents have caught up with the key pressed
+        self._refresh_bindings_if_changed()
+        if "estop" in kinds:
             self._estop_shown()
         self._open_next_request()
         if (self._stop_requested or self.exit_on_finish) and (self.model.run_over or self.source.run_over()):
@@ -177,6 +194,7 @@ class SoftlabApp(App):
         self._modal_request = None
         if value is None:  # put off: it stays pending; `v` (or the next redraw) brings it back
             self._deferred.add(req.id)
+            self._refresh_bindings_if_changed()
             return
         if req.kind == "verdict-needed":
             self._send("verdict", int(req.data.get("index", -1)), bool(value))
@@ -202,9 +220,44 @@ class SoftlabApp(App):
             self.notify(f"{name} refused: {exc}", severity="warning")
             return False
 
+    def _over(self) -> bool:
+        return self.model.run_over or self.source.run_over()
+
+    def _paused(self) -> bool:
+        return self._pause_sent if self._pause_sent is not None else self.model.status == "paused"
+
+    def _has_deferred(self) -> bool:
+        return any(r.id in self._deferred for r in self.model.requests)
+
+    def _bindings_key(self) -> tuple:
+        """Everything ``check_action`` depends on: the footer is rebuilt when (and only when) it changes."""
+        return (self.control is None, self._over(), self._paused(), self.model.gate_waiting, self._has_deferred(),
+                self.run_screen.participant_view, bool(self.run_screen.stream_names()))
+
+    def _refresh_bindings_if_changed(self) -> None:
+        key = self._bindings_key()
+        if key != self._bindings_shown:
+            self._bindings_shown = key
+            self.refresh_bindings()
+
     def check_action(self, action: str, parameters) -> bool | None:
+        """False hides a key (the footer leaves it out and pressing it does nothing): see the module's docstring."""
         if action in CONTROL_ACTIONS and self.control is None:
             return False  # read-only monitor: hide the keys
+        if action == "emergency_stop" or action not in CONTROL_ACTIONS | {"pick_streams"}:
+            return True  # the E-STOP is never hidden; view and quit always work
+        if action == "pick_streams":
+            return not self.run_screen.participant_view and bool(self.run_screen.stream_names())
+        if self._over():
+            return False
+        if action == "pause":
+            return not self._paused()
+        if action == "resume":
+            return self._paused()
+        if action == "ready":
+            return self.model.gate_waiting
+        if action == "verdict":
+            return self._has_deferred()
         return True
 
     def action_emergency_stop(self) -> None:
@@ -220,10 +273,14 @@ class SoftlabApp(App):
             pass
 
     def action_pause(self) -> None:
-        self._send("pause")
+        if self._send("pause"):
+            self._pause_sent = True
+        self._refresh_bindings_if_changed()
 
     def action_resume(self) -> None:
-        self._send("resume")
+        if self._send("resume"):
+            self._pause_sent = False
+        self._refresh_bindings_if_changed()
 
     def action_abort_trial(self) -> None:
         self._send("abort_trial")
@@ -248,10 +305,22 @@ class SoftlabApp(App):
     def action_verdict(self) -> None:
         self._deferred.clear()
         self._open_next_request()
+        self._refresh_bindings_if_changed()
 
     def action_toggle_view(self) -> None:
         self.run_screen.set_view(not self.run_screen.participant_view)
         self.run_screen.show(self.model, self.source.windows())
+        self._refresh_bindings_if_changed()
+
+    def action_pick_streams(self) -> None:
+        """A modal listing every stream, ticked when shown: space ticks, Enter applies, Esc leaves as it was."""
+        names = self.run_screen.stream_names()
+
+        def done(shown):
+            if shown is not None:
+                self.run_screen.show_streams(set(shown))
+
+        self.push_screen(StreamsScreen(names, self.run_screen.shown_streams()), done)
 
     def action_quit_app(self) -> None:
         # a second terminal's monitor (a remote control, softlab.engine.control) leaves the run to its own process

@@ -8,8 +8,9 @@ function of the documents it has seen, which is what the tests check.
 Times shown with events are the run clock's (the documents' ``t``, seconds);
 on a simulated rig that is virtual time, which may run much faster (or slower)
 than the wall clock. The ETA is what the operator waits for, so it comes from
-the measured pace of the run in *wall* time: wall seconds since the first
-trial started per finished trial, times the trials left. A document's wall
+the measured pace of the run in *wall* time: the pace is finished trials per
+wall minute since the first trial started, and the ETA is the trials left at
+that pace. A document's wall
 time is its ``wall`` field (epoch seconds; the store source sets it from the
 store's timestamps) or, for live documents, the moment the model applies it.
 The wall clock is injectable (``RunModel(wall=...)``) so tests need no sleeps.
@@ -129,6 +130,7 @@ class RunModel:
         self.blinded_levels: set[str] = set()
         self.streams_declared: list[str] = []
         self.stream_descriptions: dict[str, str] = {}  # stream -> the protocol's description (with units)
+        self.stream_units: dict[str, dict[str, str]] = {}  # stream -> column -> unit, as the protocol declares
         self.index: int | None = None
         self.attempt = 0
         self.phase = ""
@@ -177,6 +179,9 @@ class RunModel:
         self.streams_declared = [str(s) for s in streams]
         self.stream_descriptions = {str(k): str((v or {}).get("description") or "") if isinstance(v, Mapping) else ""
                                     for k, v in streams.items()}
+        self.stream_units = {str(k): {str(c): str(u) for c, u in ((v or {}).get("units") or {}).items()}
+                             for k, v in streams.items()
+                             if isinstance(v, Mapping) and isinstance(v.get("units"), Mapping)}
         self._scrub_re = None
         self.version += 1
 
@@ -384,16 +389,32 @@ class RunModel:
     def run_over(self) -> bool:
         return self.status in FINAL_STATES
 
-    def eta(self) -> float | None:
-        """Wall seconds left: the run's measured pace (wall seconds since the first trial started, per
-        finished trial, up to the latest document) × trials left. None until a trial has finished."""
-        if self.run_over:
-            return 0.0
+    def pace(self) -> float | None:
+        """Finished trials per wall minute since the first trial started (up to the latest document);
+        None until a trial has finished a measurable time after the first one started."""
         done = self.finished
         if self.wall_first is None or self.wall_last is None or done == 0:
             return None
-        per_trial = max(0.0, self.wall_last - self.wall_first) / done
-        return per_trial * max(0, self.total - done)
+        span = self.wall_last - self.wall_first
+        if not (span > 0 and math.isfinite(span)):
+            return None
+        return 60.0 * done / span
+
+    def pace_text(self) -> str:
+        pace = self.pace()
+        if pace is None:
+            return "--"
+        return f"{pace:.1f}/min" if pace < 100 else f"{pace:.0f}/min"
+
+    def eta(self) -> float | None:
+        """Wall seconds left: the trials left at the run's measured pace (:meth:`pace`). None until
+        there is a pace; 0 once the run is over."""
+        if self.run_over:
+            return 0.0
+        pace = self.pace()
+        if pace is None:
+            return None
+        return 60.0 * max(0, self.total - self.finished) / pace
 
     def eta_text(self) -> str:
         return _fmt_duration(self.eta())

@@ -27,6 +27,9 @@ async def test_operator_keys_reach_the_handle():
     async with app.run_test(size=SIZE) as pilot:
         h.run_start()
         await settle(pilot)
+        app.model.phases["training"]["gate"] = {"until": "operator_ready", "max_trials": 4}  # g needs a gate
+        h.publish("trial-start", index=0, attempt=0, spec=h.schedule[0].to_dict())
+        await settle(pilot)
         await pilot.press("p", "r", "a", "g")
         await pilot.press("n")
         assert isinstance(app.screen, NoteScreen)
@@ -226,7 +229,9 @@ async def test_samples_are_plotted_after_decimation():
         assert plot.columns == ["t", "fx", "fy", "fz"]
         assert 0 < plot.rows.shape[0] <= 320
         text = screen_text(app)
-        assert "■ fx (N)  ■ fy (N)  ■ fz (N)" in text and "t (s)" in text
+        # the legend: each series with its latest value (the last row kept) and the stream's unit
+        last = plot.rows[-1]
+        assert f"■ fx {last[1]:.3g} N  ■ fy {last[2]:.3g} N  ■ fz {last[3]:.3g} N" in text and "t (s)" in text
         assert any(0x2800 < ord(ch) <= 0x28FF for ch in text)
 
 

@@ -53,7 +53,8 @@ def test_progress_and_eta_come_from_the_wall_clock_pace():
     assert model.total == 8
     assert model.finished == 2
     assert model.current_number == 3
-    assert model.eta() == 180.0
+    assert model.pace() == 2.0 and model.pace_text() == "2.0/min"  # 2 trials in 60 s of wall
+    assert model.eta() == 180.0  # 6 left at 2 a minute
     assert model.eta_text() == "3m00s"
     assert model.wall_elapsed_text() == "1m00s" and model.elapsed_text() == "4s"
     assert model.phase == "test" and model.participant == "P01"
@@ -76,6 +77,7 @@ def test_eta_is_unknown_before_a_trial_ends_and_zero_when_the_run_is_over():
     model.apply({"type": "run-start", "run": "r", "t": 0.0, "schedule": [{"index": 0}, {"index": 1}]})
     model.apply({"type": "trial-start", "t": 0.0, "index": 0, "spec": {}})
     assert model.eta() is None and model.eta_text() == "--"
+    assert model.pace() is None and model.pace_text() == "--"
     model.apply({"type": "run-stop", "t": 1.0, "status": "done"})
     assert model.eta() == 0.0
 

@@ -49,8 +49,9 @@ async def test_monitor_shows_a_finished_run_from_the_store(tmp_path):
         # even indices succeed: training/extended_patch holds trials 0 and 4
         assert (rows[("training", "extended_patch [K7]")].successes, rows[("training", "extended_patch [K7]")].trials) == (2, 2)
         assert (rows[("training", "single_patch [Q2]")].successes, rows[("training", "single_patch [Q2]")].trials) == (0, 2)
-        assert "ft plate force (N)  ■ fx (N)  ■ fy (N)  ■ fz (N)" in text  # the last trial's samples, read back
         plot = app.run_screen.query_one("#plot-ft")
+        last = plot.rows[-1]  # the last trial's samples, read back: the legend gives the latest values
+        assert f"ft ■ fx {last[1]:.3g} N  ■ fy {last[2]:.3g} N  ■ fz {last[3]:.3g} N  plate force (N)" in text
         assert plot.columns == ["t", "fx", "fy", "fz"]
         assert plot.rows[0, 0] >= 14.0  # trial 7 runs from 14 s to 16 s of run clock
         # read-only: no control keys on screen, and pressing them reaches nothing

@@ -1,4 +1,6 @@
-"""Snapshot tests at 80×24: the operator view, the participant view, the verdict and questionnaire modals.
+"""Snapshot tests at 80×24 (and the operator view at 160×40): the operator view, the participant view, the
+verdict, questionnaire and plot-picking modals, and ``softlab monitor`` on a finished run. docs/tui.md shows
+these SVG files as its pictures (tests/tui/test_docs_pictures.py checks that every one it names exists).
 
 Deterministic on purpose: a fixed run id, run-clock times from the fake engine, wall times stamped by the
 fake engine (live) or a fake store clock (monitor), never the machine's clock.
@@ -44,6 +46,28 @@ def test_operator_view(snap_compare):
     async def before(pilot):
         _mid_run(h)
         await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=SIZE, run_before=before)
+
+
+def test_operator_view_at_160_columns(snap_compare):
+    h, app = _app()
+
+    async def before(pilot):
+        _mid_run(h)
+        await _refresh(pilot)
+
+    assert snap_compare(app, terminal_size=(160, 40), run_before=before)
+
+
+def test_streams_modal(snap_compare):
+    h, app = _app()
+
+    async def before(pilot):
+        _mid_run(h)
+        await _refresh(pilot)
+        await pilot.press("t")
+        await pilot.pause()
 
     assert snap_compare(app, terminal_size=SIZE, run_before=before)
 

@@ -1,37 +1,106 @@
-"""What the monitor's widgets draw, at 80 and 160 columns: the success table uses the width it has, plots
-carry a time axis in seconds and a legend naming each series with its unit, lines stay unbroken."""
+"""What the monitor's widgets draw, at 80 and 160 columns: the success table shows every header and every
+label whole (wrapping, never cutting), coloured rates and the Wilson interval; plots carry y ticks, a fixed
+time window in seconds, a legend with each series' latest value and unit; the operator picks the plots."""
+
+import math
+import re
 
 import numpy as np
 import pytest
 
 from conftest import screen_text
 from fakes import FakeHandle
+from softlab.analysis.tables import wilson_interval
+from softlab.api import TrialSpec
 from softlab.tui.app import SoftlabApp
 from softlab.tui.braille import braille_grid
 from softlab.tui.model import CellRow
+from softlab.tui.screens import StreamsScreen
 from softlab.tui.sources import LiveSource
-from softlab.tui.widgets.cells import SuccessTable
-from softlab.tui.widgets.plot import _units, nice_step, time_axis
+from softlab.tui.widgets.cells import HEADERS, SuccessTable, interval_text, rate_class, wrap
+from softlab.tui.widgets.plot import _units, nice_step, time_axis, time_window, units_for, y_ticks
 
-LONG = [CellRow("characterization", f"controller={c} [{k}],task={t}", 5, 5, 5, 5)
-        for t in "xyz" for c, k in (("sp", "V"), ("ep", "I"))]
+PHASES = ("characterization", "participant_training")
 
 
-def test_success_table_at_160_columns_cuts_nothing_and_adds_a_rate():
+def long_schedule() -> list[TrialSpec]:
+    """The shape that was cut at 160 columns: long phase names, cells of two variables with codes."""
+    out = []
+    for phase in PHASES:
+        for task in ("lift_and_place", "slide"):
+            for controller, code in (("single_patch", "V"), ("extended_patch", "I")):
+                out.append(TrialSpec(len(out), phase, "P01", {"controller": controller, "task": task},
+                                     {"controller": code}, seed=len(out)))
+    return out
+
+
+@pytest.mark.parametrize("size", [(80, 24), (160, 40)])
+async def test_success_table_shows_every_header_and_label_whole(size):
+    h = FakeHandle()
+    h.schedule = long_schedule()
+    app = SoftlabApp(LiveSource(h), participant_view=False)
+    async with app.run_test(size=size) as pilot:
+        h.run_start()
+        for i in range(5):
+            h.trial(i, success=i % 2 == 0, samples=False)
+        app.refresh_model()
+        await pilot.pause()
+        text = screen_text(app)
+        table = app.run_screen.query_one("#cells", SuccessTable)
+        drawn = table.text_lines(table.size.width)
+        assert "…" not in text
+        assert drawn[0].split() == ["cell", "ok", "rate", "95%", "CI", "done"]
+        for line in drawn[0:1] + [ln for ln in drawn if ln.strip() in PHASES]:
+            assert line in text  # the header and the phase headings are on screen as drawn
+        for phase in PHASES:
+            assert phase in drawn
+        # every label's characters are drawn, in order, over one or more lines, each of them on screen
+        parts: dict[int, list[str]] = {}
+        for kind, payload in table.lines(table.size.width):
+            if kind == "row":
+                parts.setdefault(payload[0], []).append(payload[1])
+        assert len(parts) == len(table.rows) == len(app.model.cell_rows())
+        for i, row in enumerate(table.rows):  # the whole table (the widget's window scrolls over it)
+            assert "".join(parts[i]).replace(" ", "") == row[1].replace(" ", "")
+        visible = [table.render_line(y).text.rstrip() for y in range(table.size.height)]
+        assert sum(bool(line) for line in visible) >= 7 and all(line in text for line in visible)
+        # the status panel wraps too: the condition's every character is on screen
+        words = [w for w in re.split(r"[ ,=]+", app.model.operator_condition()) if w]
+        assert len(words) >= 4 and all(word in text for word in words)
+        if size[0] >= 160:
+            assert all(row.label in text for row in app.model.cell_rows())  # room enough: one line each
+
+
+def test_wrap_breaks_at_commas_and_spaces_and_keeps_every_character():
+    label = "controller=extended_patch [I],task=lift_and_place"
+    assert wrap(label, 60) == [label]
+    assert wrap(label, 20) == ["controller=", "extended_patch [I],", "task=lift_and_place"]
+    assert wrap("characterization", 6) == ["charac", "teriza", "tion"]  # one long word: broken, not cut
+    assert all(len(line) <= 20 for line in wrap(label, 20))
+
+
+def test_rates_are_coloured_and_carry_the_wilson_interval_the_cli_prints():
     t = SuccessTable()
-    t.show(LONG + [CellRow("test", "controller=sp [V],task=x", 3, 4, 4, 5)])
-    phase, cell, ok, rate, done = t._widths(120)
-    assert phase == len("characterization") and cell >= len("controller=sp [V],task=x")
-    assert t.rows[-1][3] == "75%"
+    t.show([CellRow("test", "a", 9, 10, 10, 10), CellRow("test", "b", 3, 5, 5, 5), CellRow("test", "c", 1, 4, 4, 4),
+            CellRow("test", "d", 0, 0, 1, 4)])
+    assert [r[7] for r in t.rows] == ["good", "fair", "poor", None]
+    assert rate_class(0.8) == "good" and rate_class(0.5) == "fair" and rate_class(0.49) == "poor"
+    lo, hi = wilson_interval(9, 10)
+    assert t.rows[0][4] == f"{100 * lo:.0f}–{100 * hi:.0f}" == "60–98"
+    assert t.rows[3][2:5] == ("-", "-", "-") and interval_text(0, 0) == "-"
+    # the rate's segment is drawn in its colour
+    strips = [t._strip(y, 40, 6) for y in range(1, 4)]
+    colours = [next(s.style.color.name for s in strip if s.text.strip().endswith("%")) for strip in strips]
+    assert colours == ["#98c379", "#e5c07b", "#e06c75"]
 
 
-def test_one_phase_needs_no_phase_column_and_narrow_tables_shorten_the_phase_first():
+def test_a_table_with_one_phase_has_no_phase_headings():
     t = SuccessTable()
-    t.show(LONG)
-    assert t._widths(60)[0] == 0  # one phase: the status panel names it
-    t.show(LONG + [CellRow("test", "controller=sp [V],task=x", 3, 4, 4, 5)])
-    phase, cell, *_ = t._widths(40)
-    assert 5 <= phase < len("characterization") and cell >= 4
+    t.show([CellRow("test", "a", 1, 1, 1, 1), CellRow("test", "b", 0, 1, 1, 1)])
+    assert [kind for kind, _ in t.lines(40)] == ["row", "row"]
+    t.show([CellRow("training", "a", 1, 1, 1, 1), CellRow("test", "a", 0, 1, 1, 1)])
+    assert [kind for kind, _ in t.lines(40)] == ["phase", "row", "phase", "row"]
+    assert HEADERS[3] in t.text_lines(40)[0]
 
 
 def test_time_axis_ticks_in_seconds_at_their_columns():
@@ -45,13 +114,38 @@ def test_time_axis_ticks_in_seconds_at_their_columns():
     v = float(labels[1])
     assert ticks[1] == 5 + round((v - 14.0) / 2.0 * 54)
     assert nice_step(2.0, 4) == 0.5 and nice_step(640.0, 10) == 100.0
+    assert time_axis(0.0, 5.0, 40, 5, left="N").startswith("   N ┴0")  # the y unit in the gutter
 
 
-def test_units_come_from_the_stream_description_when_unambiguous():
+def test_the_time_window_is_fixed_fills_from_the_left_then_scrolls():
+    assert time_window(np.array([2.0, 3.0]), 5.0) == (2.0, 7.0)
+    assert time_window(np.array([2.0, 9.5]), 5.0) == (4.5, 9.5)
+    assert time_window(np.empty(0), 5.0) == (0.0, 5.0)
+
+
+@pytest.mark.parametrize("lo,hi,rows", [(-0.93, 0.97, 4), (0.0, 1234.0, 3), (7.2, 7.2, 4), (-3e-4, 1e-4, 5)])
+def test_y_ticks_are_round_values_covering_the_data(lo, hi, rows):
+    (y0, y1), ticks = y_ticks(lo, hi, rows)
+    assert y0 <= lo and y1 >= hi and y1 > y0
+    assert ticks[0][0] == 0 and ticks[-1][0] == rows - 1
+    assert float(ticks[0][1]) == pytest.approx(y1) and float(ticks[-1][1]) == pytest.approx(y0)
+    step = nice_step(y1 - y0, rows)
+    for _, label in ticks:  # every label a whole number of steps
+        k = float(label) / step
+        assert abs(k - round(k)) < 1e-6
+    assert len({r for r, _ in ticks}) == len(ticks)
+
+
+def test_units_come_from_the_declaration_else_the_description_when_unambiguous():
     assert _units("plate force (N)", 3) == ["N", "N", "N"]
     assert _units("position (m), angle (rad)", 2) == ["m", "rad"]
+    assert _units("F/T reading at the patch centre, plate frame (N, N·m)", 6) == ["N"] * 3 + ["N·m"] * 3
     assert _units("plate position (m) and rotation vector (rad)", 6) == [None] * 6
+    assert _units("reference points t (s), <point>_x/_y/_z (m, wrist frame)", 9) == [None] * 9
     assert _units("", 2) == [None, None]
+    # a declared mapping wins, and a column it does not name is plain
+    assert units_for(["fx", "mx", "n"], {"fx": "N", "mx": "N·m"}, "wrench (kN)") == ["N", "N·m", None]
+    assert units_for(["fx"], {}, "wrench (kN)") == ["kN"]
 
 
 def test_wide_plot_line_has_no_blank_cells_between_sparse_samples():
@@ -72,8 +166,40 @@ async def test_operator_view_labels_its_plot(size):
         app.refresh_model()
         await pilot.pause()
         text = screen_text(app)
-        assert "ft plate force (N)" in text and "■ fx (N)" in text and "■ fz (N)" in text
-        assert "t (s)" in text and "┴" in text
-        assert "ok rate done" in text and "100%" in text and "0%" in text
-        if size[0] >= 160:
-            assert "…" not in text  # nothing cut: phases, cells and the status panel all fit
+        plot = app.run_screen.query_one("#plot-ft")
+        last = plot.rows[-1]
+        legend = f"ft ■ fx {last[1]:.3g} N  ■ fy {last[2]:.3g} N  ■ fz {last[3]:.3g} N  plate force (N)"
+        assert legend in text
+        assert "t (s)" in text and "┴" in text and "┤" in text
+        # the x axis spans the 5 s window: trial 1's samples run from 2 s to 4 s, the window to 7 s
+        axis = next(line for line in text.splitlines() if line.rstrip().endswith("t (s)"))
+        assert "┴2" in axis and "┴6" in axis and axis.lstrip().startswith("N ")
+        assert "cell" in text and "95% CI" in text and "100%" in text and "0%" in text
+        assert "…" not in text
+
+
+async def test_the_operator_picks_which_streams_are_plotted():
+    h = FakeHandle()
+    app = SoftlabApp(LiveSource(h), participant_view=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        h.run_start()
+        h.trial(0, success=True)
+        data = np.column_stack([np.linspace(0, 2, 50), np.linspace(0, 1, 50)])
+        h.publish("samples", index=0, attempt=0, stream="grip", columns=["t", "width"], data=data)
+        app.refresh_model()
+        await pilot.pause()
+        plots = app.run_screen.query_one("#plots")
+        assert plots.names() == ["ft", "grip"] and plots.shown() == {"ft", "grip"}
+        await pilot.press("t")
+        assert isinstance(app.screen, StreamsScreen)
+        await pilot.press("escape")  # leaves it as it was
+        assert plots.shown() == {"ft", "grip"}
+        await pilot.press("t", "space", "enter")  # the first (ft) off
+        await pilot.pause()
+        assert plots.shown() == {"grip"}
+        assert not app.run_screen.query_one("#plot-ft").display
+        text = screen_text(app)
+        assert "grip ■ width" in text and "■ fx" not in text
+        await pilot.press("t", "space", "enter")  # and back on
+        assert plots.shown() == {"ft", "grip"}
+        assert math.isfinite(float(plots.plots["grip"].legend()[0][0].split()[1]))

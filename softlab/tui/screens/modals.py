@@ -1,7 +1,8 @@
-"""Modal screens: operator prompts, questionnaires, verdicts, notes and the quit question.
+"""Modal screens: operator prompts, questionnaires, verdicts, notes, the quit question and which plots show.
 
 Each dismisses with its answer (or None when put off); the app sends the
-answer to the engine through ``EngineControl``. Texts pass through ``scrub``
+answer to the engine through ``EngineControl``. Each has Textual's
+``Footer``, so the keys at the bottom are the modal's own, not the app's. Texts pass through ``scrub``
 (the identity in the operator's view) so a prompt shown in the participant
 view never names a blinded level.
 
@@ -17,7 +18,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.content import Content
 from textual.screen import ModalScreen
-from textual.widgets import Button, Input, Label, RadioButton, RadioSet, Static
+from textual.widgets import Button, Footer, Input, Label, RadioButton, RadioSet, SelectionList, Static
 
 Scrub = Callable[[str], str]
 
@@ -39,6 +40,13 @@ class _Modal(ModalScreen):
     _Modal Button { margin: 0 1 0 0; min-width: 8; }
     """
 
+    def compose(self) -> ComposeResult:
+        yield from self.body()
+        yield Footer(compact=True)
+
+    def body(self) -> ComposeResult:
+        yield from ()
+
 
 class VerdictScreen(_Modal):
     """The operator judges a trial: y (success) or n (failure); escape puts it off."""
@@ -54,7 +62,7 @@ class VerdictScreen(_Modal):
         self.index = index
         self.what = scrub(what)
 
-    def compose(self) -> ComposeResult:
+    def body(self) -> ComposeResult:
         with Vertical():
             yield Label(f"Verdict for trial #{self.index}", classes="title")
             if self.what:
@@ -87,7 +95,7 @@ class PromptScreen(_Modal):
         self.default = default
         self.scrub = scrub
 
-    def compose(self) -> ComposeResult:
+    def body(self) -> ComposeResult:
         with Vertical():
             yield Label(Content(self.prompt), classes="title")
             if self.choices:
@@ -135,7 +143,7 @@ class QuestionnaireScreen(_Modal):
         self.participant = participant
         self.scrub = scrub
 
-    def compose(self) -> ComposeResult:
+    def body(self) -> ComposeResult:
         with Vertical():
             who = f" — participant {self.participant}" if self.participant else ""
             yield Label(Content(f"{self.scrub(self.qname)}{who}"), classes="title")
@@ -197,7 +205,7 @@ class NoteScreen(_Modal):
 
     BINDINGS = [Binding("escape", "cancel", "Cancel")]
 
-    def compose(self) -> ComposeResult:
+    def body(self) -> ComposeResult:
         with Vertical():
             yield Label("Note for the record (Enter saves, Esc cancels)", classes="title")
             yield Input(placeholder="note", id="note")
@@ -217,7 +225,7 @@ class QuitScreen(_Modal):
         Binding("escape,c", "choose('cancel')", "Stay"),
     ]
 
-    def compose(self) -> ComposeResult:
+    def body(self) -> ComposeResult:
         with Vertical():
             yield Label("The run is still going.", classes="title")
             yield Static("[b]s[/b] stop the run cleanly and quit · [b]esc[/b] stay")
@@ -230,3 +238,34 @@ class QuitScreen(_Modal):
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         self.dismiss(str(event.button.id))
+
+
+class StreamsScreen(_Modal):
+    """Which streams the operator's view plots: space ticks or unticks, Enter applies, Esc leaves it as it was."""
+
+    BINDINGS = [
+        Binding("enter", "apply", "Apply", priority=True),  # before the list's own Enter (which ticks)
+        Binding("escape", "later", "Cancel"),
+    ]
+    DEFAULT_CSS = """
+    StreamsScreen SelectionList { height: auto; max-height: 14; border: none; }
+    """
+
+    def __init__(self, names: list[str], shown: set[str]):
+        super().__init__()
+        self.names = list(names)
+        self.shown = set(shown)
+
+    def body(self) -> ComposeResult:
+        with Vertical():
+            yield Label("Plots: space shows or hides a stream, Enter applies", classes="title")
+            yield SelectionList[str](*((name, name, name in self.shown) for name in self.names), id="streams")
+
+    def chosen(self) -> list[str]:
+        return list(self.query_one(SelectionList).selected)
+
+    def action_apply(self) -> None:
+        self.dismiss(self.chosen())
+
+    def action_later(self) -> None:
+        self.dismiss(None)

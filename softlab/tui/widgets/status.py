@@ -1,4 +1,5 @@
-"""Title bar and run status: protocol, phase, participant, trial i of N with progress and ETA, method state."""
+"""Title bar and run status: protocol, phase, participant, trial i of N with progress, the wall-clock
+elapsed time beside the run clock, the pace (trials per minute) and the ETA from it, method state."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from textual.containers import Horizontal, Vertical
 from textual.content import Content
 from textual.widgets import Static
 
+from softlab.tui.widgets.cells import wrap
 from softlab.tui.widgets.estop import EStopBanner
 
 
@@ -40,42 +42,69 @@ class TitleBar(Horizontal):
 
 
 class RunStatus(Vertical):
-    """The operator's summary of where the run is."""
+    """The operator's summary of where the run is. Nothing is cut: a line too long for the panel (a long
+    phase name, a condition of several variables) wraps onto more lines, and ``height_needed`` tells the
+    screen how tall the panel must be."""
 
     DEFAULT_CSS = """
     RunStatus { height: auto; padding: 0 1; }
-    RunStatus > Static { height: 1; text-wrap: nowrap; text-overflow: ellipsis; }
+    RunStatus > Static { height: 1; text-wrap: nowrap; }
     """
 
+    LINES = ("where", "trial", "cond", "progress", "time", "eta", "state")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.text_width = 36  # characters a line may take (the screen sets it from the panel's width)
+
     def compose(self) -> ComposeResult:
-        yield Static("", id="where")
-        yield Static("", id="trial")
-        yield Static("", id="cond")
-        yield Static("", id="progress")
-        yield Static("", id="eta")
-        yield Static("", id="state")
+        for wid in self.LINES:
+            yield Static("", id=wid)
+
+    def height_needed(self) -> int:
+        return sum(getattr(self.query_one(f"#{wid}", Static), "_height", 1) for wid in self.LINES)
 
     def _set(self, wid: str, text) -> None:
-        # fixed one-line statics: no relayout, and nothing at all when the text is the same
+        # fixed-height statics: no relayout unless a line wraps onto more or fewer lines, and nothing at all
+        # when the text is the same
         w = self.query_one(f"#{wid}", Static)
         key = text if isinstance(text, str) else (text.plain, tuple(text.spans))
         if getattr(w, "_last", None) != key:
             w._last = key
+            height = text.count("\n") + 1 if isinstance(text, str) else len(text.plain.split("\n"))
+            if height != getattr(w, "_height", 1):
+                w._height = height
+                w.styles.height = height
             w.update(text, layout=False)
+
+    def _wrapped(self, *parts) -> Content:
+        """Plain and (text, style) parts as one Content, wrapped at ``text_width`` (never cut)."""
+        content = Content.assemble(*parts)
+        lines = wrap(content.plain, max(8, self.text_width))
+        if len(lines) == 1:
+            return content
+        # cut the styled content where the plain text was wrapped (the dropped break spaces included)
+        out, pos = [], 0
+        for line in lines:
+            start = content.plain.index(line, pos)
+            out.append(content[start:start + len(line)])
+            pos = start + len(line)
+        return Content("\n").join(out)
 
     def show(self, model, participant_view: bool = False) -> None:
         total = model.total
         cond = model.participant_condition() if participant_view else model.operator_condition()
         # user text (phases, ids, levels, states) as plain Content: never parsed as markup
-        self._set("where", Content.assemble("phase ", (model.phase or "-", "bold"), "  participant ",
-                                            (model.participant or "-", "bold")))
-        self._set("trial", Content.assemble("trial ", (str(model.current_number), "bold"), " of ",
-                                            (str(total), "bold")))
-        self._set("cond", Content(cond))
+        self._set("where", self._wrapped("phase ", (model.phase or "-", "bold")))
+        self._set("trial", self._wrapped("trial ", (str(model.current_number), "bold"), " of ", (str(total), "bold"),
+                                         "  participant ", (model.participant or "-", "bold")))
+        self._set("cond", self._wrapped(cond))
         self._set("progress", progress_bar(model.finished, total))
-        # the ETA is in wall time (what the operator waits for); the run clock may be virtual (simulation)
-        self._set("eta", f"ETA {model.eta_text()}  elapsed {model.wall_elapsed_text()}  "
-                         f"clock {model.elapsed_text()}")
+        # elapsed, pace and ETA are in wall time (what the operator waits for); the run clock may be
+        # virtual (a simulation runs ahead of the wall)
+        self._set("time", self._wrapped("elapsed ", (model.wall_elapsed_text(), "bold"),
+                                        "  run clock ", model.elapsed_text()))
+        self._set("eta", self._wrapped("pace ", (model.pace_text(), "bold"), "  ETA ", (model.eta_text(), "bold")))
         state = model.method_state or "-"
         gate = ("  ready? press g ", "reverse") if model.gate_waiting else ""
-        self._set("state", Content.assemble("state ", (state, "bold"), gate))
+        self._set("state", self._wrapped("state ", (state, "bold"), gate))
