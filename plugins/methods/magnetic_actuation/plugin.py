@@ -23,3 +23,37 @@ def register_worlds(register):
     from softlab_plugins.methods.magnetic_actuation.sim import MagneticHandWorld
 
     register(MagneticHandWorld)
+
+
+@hookimpl
+def validate_protocol(protocol):
+    """A variable named like an option of these methods sets that option per trial: each level must be valid."""
+    method = getattr(protocol, "method", None)
+    if method is None or method.plugin not in ("magnetic_actuation", "magnetic_design_sweep"):
+        return []
+    from softlab.errors import Location, Problem
+
+    if method.plugin == "magnetic_actuation":
+        from softlab_plugins.methods.magnetic_actuation.method import MagneticActuationOptions as Options
+    else:
+        from softlab_plugins.methods.magnetic_actuation.sweep import DesignSweepOptions as Options
+    problems = []
+    base = dict(method.options or {})
+    for name, variable in protocol.variables.items():
+        if name not in Options.model_fields:
+            continue
+        for i, level in enumerate(variable.levels):
+            try:
+                o = Options(**{**base, name: level})
+                if method.plugin == "magnetic_design_sweep":
+                    from softlab_plugins.methods.magnetic_actuation.sweep import GRADES, parse_magnet
+
+                    parse_magnet(o.magnet)
+                    if o.grade not in GRADES:
+                        raise ValueError(f"unknown grade {o.grade!r} (known: {', '.join(GRADES)})")
+            except Exception as exc:
+                errors = getattr(exc, "errors", None)
+                detail = errors()[0]["msg"] if callable(errors) else str(getattr(exc, "message", None) or exc)
+                problems.append(Problem(f"level {level!r} of '{name}' is not a valid {name}: {detail}",
+                                        Location(path=("variables", name, "levels", i))))
+    return problems
