@@ -7,6 +7,10 @@ Science and control live here as import-light modules:
 - ``controller``: ``ControllerOptions`` and the 1 kHz ``ForceController`` step;
 - ``cli``: the ``softlab contact`` command group.
 
-The method plugin, the transport world and the devices are in ``plugin`` and
-``method``. Nothing heavy is imported at package import.
+The method plugin is ``plugin``; the method ``method`` (options) and
+``trial`` (the trial's state machine); the transport world ``world`` and its
+operator ``operator``; ``devices`` the sim-only roles (the virtual operator,
+the patch's corners). The arm and the F/T sensor that other chapters share are
+in ``softlab_plugins.arms`` and ``softlab_plugins.sensors``. Nothing heavy is
+imported at package import.
 """
