@@ -164,7 +164,9 @@ def build_rig(
                 opts = _validate_options(reg.cls, dev_spec.options, Location(file, path=base_path + ("devices", role, "options")))
             try:
                 device = reg.cls.build(opts, backend, world if backend == "sim" else None, role)
-            except SoftlabError:
+            except SoftlabError as exc:
+                if exc.where == Location():  # a plugin's configuration error: located at its device
+                    exc.where = Location(file, path=base_path + ("devices", role))
                 raise
             except Exception as exc:
                 raise SoftlabError(

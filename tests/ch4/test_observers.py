@@ -271,3 +271,24 @@ def test_mocap_options_refuse_a_bad_url_or_topic():
     with pytest.raises(ValidationError, match="not a ROS name"):
         RosbridgeMocapOptions(topic="mocap box")
     assert MocapPose.endpoints({"real": {"url": "ws://10.0.0.5:9091"}})[0][1:3] == ("10.0.0.5", 9091)
+
+
+def test_a_misnamed_mocap_body_is_a_configuration_error_located_at_its_device(tmp_path):
+    """A configuration error found when the rig is built: a SoftlabError naming the rig file and the device's key,
+    not a DeviceFault (nothing happened to a device)."""
+    from tests.ch4 import reference as ref
+
+    rig = (ref.ROOT / "devices" / "rigs" / "ch4_sawyer_ft.yaml").read_text().replace("body: box ", "body: lid ")
+    assert "body: lid" in rig
+    (tmp_path / "rig.yaml").write_text(rig)
+    proto = ref.protocol_file(tmp_path, "p", "ch4_characterization.yaml", {"phases.0.repetitions": 1})
+    proto.write_text(proto.read_text().replace(str(ref.ROOT / "devices" / "rigs" / "ch4_sawyer_ft.yaml"),
+                                               str(tmp_path / "rig.yaml")))
+    from softlab.engine.runner import run_protocol
+
+    with pytest.raises(SoftlabError) as err:
+        run_protocol(proto, store=tmp_path / "s.sqlite")
+    assert not isinstance(err.value, DeviceFault)
+    (problem,) = err.value.problems
+    assert problem.where.file == str(tmp_path / "rig.yaml") and problem.where.key_path == "devices.box"
+    assert "tracks no body 'lid'" in problem.message
