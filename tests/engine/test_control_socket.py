@@ -270,3 +270,34 @@ def test_a_stale_socket_is_reported_by_clients_and_replaced_by_the_server(start,
 def test_no_socket_means_not_live(tmp_path):
     with pytest.raises(ControlUnavailable, match="has no control socket"):
         ControlClient(tmp_path / "store.sqlite", "nothing-here").connect()
+
+
+def test_verdicts_and_answers_from_a_client_name_their_origin(start, short_dir, tmp_path):
+    """A prompt's answer and a verdict reach the engine's thread later than the request: the origin goes
+    with them into the events the engine's thread writes."""
+    h = start(success="operator", headless=False, method_options="{ask: true}", participants=1, reps=1)
+    server = ControlServer(h).start()
+    answered = []
+    try:
+        with ControlClient(tmp_path / "store.sqlite", h.run_id, who="judge") as client:
+            for _ in range(int(WAIT / 0.02)):
+                if h.wait(0.02) == "done":
+                    break
+                for d in client.pending():
+                    key = d["data"]["id"]
+                    if key in answered:
+                        continue
+                    if d["kind"] == "prompt":
+                        client.answer(key, "yes")
+                    elif d["kind"] == "verdict-needed":
+                        client.verdict(d["data"]["index"], d["data"]["index"] == 0)
+                    answered.append(key)
+    finally:
+        server.close()
+    assert h.wait(WAIT) == "done", answered
+    ev = _events(tmp_path / "store.sqlite", h.run_id, {"answer", "verdict"})
+    assert sorted(e["kind"] for e in ev) == ["answer", "answer", "verdict", "verdict"]
+    assert all(e["data"]["source"] == "operator" and e["data"]["origin"].startswith("control socket: judge (pid ")
+               for e in ev), ev
+    with read_store(tmp_path / "store.sqlite") as r:
+        assert [t["success"] for t in r.trial_rows(h.run_id) if t["final"]] == [True, False]
