@@ -141,9 +141,11 @@ def _index(args: dict) -> int:
 
 
 def _answer_value(value: Any) -> Any:
-    """An answer: a string, a finite number, or an object of those (a questionnaire's item id -> answer)."""
+    """An answer: a string, a finite number, or a list or object of those (questionnaire item id -> answer)."""
     if isinstance(value, dict):
         return {str(k): _answer_value(v) for k, v in value.items()}
+    if isinstance(value, list):  # an item that takes several choices
+        return [_answer_value(v) for v in value]
     if isinstance(value, bool) or value is None or isinstance(value, str):
         return value
     if isinstance(value, (int, float)) and math.isfinite(value):
@@ -274,6 +276,10 @@ class ControlServer:
 
     def _write_pointer(self) -> None:
         tmp = self.entry.with_name(self.entry.name + f".{os.getpid()}.tmp")
+        try:
+            os.unlink(tmp)  # left by a process of the same pid that crashed here
+        except FileNotFoundError:
+            pass
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         try:
             os.write(fd, f"{POINTER_MAGIC}\n{self.path}\n".encode())
@@ -470,6 +476,8 @@ class ControlServer:
 
 def serve(handle: Any) -> ControlServer:
     """Start the control server of a running engine (after it holds its run lock); SoftlabError if it cannot."""
+    if not hasattr(socket, "AF_UNIX"):
+        raise SoftlabError("this platform has no UNIX domain sockets", hint="control the run from its own terminal")
     return ControlServer(handle).start()
 
 

@@ -301,3 +301,37 @@ def test_verdicts_and_answers_from_a_client_name_their_origin(start, short_dir, 
                for e in ev), ev
     with read_store(tmp_path / "store.sqlite") as r:
         assert [t["success"] for t in r.trial_rows(h.run_id) if t["final"]] == [True, False]
+
+
+class _Recorder:
+    """A stand-in engine that records each call (request parsing only: no socket, no thread)."""
+
+    run_id = "rec-run"
+    store_path = "rec.sqlite"
+    state = "running"
+
+    def __init__(self):
+        self.calls = []
+
+    def __getattr__(self, name):
+        return lambda *a, **k: self.calls.append((name, a, k))
+
+
+def test_request_arguments_are_checked_before_the_engine_is_called():
+    rec = _Recorder()
+    server = ControlServer(rec)
+    ok = server.request(b'{"op": "answer", "args": {"id": "questionnaire-1", "value": {"q1": 3, "q2": ["a", "b"]}},'
+                        b' "who": "x"}', pid=7)
+    assert ok == {"ok": True, "state": "running"}
+    assert rec.calls == [("answer", ("questionnaire-1", {"q1": 3, "q2": ["a", "b"]}),
+                          {"origin": "control socket: x (pid 7)"})]
+    for line, words in [
+        (b'{"op": "answer", "args": {"id": "p", "value": {"q1": [1, -Infinity]}}}', "Infinity"),
+        (b'{"op": "answer", "args": {"id": "p", "value": null, "extra": 1}}', "unknown argument 'extra'"),
+        (b'{"op": "note", "args": {"text": "' + b"n" * (control.MAX_TEXT + 1) + b'"}}', "longer than"),
+        (b'{"op": "verdict", "args": {"index": -1, "success": false}}', "'index' must be"),
+        (b'{"op": "stop", "args": 5}', "'args' must be an object"),
+    ]:
+        reply = server.request(line)
+        assert reply["ok"] is False and words in reply["error"], (line, reply)
+    assert len(rec.calls) == 1  # none of the bad ones reached the engine
