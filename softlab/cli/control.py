@@ -56,7 +56,7 @@ def control(
     action: str = typer.Argument(..., metavar="ACTION",
                                  help="status, pause, resume, stop, abort, estop, ready, note TEXT, "
                                       "verdict INDEX success|failure"),
-    words: Optional[List[str]] = typer.Argument(None, metavar="[ARGS]...", help="the action's arguments"),
+    words: Optional[List[str]] = typer.Argument(None, metavar="ARGS", help="the action's arguments"),
     store: Optional[Path] = typer.Option(
         None, "--store", help="Store file (SQLite); default $SOFTLAB_STORE or ./softlab-store.sqlite."
     ),

@@ -5,6 +5,9 @@ With a terminal on stdout and without ``--headless`` the live monitor
 nothing else) is printed on stdout; the last line on stderr says how the run
 ended, where its results are and the command to run next. Exit codes: 0
 the run is done, 1 it failed or was stopped (resume it), 2 bad input.
+While it runs, it listens on its control socket (softlab.engine.control), so
+``softlab monitor RUN`` and ``softlab control RUN ...`` in another terminal
+can drive it.
 """
 
 from __future__ import annotations
