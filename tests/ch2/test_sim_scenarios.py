@@ -140,3 +140,40 @@ def test_damped_fingertip_dynamics_only_lose_energy():
     assert np.ptp(tr.p[:, 0]) > 1e-4  # it moved
     assert np.all(np.diff(e) <= 1e-6 * np.ptp(e))
     assert e[-1] < e[0]
+
+
+def test_per_step_pair_wrench_is_the_physics_packages():
+    """The simulation's float path for one pair equals Eqs. 2.3-2.4 as softlab_plugins.magnetics computes them."""
+    from softlab_plugins.magnetics.physics import dipole_field, dipole_force
+    from softlab_plugins.methods.magnetic_actuation.sim import pair_wrench
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        m1, m2 = rng.normal(0, 0.3, 3), rng.normal(0, 0.3, 3)
+        r = rng.normal(0, 0.05, 3)
+        r *= max(1.0, 0.006 / np.linalg.norm(r))  # beyond the 5 mm floor
+        f, b1, b2 = pair_wrench(m1.tolist(), m2.tolist(), r.tolist())
+        scale = np.linalg.norm(dipole_force(m1, m2, r))
+        np.testing.assert_allclose(f, dipole_force(m1, m2, r), rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(b1, dipole_field(m1, r), rtol=0, atol=1e-9 * np.linalg.norm(dipole_field(m1, r)))
+        np.testing.assert_allclose(b2, dipole_field(m2, -r), rtol=0, atol=1e-9 * np.linalg.norm(dipole_field(m2, -r)))
+
+
+def test_moments_rotate_with_their_bodies():
+    from softlab_plugins.methods.magnetic_actuation.sim import Dipole, MagneticHandSim, SceneSpec, settle
+
+    sim = MagneticHandSim(SceneSpec(lateral_fingers=("index",),
+                                    dipoles=[Dipole("em", "index_seg5", (0.0, 0.0, -0.07), site="index_tip"),
+                                             Dipole("em2", "middle_seg5", (0.0, 0.07, 0.0), site="middle_tip")]))
+    sim.scale[:] = 0.0
+    _, m_open = sim.dipole_state()
+    sim.set_pressure({"index": 40})
+    settle(sim)
+    pos, m_bent = sim.dipole_state()
+    R = sim.body_frame("index_seg5")
+    np.testing.assert_allclose(m_open, 0.0)  # switched off
+    sim.scale[:] = 1.0
+    pos, m_bent = sim.dipole_state()
+    np.testing.assert_allclose(m_bent[0], R @ [0.0, 0.0, -0.07], atol=1e-12)
+    assert np.degrees(np.arccos(-m_bent[0][2] / 0.07)) > 30  # the bent finger turned its coil's axis
+    np.testing.assert_allclose(pos[0], sim.site_pos("index_tip"))

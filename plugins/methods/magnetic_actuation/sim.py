@@ -82,6 +82,36 @@ class SceneSpec:
     ucore: dict | None = None  # {"turns", "current", "area", "face_z"}: U-core at the palm pulling the comb
 
 
+def _cross3(a, b) -> list[float]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def pair_wrench(m1, m2, r) -> tuple[list[float], list[float], list[float]]:
+    """Eqs. 2.3-2.4 for one pair in plain floats: (F on dipole 2, B of 1 at 2, B of 2 at 1).
+
+    The same arithmetic as :func:`softlab_plugins.magnetics.physics.dipole_force_kernel` and
+    ``dipole_field_kernel`` (a test holds them together), for 3-vectors: numpy's per-call cost is
+    several times the arithmetic here, and this runs before every 1 ms physics step. Separations below
+    ``MIN_SEPARATION`` are taken at it (the magnets' bodies touch; the point-dipole model has long
+    stopped holding there, §2.4, and a soft contact must not meet a 1/r^4 singularity).
+    """
+    rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    if rr < MIN_SEPARATION * MIN_SEPARATION:
+        s = MIN_SEPARATION / max(math.sqrt(rr), 1e-12)
+        r = [r[0] * s, r[1] * s, r[2] * s]
+        rr = MIN_SEPARATION * MIN_SEPARATION
+    inv2 = 1.0 / rr
+    inv3 = inv2 * math.sqrt(inv2)
+    a = m1[0] * r[0] + m1[1] * r[1] + m1[2] * r[2]
+    b = m2[0] * r[0] + m2[1] * r[1] + m2[2] * r[2]
+    k5 = 3e-7 * inv3 * inv2  # 3 mu0 / (4 pi r^5)
+    c = m1[0] * m2[0] + m1[1] * m2[1] + m1[2] * m2[2] - 5.0 * a * b * inv2
+    f = [k5 * (c * r[i] + a * m2[i] + b * m1[i]) for i in range(3)]
+    b1 = [1e-7 * inv3 * (3.0 * a * inv2 * r[i] - m1[i]) for i in range(3)]  # field of 1 at 2 (at +r)
+    b2 = [1e-7 * inv3 * (3.0 * b * inv2 * r[i] - m2[i]) for i in range(3)]  # field of 2 at 1 (at -r: same)
+    return f, b1, b2
+
+
 def _hand_mjcf() -> str:
     from softlab_plugins.hands.rbo_hand2 import model
 
@@ -158,6 +188,17 @@ class MagneticHandSim:
         for d, (b, s, _, _) in zip(spec.dipoles, self._dip):
             if b < 0 or (d.site and s < 0):
                 raise ValueError(f"dipole {d.name}: no body {d.body!r} or site {d.site!r} in the scene")
+        self._bodies = np.array([x[0] for x in self._dip], dtype=int)
+        self._sites = np.array([x[1] for x in self._dip], dtype=int)
+        self._with_site = self._sites >= 0
+        self._local_m = np.array([x[2] for x in self._dip], dtype=float).reshape(-1, 3)
+        self._local_pos = np.array([x[3] for x in self._dip], dtype=float).reshape(-1, 3)
+        pairs = [(i, j) for i in range(len(self._dip)) for j in range(i + 1, len(self._dip))]
+        self._pair_a = np.array([p[0] for p in pairs], dtype=int)
+        self._pair_b = np.array([p[1] for p in pairs], dtype=int)
+        # a fixed body (no dof, child of the world) passes its wrench into the world: nothing to apply
+        self._moving = np.array([not (self.model.body_dofnum[b] == 0 and self.model.body_parentid[b] == 0)
+                                 for b in self._bodies], dtype=bool)
         self._comb = bid("comb") if spec.comb_at is not None else -1
         self.scale = np.ones(len(self._dip))  # per-dipole current factor (0 = electromagnet off)
         self.t = 0.0
@@ -184,41 +225,37 @@ class MagneticHandSim:
     def dipole_state(self) -> tuple[np.ndarray, np.ndarray]:
         """World positions (n, 3) and moments (n, 3) of the dipoles (moments scaled by their current factor)."""
         d = self.data
-        pos = np.empty((len(self._dip), 3))
-        mom = np.empty((len(self._dip), 3))
-        for k, (b, s, m, p) in enumerate(self._dip):
-            R = d.xmat[b].reshape(3, 3)
-            pos[k] = d.site_xpos[s] if s >= 0 else d.xpos[b] + R @ p
-            mom[k] = self.scale[k] * (R @ m)
+        R = d.xmat[self._bodies].reshape(-1, 3, 3)
+        pos = d.xpos[self._bodies] + np.matmul(R, self._local_pos[..., None])[..., 0]
+        if self._with_site.any():
+            pos[self._with_site] = d.site_xpos[self._sites[self._with_site]]
+        mom = self.scale[:, None] * np.matmul(R, self._local_m[..., None])[..., 0]
         return pos, mom
 
     def _apply_wrenches(self) -> None:
-        from softlab_plugins.magnetics.physics import dipole_field_kernel, dipole_force_kernel
-
         d = self.data
         d.xfrc_applied[:] = 0.0
         n = len(self._dip)
         if n:
             pos, mom = self.dipole_state()
-            force = np.zeros((n, 3))
-            torque = np.zeros((n, 3))
-            for a in range(n):
-                for b in range(a + 1, n):
-                    r = pos[b] - pos[a]  # b relative to a: F acts on b, -F on a (Eq. 2.4, Eqs. 2.7-2.8)
-                    dist = float(np.sqrt(r @ r))
-                    if dist < MIN_SEPARATION:  # the magnets' bodies touch: no point dipoles closer (§2.4)
-                        r = r * (MIN_SEPARATION / max(dist, 1e-9))
-                    f = dipole_force_kernel(mom[a], mom[b], r)
-                    force[b] += f
-                    force[a] -= f
-                    torque[b] += np.cross(mom[b], dipole_field_kernel(mom[a], r))
-                    torque[a] += np.cross(mom[a], dipole_field_kernel(mom[b], -r))
-            self.last_force = force
-            for k, (b, _, _, _) in enumerate(self._dip):
-                if self.model.body_dofnum[b] == 0 and self.model.body_parentid[b] == 0:
-                    continue  # a fixed body: its wrench goes into the world
-                d.xfrc_applied[b, :3] += force[k]
-                d.xfrc_applied[b, 3:] += torque[k] + np.cross(pos[k] - d.xipos[b], force[k])
+            P, M = pos.tolist(), mom.tolist()
+            force = [[0.0, 0.0, 0.0] for _ in range(n)]
+            torque = [[0.0, 0.0, 0.0] for _ in range(n)]
+            for a, b in zip(self._pair_a.tolist(), self._pair_b.tolist()):
+                # b relative to a: F acts on b, -F on a (Eq. 2.4, Eqs. 2.7-2.8)
+                f, ba, bb = pair_wrench(M[a], M[b], [P[b][k] - P[a][k] for k in range(3)])
+                tb, ta = _cross3(M[b], ba), _cross3(M[a], bb)
+                for k in range(3):
+                    force[b][k] += f[k]
+                    force[a][k] -= f[k]
+                    torque[b][k] += tb[k]
+                    torque[a][k] += ta[k]
+            self.last_force = np.array(force)
+            for k in np.flatnonzero(self._moving).tolist():
+                body = int(self._bodies[k])
+                arm = [P[k][j] - float(d.xipos[body][j]) for j in range(3)]
+                d.xfrc_applied[body, :3] += force[k]
+                d.xfrc_applied[body, 3:] += np.add(torque[k], _cross3(arm, force[k]))
         if self._comb >= 0:
             d.xfrc_applied[self._comb, 2] -= COMB_MASS * G
             u = self.spec.ucore
