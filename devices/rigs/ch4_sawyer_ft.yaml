@@ -3,9 +3,10 @@
 # sim: the cooperative_transport_world moves the plate and produces the wrench (see
 # docs/ch4_cooperative_grasping.md). real: rosbridge v2 on port 9090, Net F/T RDT on UDP port 49152.
 # What the simulation knows beyond arm and sensor is offered as roles too, so that the method reads
-# devices only: box (motion capture; real: a PoseStamped topic over rosbridge), operator and contact
-# (sim only: a real rig's operator is a person and its plate has no corner sensors; leave those two
-# roles out of a real rig, the method then ends a trial when the plate rests at the target).
+# devices only: box (motion capture; real: a PoseStamped topic over rosbridge, which a real session
+# then needs: without motion capture leave the role out), operator and contact (sim only: on a real
+# rig they are stand-ins that say so and the method runs without them, ending a trial when the plate
+# rests at the target).
 format: 1
 name: ch4_sawyer_ft
 description: Velocity-controlled arm with a six-axis F/T sensor and a compliant contact plate.
@@ -41,6 +42,6 @@ devices:
         topic: /mocap/box/pose                    # geometry_msgs/PoseStamped of the box's rigid body
         stale_timeout_s: 0.5                      # s without a pose -> fault
   operator:
-    plugin: virtual_operator                      # sim only
+    plugin: virtual_operator                      # sim only (real: absent)
   contact:
-    plugin: patch_contact                         # sim only
+    plugin: patch_contact                         # sim only (real: absent)

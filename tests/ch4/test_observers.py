@@ -77,11 +77,16 @@ def test_the_operator_is_told_the_task_and_reports_its_progress():
 
 
 @pytest.mark.parametrize("cls", [VirtualOperator, PatchContact])
-def test_the_sim_only_devices_say_there_is_no_real_backend(cls):
-    assert cls.backends == ("sim",)
-    with pytest.raises(SoftlabError, match="no 'real' backend") as err:
-        cls.build(None, "real", None, "x")
-    assert "leave this role out" in err.value.hint
+def test_on_a_real_rig_the_sim_only_devices_say_they_do_not_exist_and_the_method_leaves_them_out(cls):
+    dev = guard_device(cls.build(None, "real", None, "x"), "x", None, None)
+    assert dev.absent is True and "does not exist on a real rig" in dev.why
+    world = CooperativeTransportWorld(WorldOptions(), seed=0)
+    devices = sim_devices(world, observers=False)
+    devices["operator" if cls is VirtualOperator else "contact"] = dev
+    ctx = FakeTrialContext(trial=TRIAL, devices=devices, world=world, participant=PART)
+    world.reset(TRIAL, PART)
+    res = CooperativeTransport(CooperativeTransport.Options(timeout_s=0.5)).run_trial(ctx)
+    assert res.outcome == "timeout" and "operator" not in res.data  # nobody to ask: the real-rig logic ran
 
 
 def test_the_patch_corners_follow_the_contact():

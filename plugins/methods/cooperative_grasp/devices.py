@@ -12,13 +12,16 @@ rig, sim backend only:
     ``path_done()`` (they have followed the path to its end), ``placed()``
     (they have let go), ``goal()`` (the box's target pose: position, 3 floats,
     and rotation, 9 floats row-major) and ``params()`` (the operator's drawn
-    parameters). There is no real backend: on a real rig the operator is a
-    person, and the method ends the trial when the plate rests at the target.
+    parameters). There is no real counterpart: on a real rig the operator is a
+    person; the ``real`` backend builds an :class:`Absent` stand-in, so that one
+    rig file serves both backends, and the method runs without the role (it
+    ends the trial when the plate rests at the target).
 
 ``patch_contact`` (role ``contact``)
     ``corners()``: how many of the patch's four corners press on the box
     (the world's contact evaluation). A real rig would need sensors at the
-    corners (none is modelled); there is no real backend.
+    corners (none is modelled): the ``real`` backend is an :class:`Absent`
+    stand-in.
 
 The shared devices live with their kinds: the velocity arm in
 ``softlab_plugins.arms.velocity_arm``, the ATI Net F/T in
@@ -44,9 +47,20 @@ def _transport_world(world: Any, name: str) -> Any:
     return world
 
 
-def _sim_only(name: str, backend: str, what: str) -> SoftlabError:
-    return SoftlabError(f"{name} has no '{backend}' backend: {what}",
-                        hint="leave this role out of a real rig's devices; the method runs without it")
+class Absent:
+    """What a sim-only device builds on a real rig: it says it does not exist, and the method leaves its role out."""
+
+    absent = True
+    QUERIES = ()
+
+    def __init__(self, name: str, why: str):
+        self.why = f"'{name}' does not exist on a real rig: {why}"
+
+    def safe_state(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
 
 
 class SimOperator:
@@ -116,12 +130,12 @@ class VirtualOperator(DevicePlugin):
     kind = "sensor"
     name = "virtual_operator"
     summary = "The transport world's virtual operator: given the task, reports start, path end and placement (sim only)"
-    backends = ("sim",)
+    backends = ("sim", "real")
 
     @classmethod
     def build(cls, options: Any, backend: str, world: Any | None, role: str):
-        if backend != "sim":
-            raise _sim_only(cls.name, backend, "a real rig's operator is a person, not a device")
+        if backend == "real":
+            return Absent(cls.name, "the operator is a person, not a device")
         return SimOperator(_transport_world(world, cls.name))
 
 
@@ -150,12 +164,12 @@ class PatchContact(DevicePlugin):
     kind = "sensor"
     name = "patch_contact"
     summary = "How many of the compliant patch's corners touch the box (sim only)"
-    backends = ("sim",)
+    backends = ("sim", "real")
 
     @classmethod
     def build(cls, options: Any, backend: str, world: Any | None, role: str):
-        if backend != "sim":
-            raise _sim_only(cls.name, backend, "no corner contact sensor is modelled for the real plate")
+        if backend == "real":
+            return Absent(cls.name, "no corner contact sensor is modelled for the real plate")
         return SimPatchContact(_transport_world(world, cls.name).sim)
 
 

@@ -99,7 +99,10 @@ def _pose_floats(pose: Any) -> tuple:
 
 
 def _check_role(devices: dict, role: str, methods: tuple[str, ...], what: str) -> Any:
+    """The device of an optional role, None without one (or with a sim-only device's real stand-in)."""
     dev = devices.get(role)
+    if dev is not None and getattr(dev, "absent", False) is True:
+        return None
     if dev is not None:
         missing = [m for m in methods if not callable(getattr(dev, m, None))]
         if missing:
