@@ -119,7 +119,12 @@ def test_the_thesis_comb_stays_down_and_a_short_gap_lifts_it(pm, tmp_path):
     # the current that would lift it at 8 cm: the force goes as i², so i x sqrt(weight / force)
     assert far["m.lift_current_a"] == pytest.approx(0.41 / np.sqrt(far["m.weight_ratio"]), rel=1e-9)
     assert not far["success"] and abs(far["m.lift_mm"]) < 0.5
-    assert not rows[("dipole", 80)]["success"]
+    dip = rows[("dipole", 80)]
+    # coaxial dipoles 81.5 mm apart (80 mm gap + half the comb): F = 3 mu0 m1 m2 / (2 pi r^4), upwards
+    f = 6e-7 * 0.065436 * 0.3125 / 0.0815 ** 4
+    assert dip["m.force_start_mN"] == pytest.approx(f * 1e3, rel=1e-6)
+    assert dip["m.lift_current_a"] == pytest.approx(0.41 * 0.025 * 9.81 / f, rel=1e-6)
+    assert not dip["success"]
     assert rows[("ucore", 5)]["success"] and rows[("dipole", 5)]["success"]
 
 

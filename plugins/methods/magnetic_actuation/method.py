@@ -249,6 +249,8 @@ def _mug_handle(ctx: Any, o: MagneticActuationOptions) -> TrialResult:
     """
     import numpy as np
 
+    from softlab_plugins.magnetics.physics import dipole_force
+
     from .sim import TARGET_RADIUS, TIP_RADIUS, Dipole
 
     f = o.finger
@@ -269,7 +271,8 @@ def _mug_handle(ctx: Any, o: MagneticActuationOptions) -> TrialResult:
     s = _track(ctx, o, sim, lambda: sim.site_pos(f"{f}_tip"), lambda: hook.copy(), ramp=ramp)
     touch = TIP_RADIUS + TARGET_RADIUS
     ok = s["final_distance_mm"] <= touch * 1e3 + o.tolerance_mm
-    m = {**s, "moment_em": em, "moment_pm": pm}
+    f_end = dipole_force(pm * y, em * y, p_end - hook) if em != 0 else np.zeros(3)  # where the closure ends
+    m = {**s, "moment_em": em, "moment_pm": pm, "force_start_mN": float(np.linalg.norm(f_end) * 1e3)}
     return _result(ok, "hooked" if ok else "missed the handle", m,
                    f"the handle's magnet 20 mm beside the end of a closure to {o.close_kpa:g} kPa")
 
@@ -303,10 +306,12 @@ def _noncontact(ctx: Any, o: MagneticActuationOptions) -> TrialResult:
                      dipoles=[Dipole("comb_magnet", "comb", (0.0, 0.0, -pm)),
                               Dipole("electromagnet", "palm_body", (0.0, 0.0, -em), pos=PALM_NODE4)])
         r0 = np.array([0.0, 0.0, comb_z - face])
-        f0 = float(-dipole_force([0, 0, -em], [0, 0, -pm], r0)[2]) if em else 0.0
+        f0 = float(dipole_force([0, 0, -em], [0, 0, -pm], r0)[2]) if em else 0.0  # on the comb, + is up
         # coaxial dipoles: F = 3 mu0 m1 m2 / (2 pi r^4), so the lifting distance is where F = m g
         lift_gap = float((3 * 4e-7 * np.pi * abs(em * pm) / (2 * np.pi * weight)) ** 0.25) if em else 0.0
     ratio = f0 / weight
+    # the current that lifts it from here: the U-core's pull goes as i², the dipole pair's as i (the
+    # coil's moment N i S; a core's remanent part, if any, does not follow the current and is left out)
     lift_current = abs(o.current) * (1.0 / np.sqrt(ratio) if o.force_model == "ucore" else 1.0 / ratio) \
         if ratio > 0 else float("inf")
     z0 = sim.body_pos("comb")[2]
@@ -320,7 +325,8 @@ def _noncontact(ctx: Any, o: MagneticActuationOptions) -> TrialResult:
     if np.isfinite(lift_current):
         m["lift_current_a"] = float(lift_current)
     notes = (f"{o.force_model}: {f0 * 1e3:.3g} mN against a {weight * 1e3:.0f} mN weight ({100 * ratio:.2g} %); "
-             f"lifts from {lift_gap * 1e3:.2f} mm or with {lift_current:.3g} A at {o.gap_mm:g} mm")
+             f"lifts from {lift_gap * 1e3:.2f} mm{' (between the centres)' if o.force_model == 'dipole' else ''} "
+             f"or with {lift_current:.3g} A at {o.gap_mm:g} mm")
     return _result(ok, "lifted" if ok else "stays on the table", m, notes)
 
 
