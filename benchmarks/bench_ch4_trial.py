@@ -1,30 +1,28 @@
 """Benchmark: one simulated ch. 4 pick-and-place trial at 1 kHz control, against real time.
 
 Runs the cooperative_transport method (SP and EP) on the transport world with
-its sim arm and F/T sensor through softlab.testing's FakeTrialContext (virtual
-clock, in-memory records: no store), and prints simulated seconds per wall
-second and per CPU second of this process (goal: at least 20x faster than real
-time; the CPU figure is the one that does not depend on what else the machine
-runs) and the cost of one 1 ms cycle of the world physics and the controller. Run:
+the ch. 4 rig's sim devices (arm, F/T, box mocap, operator, patch corners)
+through softlab.testing's FakeTrialContext (virtual clock, in-memory records:
+no store), and prints simulated seconds per wall second and per CPU second of
+this process (goal: at least 20x faster than real time; the CPU figure is the
+one that does not depend on what else the machine runs), the CPU time of one
+whole 1 ms cycle, and the cost of one cycle of the world physics and of the
+controller on their own. (Commit f909324, where the trial became a state
+machine, kept the closure method it replaced importable and timed the two
+side by side: check it out to rerun that comparison.) Run:
 
     python benchmarks/bench_ch4_trial.py [--profile]
 """
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-BEFORE = Path(__file__).with_name("_ch4_method_before.py")
-sys.path.insert(0, str(BEFORE.parent))
 
-
-def build(controller: str, seed: int = 3, impl: str = "trial"):
-    """The method, its context and the world of one pick-and-place trial; ``impl`` "before": the method as it
-    was before the Trial object (benchmarks/_ch4_method_before.py, world read directly, arm and F/T only)."""
+def build(controller: str, seed: int = 3):
+    """The method, its context and the world of one pick-and-place trial (the ch. 4 rig's sim devices)."""
     from softlab.api import ParticipantState, TrialSpec
     from softlab.testing import FakeTrialContext
     from softlab_plugins.methods.cooperative_grasp.devices import sim_devices
@@ -32,12 +30,8 @@ def build(controller: str, seed: int = 3, impl: str = "trial"):
     from softlab_plugins.methods.cooperative_grasp.world import CooperativeTransportWorld, WorldOptions
 
     world = CooperativeTransportWorld(WorldOptions(box={"size": [0.365, 0.34, 0.11], "mass": 0.4}), seed=seed)
-    if impl == "before":
-        from _ch4_method_before import CooperativeTransportBefore as cls
-    else:
-        cls = CooperativeTransport
-    method = cls(cls.Options(task="pick_and_place"))
-    devices = sim_devices(world, observers=impl != "before")
+    method = CooperativeTransport(CooperativeTransport.Options(task="pick_and_place"))
+    devices = sim_devices(world)
     trial = TrialSpec(index=0, phase="test", participant="P01", levels={"controller": controller}, codes={}, seed=seed)
     part = ParticipantState(id="P01", kind="virtual", seed=seed, model={"skill": "naive"}, completed=())
     ctx = FakeTrialContext(trial=trial, devices=devices, world=world, participant=part)
@@ -45,8 +39,8 @@ def build(controller: str, seed: int = 3, impl: str = "trial"):
     return method, ctx, world
 
 
-def run_trial(controller: str, impl: str = "trial") -> tuple[float, float, float, dict, int]:
-    method, ctx, world = build(controller, impl=impl)
+def run_trial(controller: str) -> tuple[float, float, float, dict, int]:
+    method, ctx, world = build(controller)
     t0, c0 = time.perf_counter(), time.process_time()
     result = method.run_trial(ctx)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -105,22 +99,8 @@ def main() -> None:
         sim_t, wall, cpu, m, ticks = run_trial(ctrl)
         print(f"  {ctrl}: simulated {sim_t:7.2f} s in {wall:6.2f} s wall ({cpu:6.2f} s CPU) -> "
               f"{sim_t / wall:5.1f}x real time by the wall clock, {sim_t / cpu:5.1f}x by CPU time "
-              f"(goal >= 20x); completion {m.get('completion_time', float('nan')):.1f} s")
-    if BEFORE.exists():
-        # the same trials through the method as it was (closure run_trial), alternated with the Trial
-        # object three times each so that machine load hits both alike; CPU microseconds per 1 ms cycle
-        print("  one whole cycle (world + controller + method), CPU us, best of 3, same trial:")
-        for ctrl in ("sp", "ep"):
-            best = {"before": float("inf"), "trial": float("inf")}
-            metrics = {}
-            for _ in range(3):
-                for impl in ("before", "trial"):
-                    _, _, cpu, m, ticks = run_trial(ctrl, impl)
-                    best[impl] = min(best[impl], cpu / ticks * 1e6)
-                    metrics[impl] = m
-            same = "identical metrics" if metrics["before"] == metrics["trial"] else "METRICS DIFFER"
-            print(f"  {ctrl}: before (closure) {best['before']:5.1f} us, Trial object {best['trial']:5.1f} us, "
-                  f"ratio {best['trial'] / best['before']:.3f} ({same})")
+              f"(goal >= 20x); completion {m.get('completion_time', float('nan')):.1f} s; "
+              f"{cpu / ticks * 1e6:.1f} us CPU per 1 ms cycle (world + controller + method)")
     p = parts()
     total = 1e3  # us of real time per cycle
     print(f"  one cycle: world {p['world_us']:.1f} us, controller {p['controller_us']:.1f} us "
