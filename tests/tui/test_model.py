@@ -256,3 +256,22 @@ def test_samples_never_wake_the_ui_and_skipped_rows_cost_no_array_work():
     assert Rows.touched <= 32 + 5000 // 20 + 1
     cols, rows = feed.windows()["ft"]
     assert np.allclose(np.diff(rows[:, 0]), 0.020)
+
+
+def test_stream_units_come_from_the_protocol_text_a_store_keeps():
+    """`softlab monitor` knows units from the stored protocol text alone: a stream's `units` mapping."""
+    import yaml
+
+    from fakes import protocol
+    from softlab.protocol.schema import Protocol
+
+    data = protocol().model_dump(mode="json", exclude_none=True)
+    data["streams"]["ft"]["units"] = {"fx": "N", "fz": "kN"}
+    Protocol.model_validate(data)  # the schema takes it
+    model = RunModel()
+    model.set_protocol_text(yaml.safe_dump(data))
+    assert model.stream_units == {"ft": {"fx": "N", "fz": "kN"}}
+    assert model.stream_descriptions == {"ft": "plate force (N)"}
+    data["streams"]["ft"]["units"] = {"fx": "N" * 17}  # a unit is a short label
+    with pytest.raises(Exception, match="at most 16"):
+        Protocol.model_validate(data)

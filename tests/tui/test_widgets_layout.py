@@ -203,3 +203,37 @@ async def test_the_operator_picks_which_streams_are_plotted():
         await pilot.press("t", "space", "enter")  # and back on
         assert plots.shown() == {"ft", "grip"}
         assert math.isfinite(float(plots.plots["grip"].legend()[0][0].split()[1]))
+
+
+def test_the_legend_gives_each_series_its_latest_value_and_declared_unit():
+    from softlab.tui.widgets.plot import StreamPlot
+
+    plot = StreamPlot("ft", "plate force (N)", units={"fx": "kN"})
+    rows = np.array([[0.0, 1.0, 2.0], [0.1, 0.25, np.nan], [0.2, 0.5, np.nan]])
+    plot.set_data(["t", "fx", "fy"], rows)
+    # the declared mapping wins over the description; fy's latest finite value is its first
+    assert [text for text, _ in plot.legend()] == ["fx 0.5 kN", "fy 2"]
+
+
+async def test_a_wrapped_status_line_keeps_its_height_so_trials_do_not_relayout_the_screen():
+    """Conditions of alternating lengths (one wraps, the next does not) must not re-lay out the screen at
+    every trial: a status line grows when it must and never shrinks."""
+    h = FakeHandle(blinded=False)
+    long = "extended_patch_on_the_far_corner_of_the_plate"  # wraps in the 35 columns of the panel
+    h.schedule = [TrialSpec(i, "test", "P01", {"method": long if i % 2 == 0 else "sp"}, {}, seed=i)
+                  for i in range(4)]
+    app = SoftlabApp(LiveSource(h), participant_view=False)
+    async with app.run_test(size=(80, 24)) as pilot:
+        h.run_start()
+        cond = app.run_screen.query_one("#cond")
+        heights = []
+        for i in range(4):
+            h.publish("trial-start", index=i, attempt=0, spec=h.schedule[i].to_dict())
+            app.refresh_model()
+            await pilot.pause()
+            heights.append(cond.styles.height.value)
+            h.publish("trial-stop", index=i, attempt=0, status="done", success=True, outcome="", metrics={},
+                      notes="", data={})
+        assert heights[0] > 1 and heights == [heights[0]] * 4  # "sp" fits on one line, yet its line stays
+        words = [w for w in re.split(r"[ ,=]+", app.model.operator_condition()) if w]
+        assert all(word in screen_text(app) for word in words)

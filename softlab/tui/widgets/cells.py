@@ -111,9 +111,14 @@ class SuccessTable(Widget):
         """(cell, ok, rate, interval, done) widths for a line of ``width`` characters: each number column
         as wide as its header or its widest value, the cell column as wide as its longest label where
         there is room, else the rest (never under 4; longer labels wrap)."""
+        key = (width, self._rows)
+        if getattr(self, "_widths_for", None) == key:
+            return self._widths_cached  # asked once per line drawn: computed once per table and width
         cols = [max([len(HEADERS[k])] + [len(r[k + 1]) for r in self._rows]) for k in range(1, 5)]
         longest = max([len(HEADERS[0])] + [len(r[1]) for r in self._rows])
-        return (max(4, min(longest, width - sum(cols) - 4)), *cols)
+        self._widths_cached = (max(4, min(longest, width - sum(cols) - 4)), *cols)
+        self._widths_for = key
+        return self._widths_cached
 
     def lines(self, width: int) -> list[tuple]:
         """The table as display lines for ``width`` characters, below the header."""
@@ -158,10 +163,8 @@ class SuccessTable(Widget):
             segs = [Segment(f"{HEADERS[0]:<{cell_w}}", _HEAD)] + self._numbers(None, widths, _HEAD)
             return Strip(segs).crop_extend(0, width, None)
         lines = self.lines(width)
-        body = max(1, height - 1)
         if start is None:
-            current = next((n for n, (kind, p) in enumerate(lines) if kind == "row" and self._rows[p[0]][6]), 0)
-            start = 0 if len(lines) <= body else min(max(0, current - body // 2), len(lines) - body)
+            start = self._start(lines, height)
         n = start + y - 1
         if n >= len(lines):
             return Strip.blank(width)
@@ -175,6 +178,16 @@ class SuccessTable(Widget):
         if first:
             segs += self._numbers(row, widths, style)
         return Strip(segs).crop_extend(0, width, None)
+
+    def _start(self, lines: list[tuple], height: int) -> int:
+        """The first table line in the window: the window follows the cell in progress."""
+        key = (id(lines), len(lines), height, self._rows)
+        if getattr(self, "_start_for", None) != key:
+            body = max(1, height - 1)
+            current = next((n for n, (kind, p) in enumerate(lines) if kind == "row" and self._rows[p[0]][6]), 0)
+            self._start_cached = 0 if len(lines) <= body else min(max(0, current - body // 2), len(lines) - body)
+            self._start_for = key
+        return self._start_cached
 
     def render_line(self, y: int) -> Strip:
         return self._strip(y, self.size.width, self.size.height)

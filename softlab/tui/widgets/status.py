@@ -65,14 +65,15 @@ class RunStatus(Vertical):
         return sum(getattr(self.query_one(f"#{wid}", Static), "_height", 1) for wid in self.LINES)
 
     def _set(self, wid: str, text) -> None:
-        # fixed-height statics: no relayout unless a line wraps onto more or fewer lines, and nothing at all
-        # when the text is the same
+        # fixed-height statics: nothing at all when the text is the same, and no relayout unless a line wraps
+        # onto more lines than it ever took (a line never shrinks: conditions of alternating lengths would
+        # otherwise re-lay out the screen at every trial, which costs the engine time)
         w = self.query_one(f"#{wid}", Static)
         key = text if isinstance(text, str) else (text.plain, tuple(text.spans))
         if getattr(w, "_last", None) != key:
             w._last = key
             height = text.count("\n") + 1 if isinstance(text, str) else len(text.plain.split("\n"))
-            if height != getattr(w, "_height", 1):
+            if height > getattr(w, "_height", 1):
                 w._height = height
                 w.styles.height = height
             w.update(text, layout=False)
