@@ -16,6 +16,13 @@ Environment:
 - ``SOFTLAB_TRACE_PLUGINS=1``: print on stderr what loads, from where, and
   what each plugin registers.
 
+Discovery is cached (softlab.plugin_cache): while the installed
+distributions, the plugins' source files and these variables are unchanged,
+a manager lists the registered classes from the cache and imports a
+plugin's module only when one of its classes is used (``Registered.cls``)
+or one of its hooks is called (``hookimpls``); ``hook`` and ``pm`` load every
+plugin first. The register hooks run when the cache is (re)built.
+
 A plugin that fails is recorded in ``failed`` (plugin -> why) and the rest go
 on: one that cannot be imported, one that implements a hook softlab does not
 have (a misspelt ``register_method``: the nearest hook is named), one whose
@@ -27,7 +34,6 @@ from __future__ import annotations
 import os
 import threading
 from dataclasses import dataclass
-from importlib import metadata
 from typing import Any, Iterable
 
 import pluggy
@@ -86,6 +92,50 @@ class Registered:
         }
 
 
+class LazyRegistered(Registered):
+    """A registered class known from the discovery cache: its module is imported when ``cls`` is first used."""
+
+    def __init__(self, kind: str, name: str, plugin: str, origin: str, version: str | None, module: str,
+                 qualname: str, summary: str, options: dict | None, on_stale=None):
+        for k, v in (("kind", kind), ("name", name), ("plugin", plugin), ("origin", origin), ("version", version)):
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "_where", (module, qualname))
+        object.__setattr__(self, "_summary", summary)
+        object.__setattr__(self, "_options", options)
+        object.__setattr__(self, "_on_stale", on_stale)
+
+    @property
+    def cls(self) -> type:  # type: ignore[override]
+        got = self.__dict__.get("_cls")
+        if got is None:
+            import importlib
+
+            module, qualname = self._where
+            try:
+                got = importlib.import_module(module)
+                for part in qualname.split("."):
+                    got = getattr(got, part)
+            except Exception as exc:
+                if self._on_stale is not None:
+                    self._on_stale()
+                raise PluginError(
+                    f"plugin '{self.plugin}': {self.kind} '{self.name}' is no longer at {module}.{qualname} "
+                    f"({type(exc).__name__}: {exc})",
+                    hint="run the command again: softlab's plugin cache was out of date and is cleared",
+                ) from None
+            object.__setattr__(self, "_cls", got)
+        return got
+
+    @property
+    def summary(self) -> str:
+        return self._summary
+
+    def options_schema(self) -> dict:
+        if self._options is None:
+            return super().options_schema()
+        return self._options
+
+
 def _trace(message: str) -> None:
     """With SOFTLAB_TRACE_PLUGINS set (to anything but 0 or empty): what loads, from where, what it registers."""
     if os.environ.get("SOFTLAB_TRACE_PLUGINS", "") not in ("", "0"):
@@ -101,8 +151,11 @@ def _env_list(name: str) -> list[str] | None:
     return [x.strip() for x in raw.split(",") if x.strip()]
 
 
-def _entry_points(group: str) -> list[metadata.EntryPoint]:
-    return list(metadata.entry_points(group=group))
+def _entry_points(group: str) -> list:
+    """The group's entry points (``importlib.metadata`` ones, or the cache's while nothing was installed since)."""
+    from softlab import plugin_cache
+
+    return plugin_cache.entry_points(group)
 
 
 class Registry:
@@ -145,16 +198,118 @@ class PluginManager:
     """Loads plugins and builds one Registry per kind."""
 
     def __init__(self, load_entry_points: bool = True, extra: Iterable[tuple[str, Any]] = ()):
-        self.pm = pluggy.PluginManager(hookspecs.PROJECT)
-        self.pm.add_hookspecs(hookspecs)
+        self._pm = pluggy.PluginManager(hookspecs.PROJECT)
+        self._pm.add_hookspecs(hookspecs)
         self._origins: dict[str, tuple[str, str | None]] = {}
         self.failed: dict[str, str] = {}
+        self._lazy: dict | None = None  # the cache's registry section while the plugins are not all imported
+        self._cache_key: str | None = None  # set when this manager's registries may be written to the cache
+        self._eps: dict[str, Any] = {}
+        extra = list(extra)
         if load_entry_points:
-            self._load_entry_points()
+            self._discover(cacheable=not extra)
         for name, obj in extra:
             self.add(obj, name=name)
         self._registries: dict[str, Registry] | None = None
         self._check_unknown_hooks()
+
+    # -- the discovery cache ---------------------------------------------------
+    def _discover(self, cacheable: bool) -> None:
+        """Entry points, and the registries from the cache when it matches (else import every plugin)."""
+        from softlab import plugin_cache
+
+        if not cacheable or not plugin_cache.enabled() or os.environ.get("SOFTLAB_EXTRA_PLUGINS") is not None:
+            self._load_entry_points()
+            return
+        eps = _entry_points(ENTRY_POINT_GROUP)
+        self._eps = {ep.name: ep for ep in eps}
+        described = [[ep.name, ep.value, *((ep.dist.name, ep.dist.version) if getattr(ep, "dist", None) else
+                                         (None, None))] for ep in eps]
+        key = plugin_cache._digest([described, os.environ.get("SOFTLAB_PLUGINS"),
+                                    os.environ.get("SOFTLAB_DISABLE_PLUGINS"),
+                                    plugin_cache.sources_key([ep.value.split(":")[0] for ep in eps])])
+        section = plugin_cache.read().get("registry")
+        if isinstance(section, dict) and section.get("key") == key:
+            self._lazy = section
+            self.failed = dict(section.get("failed", {}))
+            self._origins = {k: (v[0], v[1]) for k, v in section.get("origins", {}).items()}
+            _trace(f"registries from the cache {plugin_cache.cache_file()}")
+            return
+        self._load_entry_points(eps)
+        self._cache_key = key
+
+    def _forget_cache(self) -> None:
+        from softlab import plugin_cache
+
+        plugin_cache.update(registry=None)
+
+    def _save_cache(self, regs: dict[str, Registry]) -> None:
+        from softlab import plugin_cache
+
+        classes = []
+        for kind in KINDS:
+            for item in regs[kind].items():
+                try:
+                    options: dict | None = item.options_schema()
+                except Exception:  # a schema pydantic cannot write: computed on use, as without a cache
+                    options = None
+                classes.append({"kind": kind, "name": item.name, "plugin": item.plugin, "origin": item.origin,
+                                "version": item.version, "module": item.cls.__module__,
+                                "qualname": item.cls.__qualname__, "summary": item.summary, "options": options})
+        register_hooks = set(KINDS.values())
+        hooks = {}
+        for name, caller in vars(self._pm.hook).items():
+            if name in register_hooks or not (hasattr(caller, "has_spec") and caller.has_spec()):
+                continue
+            impls = [impl.plugin_name for impl in caller.get_hookimpls()]
+            if impls:
+                hooks[name] = impls
+        plugin_cache.update(registry={"key": self._cache_key, "classes": classes, "failed": self.failed,
+                                      "origins": {k: list(v) for k, v in self._origins.items()}, "hooks": hooks})
+
+    def _lazy_registries(self) -> dict[str, Registry]:
+        regs = {kind: Registry(kind) for kind in KINDS}
+        for c in self._lazy.get("classes", []):
+            regs[c["kind"]].add(LazyRegistered(c["kind"], c["name"], c["plugin"], c["origin"], c["version"],
+                                               c["module"], c["qualname"], c["summary"], c["options"],
+                                               on_stale=self._forget_cache))
+        return regs
+
+    def _load_plugin(self, name: str) -> None:
+        """Import and register one entry-point plugin (a hook of it is about to be called)."""
+        if self._pm.has_plugin(name) or name not in self._eps or name in self.failed:
+            return
+        try:
+            obj = self._eps[name].load()
+        except Exception as exc:
+            self.failed[name] = f"{type(exc).__name__}: {exc}"
+            return
+        self._pm.register(obj, name=name)
+
+    def _ensure_loaded(self) -> None:
+        """Import every plugin (the cache answered until now): hooks of any plugin may be called next."""
+        if self._lazy is None:
+            return
+        self._lazy = None
+        self.failed = {}
+        self._load_entry_points(list(self._eps.values()))
+        self._registries = None
+        self._check_unknown_hooks()
+
+    @property
+    def pm(self) -> pluggy.PluginManager:
+        """The pluggy manager, with every plugin loaded."""
+        self._ensure_loaded()
+        return self._pm
+
+    def hookimpls(self, hook_name: str) -> list:
+        """The implementations of one hook, importing only the plugins that implement it (per the cache)."""
+        if self._lazy is not None:
+            for plugin in self._lazy.get("hooks", {}).get(hook_name, []):
+                self._load_plugin(plugin)
+            return getattr(self._pm.hook, hook_name).get_hookimpls()
+        return getattr(self._pm.hook, hook_name).get_hookimpls()
+
 
     def _check_unknown_hooks(self) -> None:
         """A plugin implementing a hook softlab does not have (``register_method`` for
@@ -162,10 +317,10 @@ class PluginManager:
         nearest hook, and unregistered."""
         from softlab.errors import nearest
 
-        specs = [n for n, c in vars(self.pm.hook).items() if hasattr(c, "has_spec") and c.has_spec()]
+        specs = [n for n, c in vars(self._pm.hook).items() if hasattr(c, "has_spec") and c.has_spec()]
         bad: dict[str, list[str]] = {}
-        for name in list(vars(self.pm.hook)):
-            caller = getattr(self.pm.hook, name, None)
+        for name in list(vars(self._pm.hook)):
+            caller = getattr(self._pm.hook, name, None)
             if caller is None or not hasattr(caller, "get_hookimpls") or caller.has_spec():
                 continue
             for impl in caller.get_hookimpls():
@@ -177,21 +332,21 @@ class PluginManager:
                 near = nearest(n, specs)
                 parts.append(f"'{n}'" + (f" (did you mean '{near}'?)" if near else ""))
             self.failed[plugin_name] = f"implements {', '.join(parts)}, which softlab has no hook for"
-            plugin = self.pm.get_plugin(plugin_name)
+            plugin = self._pm.get_plugin(plugin_name)
             if plugin is not None:
-                self.pm.unregister(plugin, name=plugin_name)
+                self._pm.unregister(plugin, name=plugin_name)
             self._registries = None
 
     # -- loading -------------------------------------------------------------
-    def _load_entry_points(self) -> None:
+    def _load_entry_points(self, eps: list | None = None) -> None:
         allow = _env_list("SOFTLAB_PLUGINS")
         block = set(_env_list("SOFTLAB_DISABLE_PLUGINS") or [])
-        for ep in _entry_points(ENTRY_POINT_GROUP):
+        for ep in (_entry_points(ENTRY_POINT_GROUP) if eps is None else eps):
             if allow is not None and ep.name not in allow:
                 continue
             if ep.name in block:
                 continue
-            if self.pm.has_plugin(ep.name):
+            if self._pm.has_plugin(ep.name):
                 continue
             try:
                 obj = ep.load()
@@ -203,12 +358,12 @@ class PluginManager:
             dist_name = dist.name if dist is not None else None
             origin = "builtin" if dist_name == "softlab" else (dist_name or "unknown")
             version = dist.version if dist is not None else None
-            self.pm.register(obj, name=ep.name)
+            self._pm.register(obj, name=ep.name)
             self._origins[ep.name] = (origin, version)
             _trace(f"{ep.name}: loaded {ep.value} from {getattr(obj, '__file__', '?')} "
                    f"({origin}{' ' + version if version else ''})")
         for module_name in _env_list("SOFTLAB_EXTRA_PLUGINS") or []:
-            if module_name in block or self.pm.has_plugin(module_name):
+            if module_name in block or self._pm.has_plugin(module_name):
                 continue
             try:
                 import importlib
@@ -218,16 +373,18 @@ class PluginManager:
                 self.failed[module_name] = f"{type(exc).__name__}: {exc}"
                 _trace(f"{module_name}: failed to import (SOFTLAB_EXTRA_PLUGINS): {type(exc).__name__}: {exc}")
                 continue
-            self.pm.register(obj, name=module_name)
+            self._pm.register(obj, name=module_name)
             self._origins[module_name] = ("env", None)
             _trace(f"{module_name}: loaded from {getattr(obj, '__file__', '?')} (SOFTLAB_EXTRA_PLUGINS)")
 
     def add(self, obj: Any, name: str | None = None, origin: str = "local") -> str:
         """Register a plugin object in-process (tests, notebooks). Returns its plugin name."""
+        self._ensure_loaded()  # a local plugin joins every installed one
+        self._cache_key = None  # registries with a local plugin are not the installation's
         name = name or getattr(obj, "__name__", None) or repr(obj)
-        if self.pm.has_plugin(name):
+        if self._pm.has_plugin(name):
             raise PluginError(f"a plugin named '{name}' is already registered")
-        self.pm.register(obj, name=name)
+        self._pm.register(obj, name=name)
         self._origins[name] = (origin, None)
         self._registries = None
         if hasattr(self, "_registries"):
@@ -238,7 +395,7 @@ class PluginManager:
     def _build(self) -> dict[str, Registry]:
         regs = {kind: Registry(kind) for kind in KINDS}
         for kind, hook_name in KINDS.items():
-            hook = getattr(self.pm.hook, hook_name)
+            hook = getattr(self._pm.hook, hook_name)
             for impl in hook.get_hookimpls():
                 plugin_name = impl.plugin_name
                 origin, version = self._origins.get(plugin_name, ("local", None))
@@ -271,7 +428,13 @@ class PluginManager:
     @property
     def registries(self) -> dict[str, Registry]:
         if self._registries is None:
-            self._registries = self._build()
+            if self._lazy is not None:
+                self._registries = self._lazy_registries()
+            else:
+                self._registries = self._build()
+                if self._cache_key is not None:
+                    self._save_cache(self._registries)
+                    self._cache_key = None
         return self._registries
 
     def registry(self, kind: str) -> Registry:
@@ -296,6 +459,7 @@ class PluginManager:
 
     @property
     def hook(self):
+        """Every plugin's hooks (loads every plugin; ``hookimpls`` loads only a hook's own)."""
         return self.pm.hook
 
 
@@ -319,7 +483,7 @@ def set_plugin_manager(pm: PluginManager | None) -> None:
         _default = pm
 
 
-def command_groups() -> dict[str, metadata.EntryPoint]:
+def command_groups() -> dict:
     """Plugin command groups declared in entry-point metadata (nothing is imported)."""
     block = set(_env_list("SOFTLAB_DISABLE_PLUGINS") or [])
     return {ep.name: ep for ep in _entry_points(COMMANDS_GROUP) if ep.name not in block}

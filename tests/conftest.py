@@ -10,6 +10,18 @@ settings.register_profile("fuzz", max_examples=20_000, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _plugin_cache_dir(tmp_path_factory):
+    # softlab's plugin discovery cache goes to a folder of this session, never the user's ~/.cache
+    previous = os.environ.get("SOFTLAB_CACHE_DIR")
+    os.environ["SOFTLAB_CACHE_DIR"] = str(tmp_path_factory.mktemp("softlab-cache"))
+    yield
+    if previous is None:
+        os.environ.pop("SOFTLAB_CACHE_DIR", None)
+    else:
+        os.environ["SOFTLAB_CACHE_DIR"] = previous
+
+
 @pytest.fixture(autouse=True)
 def _hermetic_env(tmp_path, monkeypatch):
     # every test gets its own store; no test writes into the checkout

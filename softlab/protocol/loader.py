@@ -276,7 +276,9 @@ def _load_rig_file(ref: str, base: Path | None, chk: _Checker, where: Location |
 def _hook_problems(pm, protocol: Protocol, src: Source) -> list[Problem]:
     out: list[Problem] = []
     try:
-        impls = pm.hook.validate_protocol.get_hookimpls()
+        # only the plugins that implement it are imported (softlab.plugins' discovery cache)
+        impls = pm.hookimpls("validate_protocol") if hasattr(pm, "hookimpls") else \
+            pm.hook.validate_protocol.get_hookimpls()
     except Exception:
         return out
     for impl in impls:
