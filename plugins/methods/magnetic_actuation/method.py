@@ -194,16 +194,10 @@ def _nominal_tip(ctx, o, finger: str, kpa: float):
 
 
 def _scene(ctx, o, **kw):
+    """The trial's scene, built in the world (a trial's ``lateral_ratio`` level over the world's option)."""
     from .sim import SceneSpec
 
-    spec = SceneSpec(**kw)
-    sim = ctx.world.build(spec)
-    if o.lateral_ratio is not None:  # the trial's level wins over the world's option
-        spec.lateral_ratio = o.lateral_ratio
-        from .sim import MagneticHandSim
-
-        sim = ctx.world.sim = MagneticHandSim(spec)
-    return sim
+    return ctx.world.build(SceneSpec(**kw), o.lateral_ratio)
 
 
 def _guidance(ctx: Any, o: MagneticActuationOptions) -> TrialResult:

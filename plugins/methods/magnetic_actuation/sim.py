@@ -14,8 +14,8 @@ copy of its MJCF, for ch. 2:
   planar finger could not follow a lateral displacement (guidance's 10 mm)
   nor be adducted at all (§2.3.1).
 - *bodies of the scenarios*: a fixed target (a permanent magnet in a small
-  sphere standing for the object's surface), a mug handle (a ring of
-  capsules), a table and a free comb (5 × 15 × 0.3 cm, 25 g).
+  sphere standing for the object's surface), a table and a free comb
+  (15 × 5 × 0.3 cm, 25 g).
 
 Magnets are point dipoles (Eqs. 2.3-2.5, :mod:`softlab_plugins.magnetics.physics`)
 fixed in their body's frame, so their moments rotate with the bodies. Every
@@ -76,7 +76,6 @@ class SceneSpec:
     lateral_ratio: float = 4.0
     splay: dict[str, float] = field(default_factory=dict)  # finger -> rest angle (rad) of each lateral hinge
     target: tuple[float, float, float] | None = None  # m, world: a fixed sphere with the object's magnet
-    handle: dict | None = None  # {"centre": (x, y, z), "radius": m, "u": axis, "v": axis}: a ring in the u-v plane
     comb_at: float | None = None  # m, world z of the comb's centre (on a table below it)
     dipoles: list[Dipole] = field(default_factory=list)
     ucore: dict | None = None  # {"turns", "current", "area", "face_z"}: U-core at the palm pulling the comb
@@ -138,18 +137,6 @@ def scene_xml(spec: SceneSpec) -> str:
         ET.SubElement(t, "geom", name="target_sphere", type="sphere", size=f"{TARGET_RADIUS}",
                       contype="64", conaffinity="31")
         ET.SubElement(t, "site", name="target_magnet", pos="0 0 0", size="0.002")
-    if spec.handle is not None:
-        h = spec.handle
-        c, rad = np.asarray(h["centre"], float), float(h["radius"])
-        u, v = np.asarray(h["u"], float), np.asarray(h["v"], float)
-        hb = ET.SubElement(world, "body", name="handle", pos=" ".join(f"{x:.6g}" for x in c))
-        n = 12
-        for k in range(n):  # a ring of capsules across the finger's path (the handle's opening)
-            a0, a1 = 2 * math.pi * k / n, 2 * math.pi * (k + 1) / n
-            p0 = rad * (math.cos(a0) * u + math.sin(a0) * v)
-            p1 = rad * (math.cos(a1) * u + math.sin(a1) * v)
-            ET.SubElement(hb, "geom", name=f"handle_{k}", type="capsule", size="0.004",
-                          fromto=" ".join(f"{v:.6g}" for v in (*p0, *p1)), contype="64", conaffinity="31")
     if spec.comb_at is not None:
         lx, ly, lz = COMB_SIZE
         table_top = spec.comb_at - lz / 2
@@ -324,9 +311,9 @@ class MagneticHandWorld(World):
         super().__init__(options, seed)
         self.sim: MagneticHandSim | None = None
 
-    def build(self, spec: SceneSpec) -> MagneticHandSim:
-        """Build a trial's scene (the world's lateral stiffness applies) and step it from now on."""
-        spec.lateral_ratio = self.options.lateral_ratio
+    def build(self, spec: SceneSpec, lateral_ratio: float | None = None) -> MagneticHandSim:
+        """Build a trial's scene and step it from now on (``lateral_ratio``: the trial's, else the world's)."""
+        spec.lateral_ratio = self.options.lateral_ratio if lateral_ratio is None else lateral_ratio
         self.sim = MagneticHandSim(spec)
         return self.sim
 
