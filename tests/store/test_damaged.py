@@ -41,7 +41,7 @@ def headless_monitor(monkeypatch):
 
     seen = {}
 
-    def launch(run_id, store_path=None, participant_view=False, reader=None):
+    def launch(run_id, store_path=None, participant_view=False, reader=None, control=None):
         from softlab.tui.sources import StoreSource
 
         src = StoreSource(run_id, store_path, reader=reader)
