@@ -9,7 +9,8 @@ Measures, side by side in one run, postures per second of
 - the vectorised numpy batch (lean FK, translation-only identity) — the default,
   in chunks of ``batch.CHUNK`` postures — and the same path as one broadcast;
 - the generic numpy batch (full matrices, broadcast);
-- the pytorch-kinematics batch (URDF, batched Jacobians; after one warm-up call);
+- the pytorch-kinematics batch (URDF, batched Jacobians; after one warm-up call),
+  and the Jacobians alone on both paths (where the torch path's time goes);
 
 and prints each rate, the ratios to the loop, and whether the goal
 (≥ 100 000 postures/s on 2 cores) is met. Results of every path are checked
@@ -77,6 +78,8 @@ def main() -> None:
     np.testing.assert_allclose(lean_out, loop_out, rtol=1e-9)
 
     res = {}
+    jac = None
+    gpu = False
     res["fast"] = batch.fingerpen_batch(q, s)  # warm-up, and the results to check
     t_fast = _best(lambda: batch.fingerpen_batch(q, s))
     rates["batch numpy (vectorised, lean FK)"] = args.n / t_fast
@@ -102,6 +105,12 @@ def main() -> None:
             res["torch"] = batch.fingerpen_batch_torch(q[:nt], s[:nt])  # warm-up builds the chains
             t_torch = _best(lambda: batch.fingerpen_batch_torch(q[:nt], s[:nt]), repeat=2)
             rates["batch pytorch-kinematics"] = nt / t_torch
+            # the Jacobians alone, each path's own: where the torch path's time goes
+            batch.contact_jacobians_torch(q[:nt])
+            t_jt = _best(lambda: batch.contact_jacobians_torch(q[:nt]), repeat=2)
+            t_jn = _best(lambda: batch.fingerpen_jeq_fast(q[:nt], s[:nt]), repeat=2)
+            jac = (nt / t_jn, nt / t_jt)
+            gpu = torch.cuda.is_available()
         except ImportError:
             pass
 
@@ -115,6 +124,12 @@ def main() -> None:
     fast = rates["batch numpy (vectorised, lean FK)"]
     one = rates["batch numpy (one broadcast, no chunks)"]
     print(f"chunks of {batch.CHUNK} vs one broadcast of {args.n}: x{fast / one:.1f}")
+    if "batch pytorch-kinematics" in rates:
+        tk = rates["batch pytorch-kinematics"]
+        print(f"numpy default / pytorch-kinematics (CPU): x{fast / tk:.1f}; the Jacobians alone: numpy "
+              f"{jac[0]:,.0f}/s, pytorch-kinematics {jac[1]:,.0f}/s (x{jac[0] / jac[1]:.1f})")
+        print("CUDA GPU: " + ("present, the torch path still ran on the CPU (it builds its tensors there)" if gpu
+                              else "none here: the torch path's speed on a GPU is not measured"))
     verdict = "met" if fast >= GOAL else "NOT met"
     print(f"goal >= {GOAL:,.0f} postures/s: {verdict} ({fast:,.0f}/s, ratio batch/loop {fast / base:.1f})")
 

@@ -154,7 +154,8 @@ def sensitivity(
     scale_sd: float = typer.Option(0.08, "--scale-sd", help="Log-normal spread of finger lengths (relative)."),
     per_finger: bool = typer.Option(True, "--per-finger/--uniform", help="Scale thumb, index and middle independently."),
     seed: int = typer.Option(0, "--seed", help="Random seed."),
-    backend: str = typer.Option("numpy", "--backend", help="numpy (vectorised) or torch (pytorch-kinematics)."),
+    backend: str = typer.Option("numpy", "--backend", help="numpy (vectorised, the fast one) or torch (pytorch-kinematics on the URDF: an independent "
+                               "cross-check, several times slower on CPU)."),
     json_out: bool = typer.Option(False, "--json", help="Print as JSON."),
 ) -> None:
     """FingerPen writing-plane section over a distribution of hand sizes and joint noise (batched)."""
