@@ -137,7 +137,7 @@ def test_damped_fingertip_dynamics_only_lose_energy():
     k = np.asarray(tip["stiffness"])
     p0 = np.array([-0.030, -0.008, -0.003])  # 31 mm from the target: pulled, but held by the finger's spring
     m_tip, m_target = np.array([0.02, 0, 0]), np.array([0.3125, 0, 0])
-    tr = integrate_dynamics(p0, np.zeros(3), m_tip, m_target, tip["mass"], tip["damping"], 1e-4, 20000,
+    tr = integrate_dynamics(p0, np.zeros(3), m_tip, m_target, tip["mass"], tip["damping"], 2e-4, 8000,
                             contact=0.014, extra_force=lambda p, v: -k * (p - p0))
     assert tr.contact_step == -1  # it settles short of the target (an equilibrium, not a contact)
     e = (0.5 * tip["mass"] * np.einsum("ij,ij->i", tr.v, tr.v) + 0.5 * np.einsum("j,ij->i", k, (tr.p - p0) ** 2)

@@ -93,8 +93,11 @@ def test_killed_worker_job_is_rerun_and_recorded_once(pm_dask, tmp_path):
         keys = [(t["index"], t["attempt"]) for t in trials[i]]
         assert len(keys) == len(set(keys)) == runs[i]["n_trials"] == 8  # every trial exactly once
         assert all(t["status"] == "done" for t in trials[i])
-    # the same jobs in this process give the same results: the rerun on another worker is the same run
-    local = run_campaign(_jobs(p), executor="inprocess", store=tmp_path / "l.sqlite", pm=pm_dask)
+    # the same jobs in this process (without the real-time sleep, which only slows them) give the same
+    # results: the rerun on another worker is the same run
+    q = tmp_path / "fast.yaml"
+    q.write_text(fakes_engine.protocol_text())
+    local = run_campaign(_jobs(q), executor="inprocess", store=tmp_path / "l.sqlite", pm=pm_dask)
     with read_store(store) as a, read_store(tmp_path / "l.sqlite") as b:
         for x, y in zip(ids, local):
             assert a.trials(x)["m.draw"].tolist() == b.trials(y)["m.draw"].tolist()
