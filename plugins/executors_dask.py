@@ -93,8 +93,10 @@ class DaskCluster:
         import logging
 
         with dask.config.set({"distributed.scheduler.allowed-failures": opts.allowed_failures}):
+            # dashboard off; the scheduler's HTTP routes on a free port (its default 8787 may be taken)
             cluster = LocalCluster(n_workers=int(max_workers or os.cpu_count() or 1), threads_per_worker=1,
-                                   processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                                   processes=True, dashboard_address=":0", scheduler_kwargs={"dashboard": False},
+                                   silence_logs=logging.ERROR)
         try:
             client = Client(cluster)
         except BaseException:
