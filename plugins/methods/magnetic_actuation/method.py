@@ -39,7 +39,7 @@ the results beside the thesis's figures.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -61,8 +61,8 @@ class MagneticActuationOptions(BaseModel):
     finger: Literal["index", "middle", "ring", "little"] = Field("index", description="guided finger")
     pressure_kpa: float = Field(10.0, ge=0, le=80, description="kPa, the finger's chamber (guidance; DoA base)")
     close_kpa: float = Field(20.0, ge=0, le=80, description="kPa, the mug-handle closing pressure")
-    displacement_mm: list[float] = Field([25.0, 10.0, 4.0], min_length=3, max_length=3,
-                                         description="mm, target from the resting tip (fingertip frame)")
+    displacement_mm: list[Annotated[float, Field(ge=-200, le=200)]] = Field(
+        [25.0, 10.0, 4.0], min_length=3, max_length=3, description="mm, target from the resting tip (fingertip frame)")
     turns: float = Field(1200, gt=0, le=1e5, description="electromagnet windings N")
     current: float = Field(0.41, ge=-20, le=20, description="A, electromagnet current i")
     coil_area_mm2: float = Field(133.0, gt=0, le=1e4, description="mm², coil cross-section S")

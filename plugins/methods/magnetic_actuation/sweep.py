@@ -19,7 +19,8 @@ per axis, in the fingertip frame (x closing path, y sideways, z out of the
 tip). Success of a sample: the magnets touch (centres 14 mm apart: the tip's
 9 mm capsule, the target's 5 mm) within ``duration_s``. Metrics:
 ``p_success``, ``moment_em``, ``moment_pm``, ``force_start_mN`` (at the
-nominal displacement), ``samples``. ``softlab magnet chart RUN`` plots them.
+nominal displacement), ``samples``; the trial counts as a success when ``p_success`` is at least 0.5.
+``softlab magnet chart RUN`` plots them.
 """
 
 from __future__ import annotations
