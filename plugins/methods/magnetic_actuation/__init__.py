@@ -1,1 +1,1 @@
-"""Magnetic actuation of a soft hand (thesis ch. 2): guidance, non-contact manipulation, degrees of actuation, design sweeps."""
+"""Magnetic actuation of a soft hand (thesis ch. 2): guidance, non-contact lift, degrees of actuation, design sweeps."""

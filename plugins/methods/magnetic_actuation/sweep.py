@@ -113,7 +113,8 @@ def guidance_probability(o: DesignSweepOptions, rng) -> dict:
     import numpy as np
 
     from softlab.errors import SoftlabError
-    from softlab_plugins.magnetics.physics import cylinder_moment, dipole_force, electromagnet_moment, integrate_dynamics
+    from softlab_plugins.magnetics.physics import (cylinder_moment, dipole_force, electromagnet_moment,
+                                                   integrate_dynamics)
 
     if o.grade not in GRADES:
         from softlab.errors import did_you_mean
