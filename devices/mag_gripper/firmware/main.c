@@ -17,6 +17,7 @@
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 #include <avr/wdt.h>
 #include <stdint.h>
 #include <string.h>
@@ -410,6 +411,7 @@ int main(void)
 
     ADCSRA = (1 << ADEN) | (1 << ADPS2) | (1 << ADPS1) | (1 << ADPS0); /* /128: 125 kHz */
 
+    set_sleep_mode(SLEEP_MODE_IDLE); /* the timers, the UART and the watchdog keep running */
     sei();
     wdt_enable(WDTO_250MS);
     pos = adc_read(ADC_POT);
@@ -421,7 +423,18 @@ int main(void)
         wdt_reset();
         poll_rx();
         uint32_t t = now_ms();
-        if (t == done) continue;
+        if (t == done) {
+            /* idle until the next interrupt (the 1 ms tick or a byte): sei; sleep runs no interrupt in between */
+            cli();
+            if (rx_tail == rx_head && g_ms == done) {
+                sleep_enable();
+                sei();
+                sleep_cpu();
+                sleep_disable();
+            }
+            sei();
+            continue;
+        }
         done = t;
         control(t);
         if (tel_ms && (uint32_t)(t - last_tel) >= tel_ms) {

@@ -32,6 +32,10 @@ class FrameError(ValueError):
     """A line that is not a well-formed, in-range frame (kept short: it goes into a DeviceFault message)."""
 
 
+class CorruptLine(FrameError):
+    """Not a frame, or its CRC fails: the line was damaged on the way (noise), the device said nothing."""
+
+
 def crc8(data: bytes) -> int:
     """CRC-8/SMBUS (poly 0x07, init 0), as the firmware's link_crc8."""
     crc = 0
@@ -126,17 +130,18 @@ def status_from(fields: list[str], ms: int) -> Telemetry:
 
 
 def parse_line(line: bytes) -> Ack | Nak | Telemetry | Event:
-    """One device → host line, checked: raises FrameError for anything but a well-formed in-range frame."""
+    """One device → host line, checked: raises FrameError for anything but a well-formed in-range frame
+    (CorruptLine when the line itself is damaged: no frame, or a CRC that fails)."""
     if not isinstance(line, (bytes, bytearray)):
-        raise FrameError("a line is bytes")
+        raise CorruptLine("a line is bytes")
     if len(line) > MAX_LINE + 2:
-        raise FrameError(f"line of {len(line)} bytes is longer than {MAX_LINE}")
+        raise CorruptLine(f"line of {len(line)} bytes is longer than {MAX_LINE}")
     m = _FRAME.fullmatch(bytes(line).strip(b"\x00"))
     if m is None:
-        raise FrameError(f"not a frame: {bytes(line)[:24]!r}")
+        raise CorruptLine(f"not a frame: {bytes(line)[:24]!r}")
     body, ck = m.group(1), int(m.group(2), 16)
     if crc8(body) != ck:
-        raise FrameError(f"checksum {ck:02X} does not match the body's {crc8(body):02X}")
+        raise CorruptLine(f"checksum {ck:02X} does not match the body's {crc8(body):02X}")
     if b"$" in body or b"*" in body:
         raise FrameError("reserved character inside the body")
     fields = body.decode("ascii").split(",")

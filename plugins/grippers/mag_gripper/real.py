@@ -110,13 +110,12 @@ class SerialMagGripper(MagGripperBase):
     def _on_line(self, line: bytes) -> None:
         try:
             msg = pr.parse_line(line)
+        except pr.CorruptLine:
+            self.dropped_lines += 1
+            return
         except pr.FrameError as exc:
-            if b"*" in line and pr._FRAME.fullmatch(line.strip(b"\x00")) is not None and "checksum" not in str(exc):
-                # a frame whose CRC holds but whose numbers do not: the device, not the line, is wrong
-                self._set_fault(DeviceFault(f"Mag-Gripper sent a bad reading: {exc}", device=self.role,
-                                            kind="reading"))
-            else:
-                self.dropped_lines += 1
+            # a frame whose CRC holds but whose numbers do not: the device, not the line, is wrong
+            self._set_fault(DeviceFault(f"Mag-Gripper sent a bad reading: {exc}", device=self.role, kind="reading"))
             return
         if isinstance(msg, pr.Telemetry):
             with self._cv:
@@ -169,6 +168,9 @@ class SerialMagGripper(MagGripperBase):
                     self._cv.wait(left)
                 reply = self._replies.pop(seq)
                 self._pending = 0
+                if cmd not in ("HB", "PING", "STAT"):
+                    # telemetry sent before the command no longer tells the state: the next read asks (STAT)
+                    self._latest = None
         if isinstance(reply, pr.Nak):
             if reply.reason == "SEQ" and reply.last_seq is not None:
                 with self._cv:
