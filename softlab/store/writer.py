@@ -12,8 +12,13 @@ Durability rules (docs/engine.md, "Crash safety"):
 - ``trial-stop`` flushes the attempt's buffers and updates its row in one
   transaction committed with ``synchronous=FULL`` before the engine goes on.
 
-The writer is thread-safe (one connection behind a lock): the engine thread
-writes, the flusher thread flushes, an operator's late verdict updates a row.
+The writer is thread-safe: one connection behind a lock (``_lock``, every
+transaction), and the buffers behind their own (``_buf``, held only to
+append or to swap them out). The engine thread appends a row without waiting
+for a flush in progress: the flusher swaps the buffers out and inserts them
+while the engine goes on (SQLite releases the GIL while it writes). A
+trial-stop waits for that flush's commit, then commits the rest with its
+row. The lock order is ``_lock`` then ``_buf``, never the reverse.
 """
 
 from __future__ import annotations
@@ -127,7 +132,8 @@ class Store:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self._con = connect(str(self.path))
-        self._lock = threading.RLock()
+        self._lock = threading.RLock()  # the connection: every transaction
+        self._buf = threading.Lock()  # the buffers below and _inflight (after _lock when both)
         self._chunks: dict[tuple, list] = {}  # (run, idx, attempt, stream, columns) -> [arrays]
         self._rows = 0
         self._events: list[tuple] = []
@@ -155,14 +161,16 @@ class Store:
         self._flusher.start()
 
     def _flush_locked(self) -> None:
-        if not self._chunks and not self._events:
-            return
+        """Insert the buffered rows in the open transaction (the caller holds ``_lock``)."""
+        with self._buf:
+            if not self._chunks and not self._events:
+                return
+            chunks, self._chunks, rows_n, self._rows = self._chunks, {}, self._rows, 0
+            events, self._events = self._events, []
+            # until the transaction commits: a rolled-back flush (disk full ...) puts them back, nothing is lost
+            self._inflight = (chunks, events, rows_n)
         import numpy as np
 
-        chunks, self._chunks, self._rows = self._chunks, {}, 0
-        events, self._events = self._events, []
-        # until the transaction commits: a rolled-back flush (disk full ...) puts them back, nothing is lost
-        self._inflight = (chunks, events, sum(a.shape[0] for arrays in chunks.values() for a in arrays))
         rows = []
         for (run, idx, attempt, stream, columns), arrays in chunks.items():
             block = arrays[0] if len(arrays) == 1 else np.concatenate(arrays, axis=0)
@@ -186,17 +194,18 @@ class Store:
     def _rolled_back(self) -> None:
         """The transaction failed: roll back (if SQLite has not already) and keep its buffered rows."""
         _rollback(self._con)
-        if self._inflight is not None:
-            chunks, events, n = self._inflight
-            for key, arrays in self._chunks.items():  # rows buffered since (none while the lock is held)
-                chunks.setdefault(key, []).extend(arrays)
-            self._chunks, self._events, self._rows = chunks, events + self._events, n + self._rows
-            self._inflight = None
+        with self._buf:
+            if self._inflight is not None:
+                chunks, events, n = self._inflight
+                for key, arrays in self._chunks.items():  # rows buffered since: after the taken ones
+                    chunks.setdefault(key, []).extend(arrays)
+                self._chunks, self._events, self._rows = chunks, events + self._events, n + self._rows
+                self._inflight = None
 
     def flush(self) -> None:
         """Write buffered samples and events (synchronous=NORMAL: survives a process crash)."""
         with self._lock:
-            if self._closed or (not self._chunks and not self._events):
+            if self._closed or (not self._chunks and not self._events):  # a racing append: the next flush
                 return
             try:
                 self._con.execute("BEGIN IMMEDIATE")
@@ -324,19 +333,20 @@ class Store:
         kind = d["kind"]
         row = (d["run"], d.get("index"), d.get("attempt"), float(d["t"]), wall_now(), kind,
                d.get("message", ""), _json(d.get("data", {})))
-        with self._lock:
+        with self._buf:
             self._events.append(row)
-            if kind in URGENT_EVENTS:
-                self.flush()
+        if kind in URGENT_EVENTS:
+            self.flush()
 
     def _on_samples(self, d: dict) -> None:
         key = (d["run"], d["index"], d["attempt"], d["stream"], tuple(d["columns"]))
         data = d["data"]
-        with self._lock:
+        with self._buf:
             self._chunks.setdefault(key, []).append(data)
             self._rows += data.shape[0]
-            if self._rows >= MAX_BUFFERED_ROWS:
-                self.flush()
+            full = self._rows >= MAX_BUFFERED_ROWS
+        if full:
+            self.flush()
 
     def _on_trial_stop(self, d: dict) -> None:
         def fn() -> None:

@@ -126,3 +126,60 @@ def test_bus_fan_out_subscribe_unsubscribe_and_a_broken_subscriber():
     assert got == [("a", 0), ("a", 1), ("c", 1), ("c", 2)]
     assert len(bus.errors) == 1 and "RuntimeError: boom" in bus.errors[0]
     assert broken not in bus._subs and late in bus._subs
+
+
+def _event(i, kind="reading"):
+    return {"type": "event", "run": "r", "t": float(i), "index": 0, "attempt": 0, "kind": kind, "message": "",
+            "data": {"i": i}}
+
+
+def test_an_event_is_buffered_while_a_flush_holds_the_connection(tmp_path):
+    """The engine thread appends without waiting for the flusher's transaction (the connection's lock)."""
+    import threading
+
+    store = Store(tmp_path / "s.sqlite")
+    held, release, done = threading.Event(), threading.Event(), threading.Event()
+
+    def flusher_in_progress():
+        with store._lock:  # what a flush holds while SQLite writes
+            held.set()
+            release.wait(30)
+
+    t = threading.Thread(target=flusher_in_progress)
+    t.start()
+    held.wait(30)
+    w = threading.Thread(target=lambda: (store.write(_event(1)), done.set()))
+    w.start()
+    finished = done.wait(10)  # a deadlock guard, not a timing: before, the write waited for the lock
+    release.set()
+    t.join(30)
+    w.join(30)
+    assert finished, "a non-urgent event waited for the connection's lock"
+    store.close()
+    con = sqlite3.connect(tmp_path / "s.sqlite")
+    assert con.execute("SELECT COUNT(*) FROM events").fetchone()[0] == 1
+    con.close()
+
+
+def test_appends_racing_with_flushes_lose_nothing_and_keep_their_order(tmp_path):
+    import threading
+
+    store = Store(tmp_path / "s.sqlite")
+    n = 20_000
+    stop = threading.Event()
+
+    def flushes():
+        while not stop.is_set():
+            store.flush()
+
+    f = threading.Thread(target=flushes)
+    f.start()
+    for i in range(n):
+        store.write(_event(i))
+    stop.set()
+    f.join(30)
+    store.close()
+    con = sqlite3.connect(tmp_path / "s.sqlite")
+    ts = [r[0] for r in con.execute("SELECT t FROM events ORDER BY rowid")]
+    con.close()
+    assert ts == [float(i) for i in range(n)]
