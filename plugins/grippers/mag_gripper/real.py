@@ -94,7 +94,8 @@ class SerialMagGripper(MagGripperBase):
         buf = b""
         while not self._closing:
             try:
-                chunk = self.port.read(256)
+                # what is waiting, or block for one byte: read(256) would wait for 256 bytes or the timeout
+                chunk = self.port.read(self.port.in_waiting or 1)
             except Exception as exc:  # the port went away
                 self._set_fault(DeviceFault(f"Mag-Gripper read failed: {exc}", device=self.role, kind="connection"))
                 return
