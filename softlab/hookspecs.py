@@ -33,6 +33,7 @@ if TYPE_CHECKING:  # the real types, for readers and type checkers; never import
     from softlab.engine.engine import RunInfo
     from softlab.errors import Problem
     from softlab.protocol.schema import Protocol, Rig
+    from softlab.report import ReportRun, Section
 
 PROJECT = "softlab"
 
@@ -48,7 +49,8 @@ _REGISTER_DOC = """
         class without a string ``name`` is a plugin error.
 
     Fires once, when the registries are first built (the first ``softlab`` command that needs a
-    plugin), not at import. Returns nothing.
+    plugin), not at import; while softlab's discovery cache matches the installation, a command lists
+    the classes from the cache and the hook does not fire (softlab.plugin_cache). Returns nothing.
     """
 
 
@@ -164,4 +166,21 @@ def run_finished(run: RunInfo) -> None:
 
     Fires once when a run ends (done, stopped, aborted or failed), after its last record is
     committed. Returns nothing.
+    """
+
+
+@hookspec
+def report_sections(run: ReportRun) -> list[Section] | None:
+    """Add sections to ``softlab report`` for a run: tables as rows, figures with alt text, short text.
+
+    :param run: a ``softlab.report.ReportRun``: the run's id, status, store record (``info``), validated
+        ``protocol``, ``method`` (the method plugin's name), ``trials`` DataFrame, ``show`` (the
+        ``softlab show --json`` document) and ``stream(name, index)`` to read recorded samples.
+
+    Fires once per run of a ``softlab report``, after the core's sections (provenance, success,
+    metrics, questionnaires) are built. Return a list of ``softlab.report.Section`` (or None) for
+    runs of your own method only (look at ``run.method``); figures are ``softlab.report.Figure``
+    with a matplotlib figure or PNG bytes and an ``alt`` text. When no plugin returns a section
+    for a run, the report shows its method's ``summarize`` tables instead. A hook that raises
+    becomes a section naming the plugin and the error; the report goes on.
     """
