@@ -20,7 +20,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = sorted((ROOT / "benchmarks").glob("bench_*.py"))
 #: what benchmarks compare against, installed apart (never softlab dependencies), absent from a plain install
-OPTIONAL = {"bluesky", "ophyd", "roslibpy", "magpylib"}
+OPTIONAL = {"bluesky", "ophyd", "roslibpy", "magpylib", "textual_plotext"}
 
 PROBE = r"""
 import importlib, json, sys
