@@ -30,3 +30,12 @@ def register_methods(register):
     from .method import ClosureSignatureMethod
 
     register(ClosureSignatureMethod)
+
+
+@hookimpl
+def report_sections(run):
+    if run.method != "closure_signature":
+        return []
+    from .report import sections
+
+    return sections(run)

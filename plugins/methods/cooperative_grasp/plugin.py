@@ -42,6 +42,15 @@ def register_metrics(register):
 
 
 @hookimpl
+def report_sections(run):
+    if run.method != "cooperative_transport":
+        return []
+    from softlab_plugins.methods.cooperative_grasp.report import sections
+
+    return sections(run)
+
+
+@hookimpl
 def validate_protocol(protocol):
     """Controller levels must be sp/ep, task levels known tasks, and the world's patch the controller's."""
     method = getattr(protocol, "method", None)

@@ -56,3 +56,12 @@ def validate_protocol(protocol):
         problems.append(Problem(f"unknown FingerPen figure '{fig}'", Location(path=("method", "options", "figure")),
                                 did_you_mean(str(fig), known)))
     return problems
+
+
+@hookimpl
+def report_sections(run):
+    if run.method != "fingerpen_study":
+        return []
+    from softlab_plugins.methods.fingerpen.report import sections
+
+    return sections(run)
