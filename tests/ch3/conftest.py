@@ -19,13 +19,9 @@ BUILD = ROOT / "build" / "mag_gripper"  # git-ignored (build/)
 def firmware():
     from softlab_plugins.grippers.mag_gripper import emulator
 
-    missing = emulator.missing_tools()
-    if missing:
-        msg = (f"the Mag-Gripper firmware tests need {', '.join(missing)} "
-               "(Debian: gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config; scripts/setup.sh installs them)")
-        if os.environ.get("CI"):
-            pytest.fail(msg + ": under CI they must run")
-        pytest.skip(msg)
+    from .toolchain import require_tools
+
+    require_tools(emulator.missing_tools(), os.environ)
     BUILD.mkdir(parents=True, exist_ok=True)
     with open(BUILD / ".lock", "w") as lock:  # two pytest processes never run make in the same folder at once
         fcntl.flock(lock, fcntl.LOCK_EX)

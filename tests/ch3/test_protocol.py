@@ -103,3 +103,13 @@ def test_check_port_refuses_urls_and_paths():
     for bad in ("spy:///dev/ttyUSB0?file=/etc/x", "socket://10.0.0.1:7", "/dev/pts/../sda", "/etc/passwd", ""):
         with pytest.raises(ValueError):
             pr.check_port(bad)
+
+
+def test_missing_toolchain_skips_outside_ci_and_fails_under_ci():
+    from .toolchain import require_tools
+
+    require_tools([], {"CI": "true"})  # all there: nothing happens
+    with pytest.raises(pytest.skip.Exception, match="avr-gcc"):
+        require_tools(["avr-gcc"], {})
+    with pytest.raises(pytest.fail.Exception, match="under CI"):
+        require_tools(["avr-gcc"], {"CI": "1"})
