@@ -163,3 +163,61 @@ def test_broken_potentiometer_is_a_device_fault(gripper, emu):
         until(lambda: gripper.state() is None, 1.0)
     assert exc.value.kind == "device"
     assert emu.pins()["mag"] == 0
+
+
+def test_garbage_on_the_line_never_breaks_the_firmware(emu):
+    """Random lines (seeded): every one refused, none turns the magnet on, and the firmware answers afterwards."""
+    import numpy as np
+
+    rng = np.random.default_rng(14)
+    alphabet = np.frombuffer(b"$*,\r0123456789ABCDEFPRETHGSLMQ\x00\xff ", dtype=np.uint8)
+    with serial.Serial(emu.port, 115200, timeout=0.05) as port:
+        for _ in range(10):
+            lines = []
+            for _ in range(10):
+                n = int(rng.integers(0, 90))
+                lines.append(bytes(rng.choice(alphabet, n)) + b"\n")
+            port.write(b"".join(lines))
+            time.sleep(0.1)  # what the 115200-baud line carries in that time
+        time.sleep(0.2)
+        assert emu.pins()["mag"] == 0
+        port.reset_input_buffer()
+        ack = raw_reply(port, pr.encode(60000, "PING"))
+        assert isinstance(ack, pr.Ack) and ack.values == ("MG1",)
+        raw_reply(port, pr.encode(60001, "BYE"))
+
+
+def test_sim_backend_opens_the_jaws_as_the_firmware_does(emu):
+    """The sim backend's plant and servo are the harness's and the firmware's: the jaws take the same (simulated)
+    time to open from half, read from the firmware's own 10 ms telemetry stamps."""
+    from softlab_plugins.grippers.mag_gripper.sim import SimMagGripper
+
+    with serial.Serial(emu.port, 115200, timeout=0.05) as port:
+        assert isinstance(raw_reply(port, pr.encode(1, "CFG", "TEL", 10)), pr.Ack)
+        assert isinstance(raw_reply(port, pr.encode(2, "PRE")), pr.Ack)
+        t_pre = t_open = None
+        end = time.monotonic() + 3.0
+        seq = 3
+        while t_open is None and time.monotonic() < end:
+            try:
+                msg = pr.parse_line(port.readline())
+            except pr.FrameError:
+                continue
+            if isinstance(msg, pr.Telemetry) and msg.state == "PRE":
+                t_pre = msg.ms if t_pre is None else t_pre
+                if msg.pos >= 950:
+                    t_open = msg.ms
+                port.write(pr.encode(seq, "HB"))
+                seq += 1
+        port.write(pr.encode(seq, "BYE"))
+    assert t_pre is not None and t_open is not None
+    firmware_ms = t_open - t_pre  # the first PRE line comes up to 10 ms after the command: +-10 ms
+
+    sim = SimMagGripper()
+    sim.pre_grasp()
+    sim_ms = 0
+    while sim.pot() < 950 and sim_ms < 3000:
+        sim.step(0.001)
+        sim_ms += 1
+    assert sim_ms > 300, sim_ms  # a real stroke, not an instant
+    assert abs(firmware_ms - sim_ms) <= 30, (firmware_ms, sim_ms)
