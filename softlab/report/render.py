@@ -63,10 +63,11 @@ def _html_figure(f: Figure):
     return Markup(f"<figure><img src=\"data:image/png;base64,{data}\" alt=\"{escape(f.alt)}\">{cap}</figure>")
 
 
-def _html_section(s: Section):
+def _html_section(s: Section, anchor: str = ""):
     from markupsafe import Markup, escape
 
-    parts = [f"<section><h3>{escape(s.title)}</h3>"]
+    parts = [f"<section id=\"{escape(anchor)}\"><h3>{escape(s.title)}</h3>" if anchor else
+             f"<section><h3>{escape(s.title)}</h3>"]
     if s.source:
         parts.append(f"<p class=\"source\">from {escape(s.source)}</p>")
     for para in [p for p in s.text.split("\n") if p.strip()]:
@@ -112,7 +113,13 @@ def write_report(report: Report, out_dir: Path, fmt_name: str = "html", name: st
     out_dir = Path(out_dir)
     if fmt_name == "html":
         env = _env(True)
-        text = env.get_template("report.html.j2").render(report=report, table=_html_table, section=_html_section)
+        seen = [0]
+
+        def section(s: Section):  # every section gets an anchor: links into the page, a screenshot per section
+            seen[0] += 1
+            return _html_section(s, f"s{seen[0]}-{_slug(s.title)}")
+
+        text = env.get_template("report.html.j2").render(report=report, table=_html_table, section=section)
         page = out_dir / f"{name}.html"
         page.write_text(text, encoding="utf-8")
         return page

@@ -51,6 +51,7 @@ def cs_figures(run: Any) -> list:
     figures = []
     for _, r in df.sort_values("index").iterrows():
         s = stream[(stream["index"] == r["index"]) & (stream["attempt"] == r["attempt"])]
+        s = s.dropna(axis=1, how="all")  # the stream holds every closure's points; this trial tracked its own
         names = _points(list(s.columns))
         if len(s) < 3 or not names:
             continue
