@@ -17,10 +17,12 @@ SIM_LIBS := $(shell $(PKG_CONFIG) --libs simavr libelf 2>/dev/null) -lutil -lm
 FW_SRC := $(HERE)firmware/main.c $(HERE)firmware/link.c
 FW_HDR := $(HERE)firmware/link.h
 
-.PHONY: all firmware harness clean
-all: firmware harness
+.PHONY: all firmware harness hostlink clean
+all: firmware harness hostlink
 firmware: $(BUILD)/mag_gripper.elf $(BUILD)/mag_gripper.hex
 harness: $(BUILD)/mag_gripper_sim
+# the firmware's frame parser built for the host, so that the tests can fuzz the C itself (ctypes)
+hostlink: $(BUILD)/liblink_host.so
 
 $(BUILD)/mag_gripper.elf: $(FW_SRC) $(FW_HDR)
 	@mkdir -p $(BUILD)
@@ -33,5 +35,9 @@ $(BUILD)/mag_gripper_sim: $(HERE)sim/harness.c
 	@mkdir -p $(BUILD)
 	$(CC) $(SIM_CFLAGS) -o $@ $< $(SIM_LIBS)
 
+$(BUILD)/liblink_host.so: $(HERE)firmware/link.c $(FW_HDR)
+	@mkdir -p $(BUILD)
+	$(CC) -O1 -g -Wall -Wextra -Werror -fPIC -shared -fstack-protector-strong -o $@ $(HERE)firmware/link.c
+
 clean:
-	rm -f $(BUILD)/mag_gripper.elf $(BUILD)/mag_gripper.hex $(BUILD)/mag_gripper_sim
+	rm -f $(BUILD)/mag_gripper.elf $(BUILD)/mag_gripper.hex $(BUILD)/mag_gripper_sim $(BUILD)/liblink_host.so
