@@ -158,13 +158,14 @@ class SerialMagGripper(MagGripperBase):
                     self.port.write(frame)
             except Exception as exc:
                 raise DeviceFault(f"Mag-Gripper write failed: {exc}", device=self.role, kind="connection") from None
-            deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+            wait = self.timeout if timeout is None else timeout
+            deadline = time.monotonic() + wait
             with self._cv:
                 while seq not in self._replies:
                     left = deadline - time.monotonic()
                     if left <= 0:
                         self._pending = 0
-                        raise DeviceFault(f"no answer to {cmd} within {self.timeout:g} s: the link is down",
+                        raise DeviceFault(f"no answer to {cmd} within {wait:g} s: the link is down",
                                           device=self.role, kind="connection")
                     self._cv.wait(left)
                 reply = self._replies.pop(seq)
