@@ -117,3 +117,19 @@ def test_registered_and_port_checked():
         MagGripper.Options(port="spy:///dev/ttyUSB0?file=x")
     g = MagGripper.build(MagGripper.Options(), "sim", None, "gripper")
     assert g.state() == "IDLE"
+
+
+def test_rig_file_validates_and_a_url_port_is_one_located_error():
+    from pathlib import Path
+
+    from softlab.plugins import PluginManager
+    from softlab.protocol.loader import check_rig_text
+
+    path = Path(__file__).resolve().parents[2] / "devices" / "rigs" / "ch3_mag_gripper.yaml"
+    text = path.read_text(encoding="utf-8")
+    pm = PluginManager()
+    assert check_rig_text(text, path=path, pm=pm)[1] == []
+    _, problems = check_rig_text(text.replace("/dev/rfcomm0", "spy:///dev/rfcomm0?file=out.txt"), path=path, pm=pm)
+    assert len(problems) == 1
+    assert problems[0].where.path == ("devices", "gripper", "options", "port") and problems[0].where.line == 12
+    assert "not a serial device" in problems[0].message
