@@ -226,7 +226,8 @@ static void control(uint32_t t)
     fsr = adc_read(ADC_FSR);
 
     if (pos < POT_BROKEN_LO || pos > POT_BROKEN_HI) {
-        if (++pot_bad_ms >= 20u && state != ST_FAULT) fault("POT", pos);
+        if (pot_bad_ms < 255u) pot_bad_ms++; /* saturates: a count that wrapped would hide a lasting fault */
+        if (pot_bad_ms >= 20u && state != ST_FAULT) fault("POT", pos);
     } else pot_bad_ms = 0;
 
     if ((flags & FLAG_ARMED) && state != ST_FAULT && (uint32_t)(t - last_rx) >= hb_ms)
