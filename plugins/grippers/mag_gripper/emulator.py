@@ -20,6 +20,8 @@ SOURCES = ROOT / "devices" / "mag_gripper"
 def missing_tools() -> list[str]:
     """What this machine lacks to build and run the emulated firmware (empty when it has it all)."""
     missing = [t for t in ("make", "avr-gcc", "cc", "pkg-config") if shutil.which(t) is None]
+    if not (SOURCES / "Makefile").is_file():  # an installed wheel has the plugin, not the C sources
+        missing.append("the firmware sources (devices/mag_gripper/ of a softlab source checkout)")
     if shutil.which("avr-gcc") and subprocess.run(
             ["avr-gcc", "-mmcu=atmega328p", "-E", "-x", "c", "-", "-o", "/dev/null"], input="#include <avr/io.h>\n",
             capture_output=True, text=True).returncode != 0:
