@@ -10,6 +10,7 @@ a wrong type, a non-finite number or a pose out of range is a
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from typing import Any
@@ -118,3 +119,28 @@ def pose_from_message(msg: Any) -> np.ndarray:
     ]
     T[:3, 3] = p
     return T
+
+
+def connect(url: str, timeout: float, device: str) -> Any:
+    """An open websocket to rosbridge (websockets' sync client, kept open for the device's life);
+    DeviceFault(kind="connection") when it cannot be reached."""
+    from softlab.errors import DeviceFault
+    from websockets.sync.client import connect as ws_connect
+
+    try:
+        return ws_connect(url, open_timeout=timeout)
+    except Exception as exc:  # connection refused, bad URL, timeout
+        raise DeviceFault(f"cannot reach rosbridge at {url}: {exc}", device=device, kind="connection") from exc
+
+
+def parse_op(raw: Any) -> dict:
+    """One websocket message from rosbridge as its op: an object with a string 'op'; MalformedMessage otherwise."""
+    if not isinstance(raw, str):
+        raise MalformedMessage("a binary frame (softlab asks for JSON, no compression)")
+    try:
+        msg = json.loads(raw)
+    except (ValueError, RecursionError) as exc:
+        raise MalformedMessage(f"not JSON ({exc})") from None
+    if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
+        raise MalformedMessage("not a rosbridge op (an object with a string 'op')")
+    return msg

@@ -28,7 +28,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
-from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, pose_from_message, twist_message
+from softlab_plugins.rosbridge import (
+    MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message, twist_message,
+)
 
 def _need_world(world: Any, name: str) -> Any:
     sim = getattr(world, "sim", None)
@@ -94,16 +96,10 @@ class RosbridgeVelocityArm:
     """
 
     def __init__(self, options: RosbridgeArmOptions):
-        from websockets.sync.client import connect
-
         self.o = options
-        try:
-            # entered by hand: the connection lives as long as the device, not a with-block
-            self._connect = connect(options.url, open_timeout=options.connect_timeout_s)
-            self.ws = self._connect.__enter__()
-        except Exception as exc:  # connection refused, bad URL, timeout
-            raise DeviceFault(f"cannot reach rosbridge at {options.url}: {exc}", device="velocity_arm",
-                              kind="connection") from exc
+        # entered by hand: the connection lives as long as the device, not a with-block
+        self._connect = connect(options.url, options.connect_timeout_s, "velocity_arm")
+        self.ws = self._connect.__enter__()
         self._lock = threading.Lock()
         self._twist = np.zeros(6)
         self._t_cmd = time.monotonic()
@@ -166,14 +162,7 @@ class RosbridgeVelocityArm:
         """Take one websocket message from rosbridge: a pose on the pose topic, or count it malformed."""
         self.received += 1
         try:
-            if not isinstance(raw, str):
-                raise MalformedMessage("a binary frame (softlab asks for JSON, no compression)")
-            try:
-                msg = json.loads(raw)
-            except (ValueError, RecursionError) as exc:
-                raise MalformedMessage(f"not JSON ({exc})") from None
-            if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
-                raise MalformedMessage("not a rosbridge op (an object with a string 'op')")
+            msg = parse_op(raw)
             if msg["op"] == "publish" and self.o.pose_topic and msg.get("topic") == self.o.pose_topic:
                 T = pose_from_message(msg.get("msg"))
                 with self._lock:

@@ -28,7 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
-from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, pose_from_message
+from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message
 
 
 class SimMocap:
@@ -63,17 +63,11 @@ class RosbridgeMocap:
     """The latest pose on a rosbridge PoseStamped topic; every message checked before it counts."""
 
     def __init__(self, options: RosbridgeMocapOptions, role: str = "mocap"):
-        from websockets.sync.client import connect
-
         self.o = options
         self.role = role
-        try:
-            # entered by hand: the connection lives as long as the device, not a with-block
-            self._connect = connect(options.url, open_timeout=options.connect_timeout_s)
-            self.ws = self._connect.__enter__()
-        except Exception as exc:  # connection refused, bad URL, timeout
-            raise DeviceFault(f"cannot reach rosbridge at {options.url}: {exc}", device=role,
-                              kind="connection") from exc
+        # entered by hand: the connection lives as long as the device, not a with-block
+        self._connect = connect(options.url, options.connect_timeout_s, role)
+        self.ws = self._connect.__enter__()
         self._lock = threading.Lock()
         self._pose: np.ndarray | None = None
         self._stamp: float | None = None
@@ -103,14 +97,7 @@ class RosbridgeMocap:
         """Take one websocket message: a pose on the topic becomes the latest, a malformed one is refused."""
         self.received += 1
         try:
-            if not isinstance(raw, str):
-                raise MalformedMessage("a binary frame (softlab asks for JSON, no compression)")
-            try:
-                msg = json.loads(raw)
-            except (ValueError, RecursionError) as exc:
-                raise MalformedMessage(f"not JSON ({exc})") from None
-            if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
-                raise MalformedMessage("not a rosbridge op (an object with a string 'op')")
+            msg = parse_op(raw)
             if msg["op"] != "publish" or msg.get("topic") != self.o.topic:
                 return  # status replies, other topics: not ours
             T = pose_from_message(msg.get("msg"))
