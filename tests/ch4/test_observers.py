@@ -297,3 +297,21 @@ def test_a_misnamed_mocap_body_is_a_configuration_error_located_at_its_device(tm
     (problem,) = err.value.problems
     assert problem.where.file == str(tmp_path / "rig.yaml") and problem.where.key_path == "devices.box"
     assert "tracks no body 'lid'" in problem.message
+
+
+def test_without_an_operator_the_goal_is_the_first_box_pose_moved_by_the_task():
+    """A real rig with motion capture but no virtual operator: the placement errors are measured from the box's
+    first pose displaced and turned by the task (here the box stays put, so the error is the task itself)."""
+    world = CooperativeTransportWorld(WorldOptions(), seed=0)
+    devices = sim_devices(world)
+    del devices["operator"]
+    method = CooperativeTransport(CooperativeTransport.Options(
+        tasks={"turn": {"displacement": [0.3, 0.0, 0.4], "rotation_deg": 30.0}}, task="turn", timeout_s=0.2))
+    ctx = FakeTrialContext(trial=TRIAL, devices=devices, world=world, participant=PART)
+    world.reset(TRIAL, PART)
+    res = method.run_trial(ctx)
+    assert res.outcome == "timeout"
+    box = ctx.recorded["box"][0][1]
+    assert box["err_pos"][0] == pytest.approx(0.5, abs=1e-3)  # |(0.3, 0, 0.4)|, the box not yet moved
+    assert math.degrees(box["err_ang"][0]) == pytest.approx(30.0, abs=0.01)
+    assert box["corners"][0] == 0.0  # the plate starts a gap away
