@@ -18,7 +18,7 @@ from softlab.tui.model import CellRow
 from softlab.tui.screens import StreamsScreen
 from softlab.tui.sources import LiveSource
 from softlab.tui.widgets.cells import HEADERS, SuccessTable, interval_text, rate_class, wrap
-from softlab.tui.widgets.plot import _units, nice_step, time_axis, time_window, units_for, y_ticks
+from softlab.tui.widgets.plot import _units, nice_step, nice_up, time_axis, time_window, units_for, y_ticks
 
 PHASES = ("characterization", "participant_training")
 
@@ -121,6 +121,20 @@ def test_the_time_window_is_fixed_fills_from_the_left_then_scrolls():
     assert time_window(np.array([2.0, 3.0]), 5.0) == (2.0, 7.0)
     assert time_window(np.array([2.0, 9.5]), 5.0) == (4.5, 9.5)
     assert time_window(np.empty(0), 5.0) == (0.0, 5.0)
+    assert [nice_up(x) for x in (0.4, 0.5, 1.2, 3.0, 7.0)] == [0.5, 0.5, 2.0, 5.0, 10.0]
+
+
+def test_the_span_shown_covers_the_longest_trial_and_never_shrinks():
+    from softlab.tui.widgets.plot import StreamPlot
+
+    plot = StreamPlot("ft", window_s=5.0)
+    spans = []
+    for t0, length in ((0.0, 0.4), (0.4, 0.2), (0.6, 1.5), (2.1, 9.0), (11.1, 0.3)):
+        t = np.linspace(t0, t0 + length, 50)
+        plot.set_data(["t", "fx"], np.column_stack([t, np.sin(t)]))
+        spans.append(plot._span())
+    assert spans == [0.5, 0.5, 2.0, 5.0, 5.0]
+    assert plot._window_rows()[0, 0] >= 11.1  # the last trial's rows only (the feed keeps one trial)
 
 
 @pytest.mark.parametrize("lo,hi,rows", [(-0.93, 0.97, 4), (0.0, 1234.0, 3), (7.2, 7.2, 4), (-3e-4, 1e-4, 5)])
@@ -171,9 +185,11 @@ async def test_operator_view_labels_its_plot(size):
         legend = f"ft ■ fx {last[1]:.3g} N  ■ fy {last[2]:.3g} N  ■ fz {last[3]:.3g} N  plate force (N)"
         assert legend in text
         assert "t (s)" in text and "┴" in text and "┤" in text
-        # the x axis spans the 5 s window: trial 1's samples run from 2 s to 4 s, the window to 7 s
+        # the x axis spans the trials' 2 s (the 1-2-5 span covering the longest trial, under 5 s): trial 1's
+        # samples run from 2 s to 4 s
         axis = next(line for line in text.splitlines() if line.rstrip().endswith("t (s)"))
-        assert "┴2" in axis and "┴6" in axis and axis.lstrip().startswith("N ")
+        ticks = [float(x) for x in re.findall(r"┴([\d.]+)", axis)]
+        assert ticks[0] == 2.0 and 3.4 <= ticks[-1] <= 4.0 and axis.lstrip().startswith("N ")
         assert "cell" in text and "95% CI" in text and "100%" in text and "0%" in text
         assert "…" not in text
 

@@ -2,9 +2,12 @@
 
 Each plot has a legend line (the stream, each series in its colour with its
 latest value and unit), y tick labels at round values on the left, and a
-time axis below covering a fixed window of run-clock seconds (5 s: the
-feed's window), so the time scale never stretches: a trial's first seconds
-fill the window from the left, then it scrolls.
+time axis below covering a fixed window of run-clock seconds: 5 s (the
+feed's window), or less for short trials, the 1-2-5 span that covers the
+longest stretch of a trial seen so far (0.5 s for trials of 0.4 s). The
+span only ever grows, so the time scale settles within the first trial and
+then stays: a trial's first moments fill the window from the left, then it
+scrolls.
 
 Units come from the protocol's stream declaration: its ``units`` mapping
 (column -> unit) where it has one, else the description's parentheses when
@@ -56,6 +59,14 @@ def _tick_label(v: float, step: float) -> str:
     if text.startswith("-") and float(text) == 0:
         text = text[1:]  # "-0.0" is zero
     return text if len(text) <= 7 else f"{v:.3g}"
+
+
+def nice_up(x: float) -> float:
+    """The smallest 1-2-5 value (…, 0.5, 1, 2, 5, 10, …) at least ``x`` (> 0)."""
+    if not (x > 0 and math.isfinite(x)):
+        return 0.0
+    mag = 10 ** math.floor(math.log10(x))
+    return next(m * mag for m in (1, 2, 5, 10) if m * mag >= x * (1 - 1e-9))
 
 
 def time_window(t: np.ndarray, window_s: float) -> tuple[float, float]:
@@ -137,7 +148,8 @@ def units_for(columns: list[str], declared: Mapping[str, str] | None, descriptio
 
 
 def _value(v: float) -> str:
-    return "nan" if not math.isfinite(v) else f"{v:.3g}"
+    text = "nan" if not math.isfinite(v) else f"{v:.3g}"
+    return "0" if text == "-0" else text
 
 
 class StreamPlot(Widget):
@@ -161,6 +173,7 @@ class StreamPlot(Widget):
         self.description = description
         self.units = dict(units or {})
         self.window_s = float(window_s)
+        self.span_s = 0.0  # the span shown: grows to cover the longest stretch seen, up to window_s
         self.columns: list[str] = []
         self.rows = np.empty((0, 1))
         self._strips: list[Strip] = []
@@ -177,10 +190,19 @@ class StreamPlot(Widget):
         self._drawn_for = None
         self.refresh()
 
+    def _span(self) -> float:
+        """The time span shown (see the module's docstring), updated from the rows."""
+        rows = self.rows
+        if rows.shape[0] > 1 and rows.shape[1] >= 1:
+            seen = float(rows[-1, 0] - rows[0, 0])
+            if math.isfinite(seen) and seen > 0:
+                self.span_s = max(self.span_s, min(self.window_s, nice_up(seen)))
+        return self.span_s or self.window_s
+
     def _window_rows(self) -> np.ndarray:
         rows = self.rows
         if rows.shape[0] and rows.shape[1] >= 1:
-            t0, _ = time_window(rows[:, 0], self.window_s)
+            t0, _ = time_window(rows[:, 0], self._span())
             rows = rows[rows[:, 0] >= t0]
         return rows
 
@@ -237,7 +259,7 @@ class StreamPlot(Widget):
         units = {u for u in units_for(chans, self.units, self.description)}
         y_unit = units.pop() if len(units) == 1 and None not in units else ""
         gutter = max([len(x) for x in labels.values()] + [len(y_unit)]) + 1
-        t_range = time_window(t, self.window_s)
+        t_range = time_window(t, self._span())
         codes, owner, _ = braille_grid(t, series, max(1, width - gutter), plot_h, y_range=y_range, t_range=t_range)
         strips = [Strip(segs).crop_extend(0, width, None) for segs in head]
         for r, line in enumerate(braille_text(codes)):
