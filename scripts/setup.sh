@@ -14,11 +14,12 @@ fi
 # simavr runs it. Checked before the stamp (a fresh machine with an old venv still gets them) and
 # quick when present; installed with apt-get where we are root or have password-less sudo, otherwise
 # named. SOFTLAB_SKIP_SYSTEM_PACKAGES=1 skips the step (the firmware tests then skip outside CI).
-AVR_DEBS="gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config"
+# chromium: the headless rendering test of `softlab report` (tests/report/test_chromium.py)
+AVR_DEBS="gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config chromium"
 avr_tools_present() {
   command -v avr-gcc >/dev/null 2>&1 && command -v pkg-config >/dev/null 2>&1 \
     && [ -f /usr/lib/avr/include/avr/io.h ] && pkg-config --exists simavr 2>/dev/null \
-    && pkg-config --exists libelf 2>/dev/null
+    && pkg-config --exists libelf 2>/dev/null && command -v chromium >/dev/null 2>&1
 }
 if [ -z "${SOFTLAB_SKIP_SYSTEM_PACKAGES:-}" ] && ! avr_tools_present; then
   if command -v apt-get >/dev/null 2>&1; then

@@ -255,3 +255,48 @@ def test_bad_input_is_one_error_line_and_exit_code_2(runs, capsys, tmp_path, arg
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], err
     assert not (tmp_path / "report.html").exists()
+
+
+class _BrokenReportPlugin:
+    """A plugin whose report hook raises, and one returning something that is not a Section."""
+
+    from softlab.hookspecs import hookimpl
+
+    @staticmethod
+    @hookimpl
+    def report_sections(run):
+        raise RuntimeError("no figure today")
+
+
+class _WrongTypePlugin:
+    from softlab.hookspecs import hookimpl
+
+    @staticmethod
+    @hookimpl
+    def report_sections(run):
+        return [{"title": "a dict, not a Section"}]
+
+
+def test_a_failing_plugin_section_is_reported_and_the_others_stay(runs):
+    from softlab.plugins import PluginManager
+
+    store, ids = runs
+    pm = PluginManager(extra=[("broken_report", _BrokenReportPlugin()), ("wrong_report", _WrongTypePlugin())])
+    with read_store(store) as reader:
+        (part,) = build_report(reader, [ids["ch1"]], pm=pm).runs
+    failed = {s.source: s.text for s in part.sections if s.title.startswith("Plugin '")}
+    assert "RuntimeError: no figure today" in failed["broken_report"]
+    assert "instead of softlab.report.Section" in failed["wrong_report"]
+    assert _section(part, "Closure Signatures").figures  # the ch. 1 section is still there
+
+
+def test_a_method_without_report_sections_gets_its_summarize_tables(runs, capsys, monkeypatch):
+    import softlab.report.build as build
+
+    store, ids = runs
+    show = _show(capsys, store, ids["ch5_exp1"])
+    monkeypatch.setattr(build, "plugin_sections", lambda run, pm: [])
+    (part,) = _report(store, ids["ch5_exp1"]).runs
+    sec = _section(part, "Method tables")
+    (t,) = [x for x in sec.tables if x.title.startswith("descriptives")]
+    _rows_match(t, [[r.get(c) for c in t.columns] for r in show["method"]["descriptives (per-participant means)"]])
