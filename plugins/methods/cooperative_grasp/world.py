@@ -193,7 +193,33 @@ class TransportSim:
         self._substeps = int(self.o.substeps)
         self.operator = None
         self.trial_seed = 0  # set by the world's reset; seeds per-trial sensor noise
+        self._init_kernel()
         self.reset()
+
+    def _init_kernel(self) -> None:
+        """The compiled substep (:mod:`.fast_kernel`) unless ``SOFTLAB_CH4_KERNEL`` asks for the reference."""
+        from . import fast_kernel as fk
+
+        self._lib = fk.kernel()
+        self.kernel = "reference" if self._lib is None else "fast"
+        if self._lib is None:
+            return
+        import ctypes
+        import struct
+
+        P = (ctypes.c_double * fk.N_PARAM)()
+        (l1, l2), (A, Sx, Sy, Ixx, Iyy, Ixy), (J, rho) = self.o.patch.size, self._rect_moments, self._rect_polar
+        P[:] = (self._ke, self._de, self._kt, self._ct, self._mu_s, self._mu_k, self._tau, self._weight,
+                float(self.m_eff), *self._I, *(float(v) for v in self.half), *(float(v) for v in self._lh),
+                A, Sx, Sy, Ixx, Iyy, Ixy, J, rho, *(float(v) for xy in self._rect for v in xy))
+        self._P = P
+        self._S = (ctypes.c_double * fk.N_STATE)()
+        self._state_in = struct.Struct(f"{fk.S_CMD}d").pack_into  # the state, when Python changed it
+        self._inputs = struct.Struct("14d").pack_into  # the commanded twist, the hand, the flag and h
+        self._cmd_at = fk.S_CMD * 8
+        self._state_out = struct.Struct(f"{fk.S_CMD}d").unpack_from
+        self._csub = self._lib.softlab_ch4_substep
+        self._stale = True
 
     # -- state -------------------------------------------------------------------
     def reset(self, box_position=None, box_quat=(1.0, 0.0, 0.0, 0.0), plate_gap: float | None = None) -> None:
@@ -224,6 +250,7 @@ class TransportSim:
         self.hand_wrench = np.zeros(6)
         self._h = 1e-3
         self._pose_cache = None
+        self._stale = True  # the compiled kernel's copy of the state is out of date
 
     # numpy views of the state, for observers (the method, the operator's planning, tests)
     x_b = property(lambda s: np.array(s._xb))
@@ -339,6 +366,7 @@ class TransportSim:
         dep0, depx, depy = d2 + hz, a02, a12
         p0, px, py = ke * dep0 + de * v0z, ke * depx + de * vxz, ke * depy + de * vyz
         self._corner_fields = (d0, a00, a10, d1, a01, a11, dep0, depx, depy, p0, px, py)
+        self._stale = True  # this (reference) contact moved the bristle: the compiled copy must be refreshed
         # which half-planes cut the patch: a convex patch lies inside a half-plane when all its
         # corners do, i.e. when the affine field's smallest corner value (its extremes over the
         # rectangle |x| <= lx, |y| <= ly) is positive; only the others are clipped
@@ -457,6 +485,8 @@ class TransportSim:
         return Rb @ np.array(F), Rb @ np.array(M)
 
     def step(self, dt: float) -> None:
+        if self._lib is not None:
+            return self._step_fast(dt)
         n = self._substeps
         if n == 1:
             self._h = dt
@@ -469,6 +499,44 @@ class TransportSim:
         op = self.operator
         if op is not None:
             op.after_step(self, dt)
+
+    def _step_fast(self, dt: float) -> None:
+        """:meth:`step` with the compiled substep (ch4_kernel.c); the hand's impedance stays in Python.
+
+        The operator's impedance reads only the box's state, which the
+        substep's end-effector lag and contact leave unchanged: computing it
+        before the call gives what :meth:`_substep` computes mid-way.
+        """
+        n = self._substeps
+        h = dt if n == 1 else dt / n
+        self._h = h
+        S = self._S
+        if self._stale:
+            self._push()
+        op, inputs, at, csub, P = self.operator, self._inputs, self._cmd_at, self._csub, self._P
+        for _ in range(n):
+            if op is not None:
+                (f0, f1, f2), (m0, m1, m2) = op.impedance(self)
+                inputs(S, at, *self._cmd, f0, f1, f2, m0, m1, m2, 1.0, h)
+            else:
+                inputs(S, at, *self._cmd, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
+            csub(S, P)
+            T = self._state_out(S)
+            self._xb, self._vb, self._wb, self._qb, self._Rb = T[0:3], T[3:6], T[6:9], T[9:13], T[13:22]
+            self._xp, self._vp, self._wp, self._qp, self._Rp = T[22:25], T[25:28], T[28:31], T[31:35], T[35:44]
+            self._z, self.slipping, self.t, self.normal_force, self.contact_area = \
+                T[44:47], T[47] != 0.0, T[48], T[49], T[50]
+            self._wrench, self._corner_fields = T[51:57], T[57:69]
+        self._pose_cache = None
+        if op is not None:
+            op.after_step(self, dt)
+
+    def _push(self) -> None:
+        """Copy the Python state into the compiled kernel's vector (after a reset or a reference contact)."""
+        self._state_in(self._S, 0, *self._xb, *self._vb, *self._wb, *self._qb, *self._Rb, *self._xp, *self._vp,
+                       *self._wp, *self._qp, *self._Rp, *self._z, 1.0 if self.slipping else 0.0, self.t,
+                       self.normal_force, self.contact_area, *self._wrench, *(self._corner_fields or (0.0,) * 12))
+        self._stale = False
 
     def _substep(self, h: float) -> None:
         # end-effector: first-order lag towards the commanded twist

@@ -1,0 +1,347 @@
+/* The cooperative-transport world's substep (world.py: TransportSim._substep and _contact), in C.
+ *
+ * A transcription of the pure-Python reference, operation for operation: every
+ * expression keeps the reference's operands and evaluation order (C and
+ * Python both associate + - * / left to right), the only functions are
+ * sqrt, sin, cos and fabs from libm, and the file is compiled without
+ * -ffast-math and with -ffp-contract=off (no fused multiply-add), so each
+ * IEEE double operation rounds as the Python one does and the result is the
+ * reference's bit for bit (tests/ch4/test_fast_kernel.py checks it).
+ *
+ * The hand's wrench (the virtual operator's impedance) stays in Python: it is
+ * computed from the box's state before the call, which the ee lag and the
+ * contact leave unchanged, and passed in. Layout of the state S and the
+ * parameters P: fast_kernel.py (the S_* and P_* offsets), kept in step with
+ * the #defines below.
+ */
+#include <math.h>
+
+/* state */
+#define XB 0
+#define VB 3
+#define WB 6
+#define QB 9
+#define RB 13
+#define XP 22
+#define VP 25
+#define WP 28
+#define QP 31
+#define RP 35
+#define ZB 44      /* bristle deflection (3) */
+#define SLIP 47    /* 1.0 while slipping */
+#define TT 48      /* time */
+#define NF 49      /* normal force */
+#define CA 50      /* contact area */
+#define WR 51      /* wrench on the plate (6) */
+#define CF 57      /* corner fields (12) */
+#define CMD 69     /* inputs: commanded twist (6) */
+#define HAND 75    /* hand force, moment (6), world frame */
+#define HAVE 81    /* 1.0 with a hand */
+#define HH 82      /* the substep h */
+#define NSTATE 83
+
+/* parameters */
+#define KE 0
+#define DE 1
+#define KT 2
+#define CT 3
+#define MUS 4
+#define MUK 5
+#define TAU 6
+#define WEIGHT 7
+#define MEFF 8
+#define INER 9     /* 3 */
+#define HALF 12    /* 3 */
+#define LH 15      /* 2 */
+#define RMOM 17    /* 6: the whole patch's moments */
+#define RPOL 23    /* 2: its polar moment and torsional radius */
+#define RECT 25    /* 8: the patch outline, x y pairs, counter-clockwise */
+#define NPARAM 33
+
+#define MAXV 16
+
+int softlab_ch4_layout(void) { return NSTATE * 1000 + NPARAM; }
+
+/* contact.clip_polygon: the part of a convex polygon where c0 + cx x + cy y >= 0; returns the new count */
+static int clip(const double *px, const double *py, int n, double c0, double cx, double cy,
+                double *ox, double *oy, int *same) {
+    double vals[MAXV];
+    int i, m = 0;
+    *same = 0;
+    for (i = 0; i < n; i++) vals[i] = c0 + cx * px[i] + cy * py[i];
+    /* Python's min and max: the first item, replaced by a later one strictly below (above) it */
+    double lo = vals[0], hi = vals[0];
+    for (i = 1; i < n; i++) {
+        if (vals[i] < lo) lo = vals[i];
+        if (vals[i] > hi) hi = vals[i];
+    }
+    if (lo >= 0.0) { *same = 1; return n; }
+    if (hi <= 0.0) return 0;
+    for (i = 0; i < n; i++) {
+        int j = (i + 1) % n;
+        double ax = px[i], ay = py[i], bx = px[j], by = py[j], fa = vals[i], fb = vals[j];
+        if (fa >= 0.0) {
+            ox[m] = ax; oy[m] = ay; m++;
+            if (fb < 0.0) {
+                double t = fa / (fa - fb);
+                ox[m] = ax + t * (bx - ax); oy[m] = ay + t * (by - ay); m++;
+            }
+        } else if (fb >= 0.0) {
+            double t = fa / (fa - fb);
+            ox[m] = ax + t * (bx - ax); oy[m] = ay + t * (by - ay); m++;
+        }
+    }
+    return m;
+}
+
+/* contact.polygon_moments */
+static void moments(const double *px, const double *py, int n, double *mom) {
+    double A = 0.0, Sx = 0.0, Sy = 0.0, Ixx = 0.0, Iyy = 0.0, Ixy = 0.0;
+    double x0 = px[0], y0 = py[0];
+    for (int k = 1; k <= n; k++) {
+        int j = k % n;
+        double x1 = px[j], y1 = py[j];
+        double c = x0 * y1 - x1 * y0;
+        A += c;
+        Sx += (x0 + x1) * c;
+        Sy += (y0 + y1) * c;
+        Ixx += (x0 * x0 + x0 * x1 + x1 * x1) * c;
+        Iyy += (y0 * y0 + y0 * y1 + y1 * y1) * c;
+        Ixy += (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0) * c;
+        x0 = x1; y0 = y1;
+    }
+    mom[0] = A / 2; mom[1] = Sx / 6; mom[2] = Sy / 6; mom[3] = Ixx / 12; mom[4] = Iyy / 12; mom[5] = Ixy / 24;
+}
+
+static void zero_wrench(double *S) {
+    for (int i = 0; i < 6; i++) S[WR + i] = 0.0;
+}
+
+/* TransportSim._contact: force F and moment M on the box, box frame; updates bristle, wrench, fields */
+static void contact(double *S, const double *P, double *F, double *M) {
+    const double *R = S + RB, *Q = S + RP;
+    double r0 = R[0], r1 = R[1], r2 = R[2], r3 = R[3], r4 = R[4], r5 = R[5], r6 = R[6], r7 = R[7], r8 = R[8];
+    double s0 = Q[0], s1 = Q[1], s2 = Q[2], s3 = Q[3], s4 = Q[4], s5 = Q[5], s6 = Q[6], s7 = Q[7], s8 = Q[8];
+    double a00 = r0 * s0 + r3 * s3 + r6 * s6;
+    double a01 = r1 * s0 + r4 * s3 + r7 * s6;
+    double a02 = r2 * s0 + r5 * s3 + r8 * s6;
+    double a10 = r0 * s1 + r3 * s4 + r6 * s7;
+    double a11 = r1 * s1 + r4 * s4 + r7 * s7;
+    double a12 = r2 * s1 + r5 * s4 + r8 * s7;
+    double a20 = r0 * s2 + r3 * s5 + r6 * s8;
+    double a21 = r1 * s2 + r4 * s5 + r7 * s8;
+    double a22 = r2 * s2 + r5 * s5 + r8 * s8;
+    double ex = S[XP] - S[XB], ey = S[XP + 1] - S[XB + 1], ez = S[XP + 2] - S[XB + 2];
+    double d0 = r0 * ex + r3 * ey + r6 * ez;
+    double d1 = r1 * ex + r4 * ey + r7 * ez;
+    double d2 = r2 * ex + r5 * ey + r8 * ez;
+    double wp0 = S[WP], wp1 = S[WP + 1], wp2 = S[WP + 2];
+    double wb0 = S[WB], wb1 = S[WB + 1], wb2 = S[WB + 2];
+    double wpx = r0 * wp0 + r3 * wp1 + r6 * wp2;
+    double wpy = r1 * wp0 + r4 * wp1 + r7 * wp2;
+    double wpz = r2 * wp0 + r5 * wp1 + r8 * wp2;
+    double Ox = wpx - (r0 * wb0 + r3 * wb1 + r6 * wb2);
+    double Oy = wpy - (r1 * wb0 + r4 * wb1 + r7 * wb2);
+    double Oz = wpz - (r2 * wb0 + r5 * wb1 + r8 * wb2);
+    double gx = S[VP] - S[VB], gy = S[VP + 1] - S[VB + 1], gz = S[VP + 2] - S[VB + 2];
+    double Vx = r0 * gx + r3 * gy + r6 * gz - (wpy * d2 - wpz * d1);
+    double Vy = r1 * gx + r4 * gy + r7 * gz - (wpz * d0 - wpx * d2);
+    /* Vz enters only through v0z */
+    double Vz = r2 * gx + r5 * gy + r8 * gz - (wpx * d1 - wpy * d0);
+    double hx = P[HALF], hy = P[HALF + 1], hz = P[HALF + 2];
+    double ke = P[KE], de = P[DE];
+    double v0z = Vz + Ox * d1 - Oy * d0;
+    double vxz = Ox * a01 - Oy * a00, vyz = Ox * a11 - Oy * a10;
+    double dep0 = d2 + hz, depx = a02, depy = a12;
+    double p0 = ke * dep0 + de * v0z, px = ke * depx + de * vxz, py = ke * depy + de * vyz;
+    double *cf = S + CF;
+    cf[0] = d0; cf[1] = a00; cf[2] = a10; cf[3] = d1; cf[4] = a01; cf[5] = a11;
+    cf[6] = dep0; cf[7] = depx; cf[8] = depy; cf[9] = p0; cf[10] = px; cf[11] = py;
+    double lx = P[LH], ly = P[LH + 1];
+    int cut_dep = !(dep0 - fabs(depx) * lx - fabs(depy) * ly > 0.0);
+    int cut_p = !(p0 - fabs(px) * lx - fabs(py) * ly > 0.0);
+    double ux = fabs(a00) * lx, vx_ = fabs(a10) * ly;
+    double uy = fabs(a01) * lx, vy_ = fabs(a11) * ly;
+    int cut_face = !(d0 + ux + vx_ < hx && d0 - ux - vx_ > -hx && d1 + uy + vy_ < hy && d1 - uy - vy_ > -hy);
+    double A, Sx, Sy, Ixx, Iyy, Ixy, J, rho;
+    int whole = !(cut_dep || cut_p || cut_face);
+    if (whole) {
+        A = P[RMOM]; Sx = P[RMOM + 1]; Sy = P[RMOM + 2]; Ixx = P[RMOM + 3]; Iyy = P[RMOM + 4]; Ixy = P[RMOM + 5];
+        J = P[RPOL]; rho = P[RPOL + 1];
+    } else {
+        double bx[2][MAXV], by[2][MAXV];
+        int cur = 0, n = 4, same;
+        for (int i = 0; i < 4; i++) { bx[0][i] = P[RECT + 2 * i]; by[0][i] = P[RECT + 2 * i + 1]; }
+#define CLIP(c0, cx, cy)                                                               \
+        do {                                                                           \
+            int m_ = clip(bx[cur], by[cur], n, (c0), (cx), (cy), bx[1 - cur], by[1 - cur], &same); \
+            if (!same) { cur = 1 - cur; n = m_; }                                      \
+        } while (0)
+        if (cut_dep) CLIP(dep0, depx, depy);
+        if (cut_p && n) CLIP(p0, px, py);
+        if (cut_face) {
+            double cs[4][3] = {{hx - d0, -a00, -a10}, {hx + d0, a00, a10}, {hy - d1, -a01, -a11}, {hy + d1, a01, a11}};
+            for (int k = 0; k < 4; k++) {
+                if (!n) break;
+                CLIP(cs[k][0], cs[k][1], cs[k][2]);
+            }
+        }
+#undef CLIP
+        if (!n) {
+            S[NF] = 0.0; S[CA] = 0.0;
+            S[ZB] = 0.0; S[ZB + 1] = 0.0; S[ZB + 2] = 0.0;
+            S[SLIP] = 0.0;
+            zero_wrench(S);
+            F[0] = F[1] = F[2] = M[0] = M[1] = M[2] = 0.0;
+            return;
+        }
+        double mom[6];
+        moments(bx[cur], by[cur], n, mom);
+        A = mom[0]; Sx = mom[1]; Sy = mom[2]; Ixx = mom[3]; Iyy = mom[4]; Ixy = mom[5];
+        J = rho = 0.0;  /* _polar, below, once the contact is known to press */
+    }
+    double N = p0 * A + px * Sx + py * Sy;
+    double Px = p0 * Sx + px * Ixx + py * Ixy;
+    double Py = p0 * Sy + px * Ixy + py * Iyy;
+    S[NF] = N;
+    S[CA] = A;
+    if (N <= 1e-12 || A <= 1e-12) {
+        zero_wrench(S);
+        F[0] = F[1] = F[2] = M[0] = M[1] = M[2] = 0.0;
+        return;
+    }
+    double xc = Px / N, yc = Py / N;
+    double Qx = d0 * N + a00 * Px + a10 * Py;
+    double Qy = d1 * N + a01 * Px + a11 * Py;
+    double vtx = Vx + Oy * d2 - Oz * d1 + (Oy * a02 - Oz * a01) * xc + (Oy * a12 - Oz * a11) * yc;
+    double vty = Vy + Oz * d0 - Ox * d2 + (Oz * a00 - Ox * a02) * xc + (Oz * a10 - Ox * a12) * yc;
+    if (!whole) {  /* _polar(A, Sx, Sy, Ixx, Iyy) */
+        double ax = Sx / A, ay = Sy / A;
+        double Jr = Ixx + Iyy - A * (ax * ax + ay * ay);
+        J = (1e-12 > Jr) ? 1e-12 : Jr;  /* Python's max(Jr, 1e-12) */
+        rho = 0.94 * sqrt(J / A);
+    }
+    double h = S[HH];
+    double z0 = S[ZB] + vtx * h, z1 = S[ZB + 1] + vty * h, z2 = S[ZB + 2] + Oz * h;
+    double kt = P[KT];
+    double Kt = kt * A, Kr = kt * J;
+    double Fe0 = Kt * z0, Fe1 = Kt * z1, Me = Kr * z2;
+    int slipping = S[SLIP] != 0.0;
+    double mu = slipping ? P[MUK] : P[MUS];
+    double fmax = mu * N, mmax = mu * rho * N;
+    double s2_ = (Fe0 * Fe0 + Fe1 * Fe1) / (fmax * fmax) + (Me * Me) / (mmax * mmax);
+    double Ft0, Ft1, Mn;
+    if (s2_ > 1.0) {
+        double k = 1.0 / sqrt(s2_);
+        z0 = z0 * k; z1 = z1 * k; z2 = z2 * k;
+        Ft0 = Fe0 * k; Ft1 = Fe1 * k; Mn = Me * k;
+        S[SLIP] = 1.0;
+    } else {
+        double ct = P[CT];
+        Ft0 = Fe0 + ct * A * vtx; Ft1 = Fe1 + ct * A * vty; Mn = Me + ct * J * Oz;
+        if (slipping) {
+            double fk = P[MUK] * N, mk = P[MUK] * rho * N;
+            S[SLIP] = ((Fe0 * Fe0 + Fe1 * Fe1) / (fk * fk) + (Me * Me) / (mk * mk) >= 1.0) ? 1.0 : 0.0;
+        }
+    }
+    S[ZB] = z0; S[ZB + 1] = z1; S[ZB + 2] = z2;
+    double qcx = d0 + a00 * xc + a10 * yc, qcy = d1 + a01 * xc + a11 * yc;
+    double F0 = Ft0, F1 = Ft1, F2 = N;
+    double M0 = Qy + hz * Ft1;
+    double M1 = -Qx - hz * Ft0;
+    double M2 = qcx * Ft1 - qcy * Ft0 + Mn;
+    double mx = -(M0 - (d1 * F2 - d2 * F1));
+    double my = -(M1 - (d2 * F0 - d0 * F2));
+    double mz = -(M2 - (d0 * F1 - d1 * F0));
+    double *w = S + WR;
+    w[0] = -(a00 * F0 + a01 * F1 + a02 * F2);
+    w[1] = -(a10 * F0 + a11 * F1 + a12 * F2);
+    w[2] = -(a20 * F0 + a21 * F1 + a22 * F2);
+    w[3] = a00 * mx + a01 * my + a02 * mz;
+    w[4] = a10 * mx + a11 * my + a12 * mz;
+    w[5] = a20 * mx + a21 * my + a22 * mz;
+    F[0] = F0; F[1] = F1; F[2] = F2;
+    M[0] = M0; M[1] = M1; M[2] = M2;
+}
+
+/* world._mat9 */
+static void mat9(const double *q, double *R) {
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    R[0] = 1 - 2 * (y * y + z * z); R[1] = 2 * (x * y - w * z); R[2] = 2 * (x * z + w * y);
+    R[3] = 2 * (x * y + w * z); R[4] = 1 - 2 * (x * x + z * z); R[5] = 2 * (y * z - w * x);
+    R[6] = 2 * (x * z - w * y); R[7] = 2 * (y * z + w * x); R[8] = 1 - 2 * (x * x + y * y);
+}
+
+/* world._rotate: q <- dq q (renormalised), R its matrix */
+static void rotate(double *q, double *R, double wx, double wy, double wz, double dt) {
+    double n = sqrt(wx * wx + wy * wy + wz * wz);
+    if (n * dt < 1e-15) {
+        mat9(q, R);
+        return;
+    }
+    double half = 0.5 * n * dt;
+    double s = sin(half) / n;
+    double dw = cos(half), dx = wx * s, dy = wy * s, dz = wz * s;
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    double a = dw * w - dx * x - dy * y - dz * z;
+    double b = dw * x + dx * w + dy * z - dz * y;
+    double c = dw * y - dx * z + dy * w + dz * x;
+    double d = dw * z + dx * y - dy * x + dz * w;
+    double k = 1.0 / sqrt(a * a + b * b + c * c + d * d);
+    q[0] = a * k; q[1] = b * k; q[2] = c * k; q[3] = d * k;
+    mat9(q, R);
+}
+
+/* TransportSim._substep (the hand's wrench given in S[HAND..]) */
+void softlab_ch4_substep(double *S, const double *P) {
+    double h = S[HH];
+    double a = h / (P[TAU] + h);
+    const double *c = S + CMD;
+    double v0 = S[VP], v1 = S[VP + 1], v2 = S[VP + 2];
+    double w0 = S[WP], w1 = S[WP + 1], w2 = S[WP + 2];
+    v0 = v0 + a * (c[0] - v0); v1 = v1 + a * (c[1] - v1); v2 = v2 + a * (c[2] - v2);
+    w0 = w0 + a * (c[3] - w0); w1 = w1 + a * (c[4] - w1); w2 = w2 + a * (c[5] - w2);
+    S[VP] = v0; S[VP + 1] = v1; S[VP + 2] = v2;
+    S[WP] = w0; S[WP + 1] = w1; S[WP + 2] = w2;
+    double f[3], Mc[3];
+    contact(S, P, f, Mc);
+    double f0 = f[0], f1 = f[1], f2 = f[2], M0 = Mc[0], M1 = Mc[1], M2 = Mc[2];
+    const double *R = S + RB;
+    double r0 = R[0], r1 = R[1], r2 = R[2], r3 = R[3], r4 = R[4], r5 = R[5], r6 = R[6], r7 = R[7], r8 = R[8];
+    double Fx = r0 * f0 + r1 * f1 + r2 * f2;
+    double Fy = r3 * f0 + r4 * f1 + r5 * f2 - P[WEIGHT];
+    double Fz = r6 * f0 + r7 * f1 + r8 * f2;
+    if (S[HAVE] != 0.0) {
+        const double *H = S + HAND;
+        double hx = H[0], hy = H[1], hzf = H[2], mx = H[3], my = H[4], mz = H[5];
+        Fx += hx;
+        Fy += hy;
+        Fz += hzf;
+        double hz = P[HALF + 2];
+        double fbx = r0 * hx + r3 * hy + r6 * hzf;
+        double fby = r1 * hx + r4 * hy + r7 * hzf;
+        M0 += r0 * mx + r3 * my + r6 * mz - hz * fby;
+        M1 += r1 * mx + r4 * my + r7 * mz + hz * fbx;
+        M2 += r2 * mx + r5 * my + r8 * mz;
+    }
+    double k = h / P[MEFF];
+    double vb0 = S[VB] + Fx * k, vb1 = S[VB + 1] + Fy * k, vb2 = S[VB + 2] + Fz * k;
+    double wb0 = S[WB], wb1 = S[WB + 1], wb2 = S[WB + 2];
+    double wx = r0 * wb0 + r3 * wb1 + r6 * wb2;
+    double wy = r1 * wb0 + r4 * wb1 + r7 * wb2;
+    double wz = r2 * wb0 + r5 * wb1 + r8 * wb2;
+    double I0 = P[INER], I1 = P[INER + 1], I2 = P[INER + 2];
+    wx += h * (M0 - (wy * I2 * wz - wz * I1 * wy)) / I0;
+    wy += h * (M1 - (wz * I0 * wx - wx * I2 * wz)) / I1;
+    wz += h * (M2 - (wx * I1 * wy - wy * I0 * wx)) / I2;
+    wb0 = r0 * wx + r1 * wy + r2 * wz;
+    wb1 = r3 * wx + r4 * wy + r5 * wz;
+    wb2 = r6 * wx + r7 * wy + r8 * wz;
+    S[VB] = vb0; S[VB + 1] = vb1; S[VB + 2] = vb2;
+    S[WB] = wb0; S[WB + 1] = wb1; S[WB + 2] = wb2;
+    S[XB] = S[XB] + vb0 * h; S[XB + 1] = S[XB + 1] + vb1 * h; S[XB + 2] = S[XB + 2] + vb2 * h;
+    rotate(S + QB, S + RB, wb0, wb1, wb2, h);
+    S[XP] = S[XP] + v0 * h; S[XP + 1] = S[XP + 1] + v1 * h; S[XP + 2] = S[XP + 2] + v2 * h;
+    if (w0 != 0.0 || w1 != 0.0 || w2 != 0.0) rotate(S + QP, S + RP, w0, w1, w2, h);
+    S[TT] += h;
+}
