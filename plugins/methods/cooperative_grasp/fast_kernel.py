@@ -131,3 +131,71 @@ def kernel():
 def why_not() -> str:
     """Why ``auto`` fell back to the reference kernel ("" when it did not)."""
     return _why_not
+
+
+class Compiled:
+    """A :class:`~.world.TransportSim`'s step through the C substep: its state copied in, stepped, copied out.
+
+    The simulator's tuples stay the state everyone reads; the C kernel keeps
+    its own copy in a vector and writes the tuples back after each substep.
+    Python code that changes the state (``reset``, the reference contact)
+    sets ``sim._stale`` and the next step copies it in again.
+    """
+
+    def __init__(self, sim, lib):
+        import ctypes
+        import struct
+
+        self.sim = sim
+        P = (ctypes.c_double * N_PARAM)()
+        A, Sx, Sy, Ixx, Iyy, Ixy = sim._rect_moments
+        J, rho = sim._rect_polar
+        P[:] = (sim._ke, sim._de, sim._kt, sim._ct, sim._mu_s, sim._mu_k, sim._tau, sim._weight,
+                float(sim.m_eff), *sim._I, *(float(v) for v in sim.half), *(float(v) for v in sim._lh),
+                A, Sx, Sy, Ixx, Iyy, Ixy, J, rho, *(float(v) for xy in sim._rect for v in xy))
+        self.P = P
+        self.S = (ctypes.c_double * N_STATE)()
+        self._state_in = struct.Struct(f"{S_CMD}d").pack_into
+        self._state_out = struct.Struct(f"{S_CMD}d").unpack_from
+        self._inputs = struct.Struct("14d").pack_into  # the commanded twist, the hand, the hand flag, h
+        self._substep = lib.softlab_ch4_substep
+
+    def push(self) -> None:
+        """Copy the simulator's state into the kernel's vector (after a reset or a reference contact)."""
+        s = self.sim
+        self._state_in(self.S, 0, *s._xb, *s._vb, *s._wb, *s._qb, *s._Rb, *s._xp, *s._vp, *s._wp, *s._qp, *s._Rp,
+                       *s._z, 1.0 if s.slipping else 0.0, s.t, s.normal_force, s.contact_area, *s._wrench,
+                       *(s._corner_fields or (0.0,) * 12))
+        s._stale = False
+
+    def step(self, dt: float) -> None:
+        """``TransportSim.step`` with the compiled substep; the hand's impedance stays in Python.
+
+        The operator's impedance reads only the box's state, which the
+        substep's end-effector lag and contact leave unchanged: computing it
+        before the call gives what ``TransportSim._substep`` computes mid-way.
+        """
+        sim = self.sim
+        n = sim._substeps
+        h = dt if n == 1 else dt / n
+        sim._h = h
+        if sim._stale:
+            self.push()
+        S, P, inputs, at, substep, out = self.S, self.P, self._inputs, S_CMD * 8, self._substep, self._state_out
+        op = sim.operator
+        for _ in range(n):
+            if op is not None:
+                (f0, f1, f2), (m0, m1, m2) = op.impedance(sim)
+                inputs(S, at, *sim._cmd, f0, f1, f2, m0, m1, m2, 1.0, h)
+            else:
+                inputs(S, at, *sim._cmd, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
+            substep(S, P)
+            T = out(S)
+            sim._xb, sim._vb, sim._wb, sim._qb, sim._Rb = T[0:3], T[3:6], T[6:9], T[9:13], T[13:22]
+            sim._xp, sim._vp, sim._wp, sim._qp, sim._Rp = T[22:25], T[25:28], T[28:31], T[31:35], T[35:44]
+            sim._z, sim.slipping, sim.t, sim.normal_force, sim.contact_area = \
+                T[44:47], T[47] != 0.0, T[48], T[49], T[50]
+            sim._wrench, sim._corner_fields = T[51:57], T[57:69]
+        sim._pose_cache = None
+        if op is not None:
+            op.after_step(sim, dt)

@@ -79,12 +79,8 @@ def _rotate(q, wx: float, wy: float, wz: float, dt: float) -> tuple[tuple, tuple
     c = dw * y - dx * z + dy * w + dz * x
     d = dw * z + dx * y - dy * x + dz * w
     k = 1.0 / math.sqrt(a * a + b * b + c * c + d * d)
-    w, x, y, z = a * k, b * k, c * k, d * k
-    return (w, x, y, z), (
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    )
+    q = (a * k, b * k, c * k, d * k)
+    return q, _mat9(q)
 
 
 def quat_from_axis_angle(axis, angle: float):
@@ -193,33 +189,11 @@ class TransportSim:
         self._substeps = int(self.o.substeps)
         self.operator = None
         self.trial_seed = 0  # set by the world's reset; seeds per-trial sensor noise
-        self._init_kernel()
+        from .fast_kernel import Compiled, kernel  # the C substep unless SOFTLAB_CH4_KERNEL asks for the reference
+
+        lib = kernel()
+        self._fast, self.kernel = (None, "reference") if lib is None else (Compiled(self, lib), "fast")
         self.reset()
-
-    def _init_kernel(self) -> None:
-        """The compiled substep (:mod:`.fast_kernel`) unless ``SOFTLAB_CH4_KERNEL`` asks for the reference."""
-        from . import fast_kernel as fk
-
-        self._lib = fk.kernel()
-        self.kernel = "reference" if self._lib is None else "fast"
-        if self._lib is None:
-            return
-        import ctypes
-        import struct
-
-        P = (ctypes.c_double * fk.N_PARAM)()
-        (l1, l2), (A, Sx, Sy, Ixx, Iyy, Ixy), (J, rho) = self.o.patch.size, self._rect_moments, self._rect_polar
-        P[:] = (self._ke, self._de, self._kt, self._ct, self._mu_s, self._mu_k, self._tau, self._weight,
-                float(self.m_eff), *self._I, *(float(v) for v in self.half), *(float(v) for v in self._lh),
-                A, Sx, Sy, Ixx, Iyy, Ixy, J, rho, *(float(v) for xy in self._rect for v in xy))
-        self._P = P
-        self._S = (ctypes.c_double * fk.N_STATE)()
-        self._state_in = struct.Struct(f"{fk.S_CMD}d").pack_into  # the state, when Python changed it
-        self._inputs = struct.Struct("14d").pack_into  # the commanded twist, the hand, the flag and h
-        self._cmd_at = fk.S_CMD * 8
-        self._state_out = struct.Struct(f"{fk.S_CMD}d").unpack_from
-        self._csub = self._lib.softlab_ch4_substep
-        self._stale = True
 
     # -- state -------------------------------------------------------------------
     def reset(self, box_position=None, box_quat=(1.0, 0.0, 0.0, 0.0), plate_gap: float | None = None) -> None:
@@ -485,8 +459,8 @@ class TransportSim:
         return Rb @ np.array(F), Rb @ np.array(M)
 
     def step(self, dt: float) -> None:
-        if self._lib is not None:
-            return self._step_fast(dt)
+        if self._fast is not None:
+            return self._fast.step(dt)
         n = self._substeps
         if n == 1:
             self._h = dt
@@ -499,44 +473,6 @@ class TransportSim:
         op = self.operator
         if op is not None:
             op.after_step(self, dt)
-
-    def _step_fast(self, dt: float) -> None:
-        """:meth:`step` with the compiled substep (ch4_kernel.c); the hand's impedance stays in Python.
-
-        The operator's impedance reads only the box's state, which the
-        substep's end-effector lag and contact leave unchanged: computing it
-        before the call gives what :meth:`_substep` computes mid-way.
-        """
-        n = self._substeps
-        h = dt if n == 1 else dt / n
-        self._h = h
-        S = self._S
-        if self._stale:
-            self._push()
-        op, inputs, at, csub, P = self.operator, self._inputs, self._cmd_at, self._csub, self._P
-        for _ in range(n):
-            if op is not None:
-                (f0, f1, f2), (m0, m1, m2) = op.impedance(self)
-                inputs(S, at, *self._cmd, f0, f1, f2, m0, m1, m2, 1.0, h)
-            else:
-                inputs(S, at, *self._cmd, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
-            csub(S, P)
-            T = self._state_out(S)
-            self._xb, self._vb, self._wb, self._qb, self._Rb = T[0:3], T[3:6], T[6:9], T[9:13], T[13:22]
-            self._xp, self._vp, self._wp, self._qp, self._Rp = T[22:25], T[25:28], T[28:31], T[31:35], T[35:44]
-            self._z, self.slipping, self.t, self.normal_force, self.contact_area = \
-                T[44:47], T[47] != 0.0, T[48], T[49], T[50]
-            self._wrench, self._corner_fields = T[51:57], T[57:69]
-        self._pose_cache = None
-        if op is not None:
-            op.after_step(self, dt)
-
-    def _push(self) -> None:
-        """Copy the Python state into the compiled kernel's vector (after a reset or a reference contact)."""
-        self._state_in(self._S, 0, *self._xb, *self._vb, *self._wb, *self._qb, *self._Rb, *self._xp, *self._vp,
-                       *self._wp, *self._qp, *self._Rp, *self._z, 1.0 if self.slipping else 0.0, self.t,
-                       self.normal_force, self.contact_area, *self._wrench, *(self._corner_fields or (0.0,) * 12))
-        self._stale = False
 
     def _substep(self, h: float) -> None:
         # end-effector: first-order lag towards the commanded twist
