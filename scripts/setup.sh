@@ -10,38 +10,42 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-# System packages for the Mag-Gripper firmware tests (thesis ch. 3): avr-gcc builds the firmware,
-# simavr runs it. Checked before the stamp (a fresh machine with an old venv still gets them) and
-# quick when present; installed with apt-get where we are root or have password-less sudo, otherwise
-# named. SOFTLAB_SKIP_SYSTEM_PACKAGES=1 skips the step (the firmware tests then skip outside CI).
-# chromium: the headless rendering test of `softlab report` (tests/report/test_chromium.py)
-AVR_DEBS="gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config chromium"
+# System packages some tests need, by group: each is checked before the stamp (a fresh machine with an
+# old venv still gets them) and quick when present; installed with apt-get where we are root or have
+# password-less sudo, otherwise named. A group is installed on its own, so a package one distribution
+# lacks (chromium is a snap on Ubuntu) does not keep the others out. SOFTLAB_SKIP_SYSTEM_PACKAGES=1 skips
+# the step (the tests that need them then skip outside CI).
+apt_group() {  # apt_group WHAT PACKAGES...: install PACKAGES for WHAT, or say how
+  local what=$1; shift
+  local sudo=""
+  if ! command -v apt-get >/dev/null 2>&1; then
+    echo "setup: $what need the Debian packages $* (or their equivalents here); they skip without them, outside CI" >&2
+    return 0
+  fi
+  if [ "$(id -u)" != 0 ]; then
+    if command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then sudo="sudo -n"; else
+      echo "setup: $what need: sudo apt-get install $* (they skip without it, outside CI)" >&2
+      return 0
+    fi
+  fi
+  echo "setup: installing for $what: $*"
+  # the package lists are fetched only when the install cannot find the packages
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "$@" >/dev/null \
+    || { $sudo apt-get update -q >/dev/null \
+         && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "$@" >/dev/null; } \
+    || echo "setup: apt-get could not install $*; $what will skip (outside CI)" >&2
+}
+# the Mag-Gripper firmware tests (thesis ch. 3): avr-gcc builds the firmware, simavr runs it
 avr_tools_present() {
   command -v avr-gcc >/dev/null 2>&1 && command -v pkg-config >/dev/null 2>&1 \
     && [ -f /usr/lib/avr/include/avr/io.h ] && pkg-config --exists simavr 2>/dev/null \
-    && pkg-config --exists libelf 2>/dev/null && command -v chromium >/dev/null 2>&1
+    && pkg-config --exists libelf 2>/dev/null
 }
-if [ -z "${SOFTLAB_SKIP_SYSTEM_PACKAGES:-}" ] && ! avr_tools_present; then
-  if command -v apt-get >/dev/null 2>&1; then
-    SUDO=""
-    if [ "$(id -u)" != 0 ]; then
-      if command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then SUDO="sudo -n"; else SUDO="none"; fi
-    fi
-    if [ "$SUDO" != none ]; then
-      echo "setup: installing the firmware toolchain and simulator ($AVR_DEBS)"
-      # the package lists are fetched only when the install cannot find the packages
-      # shellcheck disable=SC2086
-      $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $AVR_DEBS >/dev/null \
-        || { $SUDO apt-get update -q >/dev/null \
-             && $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $AVR_DEBS >/dev/null; } \
-        || echo "setup: apt-get could not install $AVR_DEBS; the Mag-Gripper firmware tests will skip (outside CI)" >&2
-    else
-      echo "setup: the Mag-Gripper firmware tests need: sudo apt-get install $AVR_DEBS (they skip without it, outside CI)" >&2
-    fi
-  else
-    echo "setup: the Mag-Gripper firmware tests need avr-gcc, avr-libc, simavr with its headers (libsimavr), libelf" \
-         "and pkg-config (Debian: $AVR_DEBS); they skip without them, outside CI" >&2
-  fi
+if [ -z "${SOFTLAB_SKIP_SYSTEM_PACKAGES:-}" ]; then
+  avr_tools_present || apt_group "the Mag-Gripper firmware tests" \
+    gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
+  # chromium: the headless rendering test of `softlab report` (tests/report/test_chromium.py)
+  command -v chromium >/dev/null 2>&1 || apt_group "the report's headless-browser test" chromium
 fi
 stamp=.venv/.softlab-installed
 want="$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)"
