@@ -114,6 +114,10 @@ def test_fsr_never_triggers_times_out(gripper, emu):
     assert gripper.configuration() == "idle"
     assert emu.pins()["mag"] == 0
     assert until(lambda: any(name == "TIMEOUT" for _, name, _ in gripper.events()), 1.0)
+    gripper.grasp()  # then the blind grasp (§3.4.4): the jaws close without a contact
+    assert gripper.configuration() == "grasping"
+    assert until(lambda: gripper.opening() < 0.004)
+    assert emu.pins()["mag"] == 0
 
 
 def test_corrupted_line_refused_by_checksum(emu):
