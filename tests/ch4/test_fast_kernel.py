@@ -155,3 +155,80 @@ def test_the_kernel_is_built_into_the_cache_once(monkeypatch, tmp_path):
     stamp = path.stat().st_mtime_ns
     assert fk.build() == path and path.stat().st_mtime_ns == stamp
     assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary left behind
+
+
+def _controllers(monkeypatch, method: str, **opts):
+    from softlab_plugins.methods.cooperative_grasp.controller import ControllerOptions, ForceController
+
+    out = []
+    for kernel in ("reference", "fast"):
+        monkeypatch.setenv(fk.ENV, kernel)
+        c = ForceController(ControllerOptions(**opts), method, rate_hz=1000)
+        assert c.kernel == kernel
+        out.append(c)
+    return out
+
+
+def _same_diagnostics(a, b, k):
+    for name in ("_wrench", "_e_c", "_xi_d", "_twist", "p_min", "f_n", "f_t", "m_n", "fault"):
+        assert getattr(a.last, name) == getattr(b.last, name), (name, k)
+    assert (a.clip_count, a.fallback_count) == (b.clip_count, b.fallback_count), k
+
+
+@pytest.mark.parametrize("method", ["sp", "ep"])
+@pytest.mark.parametrize("polygon", [None, [(-0.05, -0.04), (0.06, -0.05), (0.04, 0.05), (-0.05, 0.03), (-0.07, 0.0)]])
+def test_random_wrenches_give_the_reference_twists_bit_for_bit(monkeypatch, method, polygon):
+    """Seeded random wrenches: the force band, friction excess, vertex lift-off (p_min <= 0) and torsion all
+    trigger; every cycle's twist and diagnostics are equal, through a tare and a reset mid-way."""
+    rng = np.random.default_rng(5 if polygon is None else 6)
+    ref, fast = _controllers(monkeypatch, method, polygon=polygon)
+    hit = set()
+    w = np.zeros(6)
+    for k in range(3000):
+        if k % 150 == 0:  # a new regime every 0.15 s
+            w = np.concatenate([rng.normal(0.0, 8.0, 2), rng.uniform(-40.0, 2.0, 1),
+                                rng.normal(0.0, 0.6, 2), rng.normal(0.0, 0.3, 1)])
+        if k == 1000:
+            for c in (ref, fast):
+                c.tare(w * 0.1)
+        if k == 2000:
+            for c in (ref, fast):
+                c.reset()
+        raw = w + rng.normal(0.0, 0.05, 6)
+        normal = (0.0, 0.0, 1.0) if k < 2500 else (0.1, -0.05, 1.0)  # a tilted normal late on
+        ta, tb = ref.step_floats(raw, normal, k * 1e-3), fast.step_floats(raw, normal, k * 1e-3)
+        assert ta == tb, k
+        _same_diagnostics(ref, fast, k)
+        d = ref.last
+        hit.add("p_min<=0" if d.p_min <= 0.0 else "p_min>0")
+        hit.add("band" if not 5.0 < d.f_n < 25.0 else "in band")
+    assert hit == {"p_min<=0", "p_min>0", "band", "in band"}, hit
+
+
+@pytest.mark.parametrize("bad", ["wrench", "normal"])
+def test_the_fast_controller_faults_as_the_reference(monkeypatch, bad):
+    """A non-finite sample or a zero normal: the same DeviceFault (kind, message), then zero twists until reset."""
+    from softlab.errors import DeviceFault
+
+    ref, fast = _controllers(monkeypatch, "ep")
+    w = np.array([0.5, -0.2, -12.0, 0.05, 0.02, 0.0])
+    for k in range(20):
+        assert ref.step_floats(w, (0.0, 0.0, 1.0), k) == fast.step_floats(w, (0.0, 0.0, 1.0), k)
+    raw = w.copy()
+    normal = (0.0, 0.0, 1.0)
+    if bad == "wrench":
+        raw[4] = math.nan
+    else:
+        normal = (0.0, 0.0, 0.0)
+    errors = []
+    for c in (ref, fast):
+        with pytest.raises(DeviceFault) as exc:
+            c.step_floats(raw, normal, 20)
+        errors.append((exc.value.kind, exc.value.device, str(exc.value), c.last.fault))
+        assert c.step_floats(w, (0.0, 0.0, 1.0), 21) == (0.0,) * 6
+    assert errors[0] == errors[1]
+    for c in (ref, fast):
+        c.reset()
+    for k in range(22, 60):
+        assert ref.step_floats(w, (0.0, 0.0, 1.0), k) == fast.step_floats(w, (0.0, 0.0, 1.0), k)
+    _same_diagnostics(ref, fast, 60)

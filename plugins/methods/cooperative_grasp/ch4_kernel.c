@@ -345,3 +345,177 @@ void softlab_ch4_substep(double *S, const double *P) {
     if (w0 != 0.0 || w1 != 0.0 || w2 != 0.0) rotate(S + QP, S + RP, w0, w1, w2, h);
     S[TT] += h;
 }
+
+/* ---- the force controller's arithmetic (controller.py: ForceController.step_floats up to ruckig) ----
+ * The tare and sign, the finiteness test, the fixed-gain filter, Alg. 2's kernel (algorithms._ep_kernel;
+ * SP takes its e_f and -m_c), xi = K_c e_c, the target's norm bound and the direction-scaled axis limits
+ * (_smooth, _axis_limits). ruckig's step and the clip after it stay in Python. Layout of K: the K_*
+ * offsets below and in fast_kernel.py. */
+#define K_W 0        /* inputs: raw wrench (6), the smoother's velocity (6) and acceleration (6) */
+#define K_V 6
+#define K_A 12
+#define K_X 18       /* outputs: filtered wrench, e_c, xi_d, target, axis acceleration and jerk limits */
+#define K_E 24
+#define K_XI 30
+#define K_TG 36
+#define K_AM 42
+#define K_JM 48
+#define K_FN 54      /* f_n, f_t, m_n, p_min */
+#define K_BIAS 58    /* state */
+#define K_SIGN 64
+#define K_STARTED 65
+#define K_XF 66
+#define K_XD 72
+#define K_N 78       /* the unit normal */
+#define K_DT 81      /* constants */
+#define K_GF 82
+#define K_GFR 83
+#define K_GM 84
+#define K_GMR 85
+#define K_FMIN 86
+#define K_FMAX 87
+#define K_MUS 88
+#define K_MUT 89
+#define K_KMB 90
+#define K_GINV 91
+#define K_EP 100
+#define K_KF 101
+#define K_KM 102
+#define K_VAIM 103
+#define K_WAIM 104
+#define K_AMAX 105
+#define K_JMAX 106
+#define K_AAMAX 107
+#define K_JJMAX 108
+#define K_TEPS 109
+#define K_NV 110
+#define K_VERTS 111  /* x y pairs */
+
+int softlab_ch4_control_layout(void) { return K_VERTS; }
+
+/* controller._axis_limits, writing (a0, a1, a2) and (j0, j1, j2) */
+static void axis_limits(double d0, double d1, double d2, double c0, double c1, double c2,
+                        double a_lim, double j_lim, double *am, double *jm) {
+    double dn = sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+    double f0, f1, f2;
+    if (dn > 1e-12) {
+        f0 = fabs(d0) / dn; f1 = fabs(d1) / dn; f2 = fabs(d2) / dn;
+        f0 = f0 > 1e-3 ? f0 : 1e-3;
+        f1 = f1 > 1e-3 ? f1 : 1e-3;
+        f2 = f2 > 1e-3 ? f2 : 1e-3;
+    } else {
+        f0 = f1 = f2 = 1e-3;
+    }
+    double a0 = a_lim * f0, a1 = a_lim * f1, a2 = a_lim * f2;
+    double g0 = fabs(c0) * (1.0 + 1e-9) + 1e-12;
+    double g1 = fabs(c1) * (1.0 + 1e-9) + 1e-12;
+    double g2 = fabs(c2) * (1.0 + 1e-9) + 1e-12;
+    am[0] = a0 > g0 ? a0 : g0; am[1] = a1 > g1 ? a1 : g1; am[2] = a2 > g2 ? a2 : g2;
+    jm[0] = j_lim * f0; jm[1] = j_lim * f1; jm[2] = j_lim * f2;
+}
+
+/* returns 1 (and changes nothing) when the tared sample is not finite */
+int softlab_ch4_control(double *K) {
+    double sign = K[K_SIGN];
+    const double *w = K + K_W, *b = K + K_BIAS;
+    double z0 = sign * (w[0] - b[0]), z1 = sign * (w[1] - b[1]), z2 = sign * (w[2] - b[2]);
+    double z3 = sign * (w[3] - b[3]), z4 = sign * (w[4] - b[4]), z5 = sign * (w[5] - b[5]);
+    if (z0 * 0.0 + z1 * 0.0 + z2 * 0.0 + z3 * 0.0 + z4 * 0.0 + z5 * 0.0 != 0.0) return 1;
+    double x0, x1, x2, x3, x4, x5;
+    double *xd = K + K_XD;
+    if (K[K_STARTED] == 0.0) {
+        x0 = z0; x1 = z1; x2 = z2; x3 = z3; x4 = z4; x5 = z5;
+        for (int i = 0; i < 6; i++) xd[i] = 0.0;
+        K[K_STARTED] = 1.0;
+    } else {
+        double dt = K[K_DT], gf = K[K_GF], gfr = K[K_GFR], gm = K[K_GM], gmr = K[K_GMR];
+        const double *xf = K + K_XF;
+        double p, r;
+        p = xf[0] + dt * xd[0]; r = z0 - p; x0 = p + gf * r; xd[0] = xd[0] + gfr * r;
+        p = xf[1] + dt * xd[1]; r = z1 - p; x1 = p + gf * r; xd[1] = xd[1] + gfr * r;
+        p = xf[2] + dt * xd[2]; r = z2 - p; x2 = p + gf * r; xd[2] = xd[2] + gfr * r;
+        p = xf[3] + dt * xd[3]; r = z3 - p; x3 = p + gm * r; xd[3] = xd[3] + gmr * r;
+        p = xf[4] + dt * xd[4]; r = z4 - p; x4 = p + gm * r; xd[4] = xd[4] + gmr * r;
+        p = xf[5] + dt * xd[5]; r = z5 - p; x5 = p + gm * r; xd[5] = xd[5] + gmr * r;
+    }
+    double *xf = K + K_XF, *xo = K + K_X;
+    xf[0] = xo[0] = x0; xf[1] = xo[1] = x1; xf[2] = xo[2] = x2;
+    xf[3] = xo[3] = x3; xf[4] = xo[4] = x4; xf[5] = xo[5] = x5;
+    /* algorithms._ep_kernel(x0..x5, nx, ny, nz, f_min, f_max, mu_s, mu_t, k_mb, ginv, verts) */
+    double fx = x0, fy = x1, fz = x2, mx = x3, my = x4, mz = x5;
+    double nx = K[K_N], ny = K[K_N + 1], nz = K[K_N + 2];
+    double f_min = K[K_FMIN], f_max = K[K_FMAX];
+    double f_n = fx * nx + fy * ny + fz * nz;
+    double tx = fx - f_n * nx, ty = fy - f_n * ny, tz = fz - f_n * nz;
+    double f_t = sqrt(tx * tx + ty * ty + tz * tz);
+    double s;
+    if (f_n <= f_min) s = f_min - f_n;
+    else if (f_n >= f_max) s = f_max - f_n;
+    else s = 0.0;
+    double efx = s * nx, efy = s * ny, efz = s * nz;
+    double limit = f_n > 0.0 ? K[K_MUS] * f_n : 0.0;
+    if (f_t > limit && f_t >= K[K_TEPS]) {
+        double k = -(f_t - limit) / f_t;
+        efx += k * tx;
+        efy += k * ty;
+        efz += k * tz;
+    }
+    double m_n = mx * nx + my * ny + mz * nz;
+    double r0 = fz, r1 = -my, r2 = mx;
+    const double *g = K + K_GINV;
+    double p0 = g[0] * r0 + g[1] * r1 + g[2] * r2;
+    double a = g[3] * r0 + g[4] * r1 + g[5] * r2;
+    double bb = g[6] * r0 + g[7] * r1 + g[8] * r2;
+    double p_min = INFINITY;
+    int nv = (int)K[K_NV];
+    for (int i = 0; i < nv; i++) {
+        double p = p0 + a * K[K_VERTS + 2 * i] + bb * K[K_VERTS + 2 * i + 1];
+        if (p < p_min) p_min = p;
+    }
+    double emx = 0.0, emy = 0.0, emz = 0.0;
+    if (p_min <= 0.0) {
+        double bx = mx - m_n * nx, by = my - m_n * ny, bz = mz - m_n * nz;
+        double mt = sqrt(bx * bx + by * by + bz * bz);
+        if (mt >= K[K_TEPS]) {
+            double k = -K[K_KMB] * (-p_min) / mt;
+            emx = k * bx; emy = k * by; emz = k * bz;
+        }
+    }
+    limit = f_n > 0.0 ? K[K_MUT] * f_n : 0.0;
+    double am = fabs(m_n);
+    if (am > limit) {
+        double k = -(am - limit) * (m_n > 0.0 ? 1.0 : -1.0);
+        emx += k * nx;
+        emy += k * ny;
+        emz += k * nz;
+    }
+    double *e = K + K_E;
+    e[0] = efx; e[1] = efy; e[2] = efz;
+    if (K[K_EP] != 0.0) { e[3] = emx; e[4] = emy; e[5] = emz; }
+    else { e[3] = -x3; e[4] = -x4; e[5] = -x5; }
+    K[K_FN] = f_n; K[K_FN + 1] = f_t; K[K_FN + 2] = m_n; K[K_FN + 3] = p_min;
+    double kf = K[K_KF], km = K[K_KM];
+    double *xi = K + K_XI;
+    xi[0] = kf * e[0]; xi[1] = kf * e[1]; xi[2] = kf * e[2];
+    xi[3] = km * e[3]; xi[4] = km * e[4]; xi[5] = km * e[5];
+    /* _smooth, before ruckig: the norm bounds on the target, then the axis limits */
+    double vx = xi[0], vy = xi[1], vz = xi[2], wx = xi[3], wy = xi[4], wz = xi[5];
+    double vaim = K[K_VAIM], waim = K[K_WAIM];
+    s = sqrt(vx * vx + vy * vy + vz * vz);
+    if (s > vaim) {
+        double k = vaim / s;
+        vx = vx * k; vy = vy * k; vz = vz * k;
+    }
+    s = sqrt(wx * wx + wy * wy + wz * wz);
+    if (s > waim) {
+        double k = waim / s;
+        wx = wx * k; wy = wy * k; wz = wz * k;
+    }
+    double *tg = K + K_TG;
+    tg[0] = vx; tg[1] = vy; tg[2] = vz; tg[3] = wx; tg[4] = wy; tg[5] = wz;
+    const double *v = K + K_V, *ac = K + K_A;
+    axis_limits(vx - v[0], vy - v[1], vz - v[2], ac[0], ac[1], ac[2], K[K_AMAX], K[K_JMAX], K + K_AM, K + K_JM);
+    axis_limits(wx - v[3], wy - v[4], wz - v[5], ac[3], ac[4], ac[5], K[K_AAMAX], K[K_JJMAX],
+                K + K_AM + 3, K + K_JM + 3);
+    return 0;
+}

@@ -253,6 +253,11 @@ class ForceController:
         self._out = OutputParameter(6)
         self._inp.control_interface = ControlInterface.Velocity
         self.last = Diagnostics()
+        # the compiled arithmetic (ch4_kernel.c) unless SOFTLAB_CH4_KERNEL asks for this reference
+        from .fast_kernel import ControlKernel, kernel
+
+        lib = kernel()
+        self._ck, self.kernel = (None, "reference") if lib is None else (ControlKernel(self, lib), "fast")
         self.reset()
 
     # -- state ---------------------------------------------------------------
@@ -266,6 +271,7 @@ class ForceController:
         self._faulted = False
         self._last_stamp: float | None = None
         self._same = 0
+        self._kstale = True  # the compiled kernel's filter state and tare are out of date
         self.fallback_count = 0  # cycles where ruckig failed with the direction-scaled limits
         self.clip_count = 0  # cycles where the smoothed twist was clipped back onto a norm bound
         inp = self._inp
@@ -283,6 +289,7 @@ class ForceController:
             raise SoftlabError("tare needs a finite 6-component wrench")
         self._bias = [float(x) for x in w]
         self._started = False
+        self._kstale = True
 
     @property
     def faulted(self) -> bool:
@@ -315,6 +322,8 @@ class ForceController:
         # an array's tolist() gives the six Python floats in one call
         w = raw_wrench.tolist() if type(raw_wrench) is np.ndarray and raw_wrench.ndim == 1 else raw_wrench
         w0, w1, w2, w3, w4, w5 = float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]), float(w[5])
+        if self._ck is not None:
+            return self._ck.step(w0, w1, w2, w3, w4, w5, normal)
         sign = self._sign
         b0, b1, b2, b3, b4, b5 = self._bias
         z0, z1, z2 = sign * (w0 - b0), sign * (w1 - b1), sign * (w2 - b2)
@@ -415,11 +424,15 @@ class ForceController:
                                               self._amax, self._jmax)
         a3, a4, a5, j3, j4, j5 = _axis_limits(wx - v[3], wy - v[4], wz - v[5], acur[3], acur[4], acur[5],
                                               self._aamax, self._jjmax)
-        amax = [a0, a1, a2, a3, a4, a5]
+        return self._otg_step(target, [a0, a1, a2, a3, a4, a5], [j0, j1, j2, j3, j4, j5])
+
+    def _otg_step(self, target: list, amax: list, jerk: list) -> list:
+        """ruckig's step towards ``target`` with the axis limits, then the clip back onto the norm bounds."""
+        v = self._v
         inp, out = self._inp, self._out
         inp.target_velocity = target
         inp.max_acceleration = amax
-        inp.max_jerk = [j0, j1, j2, j3, j4, j5]
+        inp.max_jerk = jerk
         try:
             result = int(self._otg.update(inp, out))
         except self._ruckig_error:

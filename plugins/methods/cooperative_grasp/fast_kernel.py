@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import math
 import os
 import platform
 import shutil
@@ -27,7 +28,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from softlab.errors import SoftlabError
+from softlab.errors import DeviceFault, SoftlabError
 
 SOURCE = Path(__file__).with_name("ch4_kernel.c")
 ENV = "SOFTLAB_CH4_KERNEL"
@@ -199,3 +200,84 @@ class Compiled:
         sim._pose_cache = None
         if op is not None:
             op.after_step(sim, dt)
+
+
+# the controller's vector K (offsets: the K_* #defines of ch4_kernel.c)
+K_IN, K_OUT, K_BIAS, K_N, K_CONST, K_VERTS = 0, 18, 58, 78, 81, 111
+
+
+class ControlKernel:
+    """A :class:`~.controller.ForceController`'s cycle through the C arithmetic; ruckig's step stays in Python.
+
+    The filter's state lives in the kernel's vector (the controller's
+    ``reset`` and ``tare`` set ``_kstale`` and the next cycle copies the tare
+    and the restart in); the smoother's velocity and acceleration go in every
+    cycle, the filtered wrench, e_c, ξ_d, the bounded target and the axis
+    limits come out.
+    """
+
+    def __init__(self, ctrl, lib):
+        import ctypes
+        import struct
+
+        from .algorithms import TANGENTIAL_EPS
+
+        if lib.softlab_ch4_control_layout() != K_VERTS:
+            raise SoftlabError("the ch. 4 kernel's controller layout does not match fast_kernel.py",
+                               hint=f"set {ENV}=reference, and report it")
+        self.c = ctrl
+        verts = [float(v) for xy in ctrl._verts for v in xy]
+        K = (ctypes.c_double * (K_VERTS + len(verts)))()
+        K[K_CONST:] = (ctrl.dt, ctrl._gf, ctrl._gfr, ctrl._gm, ctrl._gmr, ctrl._f_min, ctrl._f_max,
+                       float(ctrl._mu_s), float(ctrl._mu_t), float(ctrl._k_mb), *(float(g) for g in ctrl._ginv),
+                       1.0 if ctrl._ep else 0.0, ctrl._k_f, ctrl._k_m, ctrl._vaim, ctrl._waim, ctrl._amax, ctrl._jmax,
+                       ctrl._aamax, ctrl._jjmax, float(TANGENTIAL_EPS), float(len(ctrl._verts)), *verts)
+        self.K = K
+        self._in = struct.Struct("18d").pack_into
+        self._out = struct.Struct("40d").unpack_from
+        self._state = struct.Struct("20d").pack_into
+        self._normal = struct.Struct("3d").pack_into
+        self._control = lib.softlab_ch4_control
+        self._normal_in = None
+
+    def push(self) -> None:
+        """The controller's tare, sign and filter state into the vector (after ``reset`` or ``tare``)."""
+        c = self.c
+        self._state(self.K, K_BIAS * 8, *c._bias, c._sign, 1.0 if c._started else 0.0, *c._x, *c._xd)
+        c._kstale = False
+
+    def step(self, w0: float, w1: float, w2: float, w3: float, w4: float, w5: float, normal) -> tuple:
+        """``ForceController.step_floats`` after the stamp check and the wrench's conversion to floats."""
+        c, K = self.c, self.K
+        if c._kstale:
+            self.push()
+        bad_normal = False
+        if not (type(normal) is tuple and normal is self._normal_in):
+            nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if nn > 1e-12:
+                nx, ny, nz = nx / nn, ny / nn, nz / nn
+                self._normal_in, c._normal_unit = normal, (nx, ny, nz)
+                self._normal(K, K_N * 8, nx, ny, nz)
+            else:
+                bad_normal = True  # raised below, after the wrench's own check (the reference's order)
+        self._in(K, 0, w0, w1, w2, w3, w4, w5, *c._v, *c._a)
+        if self._control(K):
+            sign, b = c._sign, c._bias
+            z = [sign * (w0 - b[0]), sign * (w1 - b[1]), sign * (w2 - b[2]),
+                 sign * (w3 - b[3]), sign * (w4 - b[4]), sign * (w5 - b[5])]
+            c._faulted = True
+            c._halt()
+            c.last.fault = "wrench"
+            raise DeviceFault(f"F/T sample is not finite: {z}", device="ft", kind="fault")
+        if bad_normal:
+            c._faulted = True
+            c._halt()
+            c.last.fault = "normal"
+            raise DeviceFault("contact normal is zero or not finite", device="normal", kind="fault")
+        T = self._out(K, K_OUT * 8)
+        twist = tuple(c._otg_step(list(T[18:24]), list(T[24:30]), list(T[30:36])))
+        last = c.last
+        last._wrench, last._e_c, last._xi_d, last._twist = T[0:6], T[6:12], T[12:18], twist
+        last.p_min, last.f_n, last.f_t, last.m_n = T[39], T[36], T[37], T[38]
+        return twist
