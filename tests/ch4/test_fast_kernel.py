@@ -232,3 +232,17 @@ def test_the_fast_controller_faults_as_the_reference(monkeypatch, bad):
     for k in range(22, 60):
         assert ref.step_floats(w, (0.0, 0.0, 1.0), k) == fast.step_floats(w, (0.0, 0.0, 1.0), k)
     _same_diagnostics(ref, fast, 60)
+
+
+def test_an_unwritable_cache_falls_back_with_a_reason(monkeypatch, tmp_path):
+    """The cache folder cannot be created (a file is in the way): ``auto`` runs the reference, ``fast`` says why."""
+    monkeypatch.setattr(fk, "_lib", None)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("SOFTLAB_CACHE_DIR", str(blocker / "cache"))
+    monkeypatch.setenv(fk.ENV, "auto")
+    assert TransportSim().kernel == "reference"
+    assert "cannot write the ch. 4 kernel" in fk.why_not()
+    monkeypatch.setenv(fk.ENV, "fast")
+    with pytest.raises(SoftlabError, match="SOFTLAB_CACHE_DIR"):
+        TransportSim()

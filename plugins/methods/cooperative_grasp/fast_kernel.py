@@ -81,11 +81,20 @@ def build() -> Path:
     if cc is None:
         raise SoftlabError("no C compiler (cc, gcc or clang) to build the ch. 4 kernel",
                            hint=f"install one, or set {ENV}=reference")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
+    except OSError as exc:
+        raise SoftlabError(f"cannot write the ch. 4 kernel into {out.parent}: {exc.strerror or exc}",
+                           hint=f"set SOFTLAB_CACHE_DIR to a writable folder, or {ENV}=reference") from None
     os.close(fd)
     try:
-        proc = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
+        try:
+            proc = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True,
+                                  timeout=300)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise SoftlabError(f"building the ch. 4 kernel with {cc} failed: {exc}",
+                               hint=f"set {ENV}=reference to run the pure-Python kernel") from None
         if proc.returncode != 0:
             first = (proc.stderr.strip().splitlines() or ["(no message)"])[0]
             raise SoftlabError(f"building the ch. 4 kernel with {cc} failed: {first}",
