@@ -128,8 +128,11 @@ def core_sections(run: ReportRun) -> list[Section]:
             "Wilson's score interval (95 %).")
     rows = [[x["phase"], x["cell"], x["trials"], x["judged"], x["successes"], x["rate"], x["ci_low"], x["ci_high"]]
             for x in s["success"]]
+    if not rows:
+        text += " No trial has closed: there is nothing to tabulate yet."
     out.append(Section("Success per cell", text, [Table(
-        ["phase", "cell", "trials", "judged", "successes", "rate", "95 % low", "95 % high"], rows)], source="softlab"))
+        ["phase", "cell", "trials", "judged", "successes", "rate", "95 % low", "95 % high"], rows)] if rows else [],
+        source="softlab"))
     if s["metrics"]:
         rows = [[x["phase"], x["cell"], x["metric"], x["n"], x["mean"], x["std"], x["min"], x["max"]]
                 for x in s["metrics"]]

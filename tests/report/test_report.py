@@ -6,6 +6,7 @@ import json
 import math
 import re
 from html.parser import HTMLParser
+from pathlib import Path
 
 import pytest
 
@@ -300,3 +301,26 @@ def test_a_method_without_report_sections_gets_its_summarize_tables(runs, capsys
     sec = _section(part, "Method tables")
     (t,) = [x for x in sec.tables if x.title.startswith("descriptives")]
     _rows_match(t, [[r.get(c) for c in t.columns] for r in show["method"]["descriptives (per-participant means)"]])
+
+
+def test_a_run_stopped_before_any_trial_closed_still_gets_a_report(tmp_path, capsys):
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+
+    root = Path(__file__).resolve().parents[2]
+    box = {}
+
+    def stop_at_first_trial(doc):
+        if doc["type"] == "trial-start":
+            box["h"].stop()
+
+    store = tmp_path / "s.sqlite"
+    h = start_run(load_protocol(root / "protocols" / "ch1_closures_rbo_hand2.yaml"), store=store,
+                  observers=[stop_at_first_trial])
+    box["h"] = h
+    assert h.wait(60) == "stopped"
+    code, out, err = cli(capsys, "report", h.run_id, "--store", store, "--out", tmp_path, "--format", "md")
+    assert code == 0, err
+    md = (tmp_path / "report.md").read_text()
+    assert "0 of 2 trials closed" in md[:md.index("## Run")]
+    assert "No trial has closed" in md
