@@ -117,6 +117,35 @@ def _seeds(run: ReportRun) -> Table:
                  f"run seed {run.info.get('seed')}; each trial's seed is derived from it and fixed in the schedule")
 
 
+MAX_BARS = 40  # more cells than this make an unreadable bar chart: the table alone says it
+
+
+def success_figure(rows: list[dict]):
+    """Success rate per cell as bars with their Wilson 95 % intervals (cells with judged trials only)."""
+    from matplotlib.figure import Figure as MplFigure
+
+    from softlab.report import Figure
+
+    phases = len({x["phase"] for x in rows})
+    labels = [(f"{x['phase']}\n" if phases > 1 else "") + (x["cell"] or x["phase"]).replace(",", "\n")
+              for x in rows]
+    rate = [x["rate"] for x in rows]
+    err = [[max(0.0, r - x["ci_low"]) for r, x in zip(rate, rows)], [max(0.0, x["ci_high"] - r) for r, x in zip(rate, rows)]]
+    fig = MplFigure(figsize=(max(5.0, 0.9 * len(rows) + 1.5), 3.6))
+    ax = fig.add_subplot()
+    ax.bar(range(len(rows)), rate, yerr=err, capsize=4, color="#4c78a8")
+    for i, x in enumerate(rows):
+        ax.text(i, 1.04, f"{x['successes']}/{x['judged']}", ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(range(len(rows)), labels, fontsize=7)
+    ax.set_ylim(0, 1.15)
+    ax.set_ylabel("success rate")
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    return Figure(alt=f"Bar chart of the success rate of {len(rows)} cell(s), each with its Wilson 95 % interval "
+                      "and its count of successes over judged trials", figure=fig,
+                  caption="Success per cell: bars are the rates, whiskers the Wilson 95 % intervals.")
+
+
 def core_sections(run: ReportRun) -> list[Section]:
     """Success per cell (Wilson 95 %), the metric table, questionnaire percentages: the show document's numbers."""
     s = run.show
@@ -130,9 +159,11 @@ def core_sections(run: ReportRun) -> list[Section]:
             for x in s["success"]]
     if not rows:
         text += " No trial has closed: there is nothing to tabulate yet."
+    judged = [x for x in s["success"] if x["judged"]]
+    figures = [success_figure(judged)] if judged and len(judged) <= MAX_BARS else []
     out.append(Section("Success per cell", text, [Table(
         ["phase", "cell", "trials", "judged", "successes", "rate", "95 % low", "95 % high"], rows)] if rows else [],
-        source="softlab"))
+        figures, source="softlab"))
     if s["metrics"]:
         rows = [[x["phase"], x["cell"], x["metric"], x["n"], x["mean"], x["std"], x["min"], x["max"]]
                 for x in s["metrics"]]

@@ -83,6 +83,11 @@ def test_core_sections_are_the_show_documents_numbers(runs, capsys, tmp_path):
         success = _section(part, "Success per cell").tables[0]
         _rows_match(success, [[x["phase"], x["cell"], x["trials"], x["judged"], x["successes"], x["rate"],
                                x["ci_low"], x["ci_high"]] for x in show["success"]])
+        (bars,) = _section(part, "Success per cell").figures  # the bars are the rates, the whiskers Wilson's
+        ax = bars.figure.axes[0]
+        judged = [x for x in show["success"] if x["judged"]]
+        assert [p.get_height() for p in ax.patches] == pytest.approx([x["rate"] for x in judged], rel=1e-12)
+        assert "Wilson 95 % interval" in bars.alt
         metrics = _section(part, "Metrics").tables[0]
         _rows_match(metrics, [[x["phase"], x["cell"], x["metric"], x["n"], x["mean"], x["std"], x["min"], x["max"]]
                               for x in show["metrics"]])
@@ -195,7 +200,7 @@ def test_the_html_page_is_self_contained_and_every_image_has_alt_text(runs, caps
     assert out.strip() == str(tmp_path / "report.html")
     p = _Page()
     p.feed((tmp_path / "report.html").read_text())
-    assert len(p.imgs) == 4  # two CS plots, two trajectory figures
+    assert len(p.imgs) == 6  # two CS plots, two trajectory figures, a success chart per run
     for img in p.imgs:
         assert img.get("alt", "").strip(), img.get("src", "")[:40]
         assert img["src"].startswith("data:image/png;base64,")
@@ -212,7 +217,7 @@ def test_the_markdown_variant_writes_its_images_beside_it(runs, capsys, tmp_path
     assert code == 0, err
     md = (tmp_path / "report.md").read_text()
     images = re.findall(r"!\[([^\]]*)\]\(([^)]+)\)", md)
-    assert len(images) == 2
+    assert len(images) == 3  # the success chart and the trajectories of SP and EP
     for alt, name in images:
         assert alt.strip() and "/" not in name
         assert (tmp_path / name).read_bytes().startswith(b"\x89PNG")
