@@ -153,3 +153,16 @@ async def test_a_read_only_monitor_shows_no_control_key(tmp_path):
         await settle(pilot)
         assert assert_footer_is_true(app) == {"t", "b", "q"}
     store.close()
+
+
+async def test_asking_which_keys_work_never_fails_while_the_screen_is_built():
+    """Textual asks check_action at any time, the footer's first rendering included: a run screen whose
+    plots are not there (yet) has no stream to pick and raises nothing."""
+    h = FakeHandle()
+    app = SoftlabApp(LiveSource(h), participant_view=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await app.run_screen.query_one("#plots").remove()
+        await pilot.pause()
+        assert app.run_screen.stream_names() == []
+        assert app.check_action("pick_streams", ()) is False
+        app.run_screen._fit()  # nothing to size, no error

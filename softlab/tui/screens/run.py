@@ -46,8 +46,10 @@ class RunScreen(Screen):
 
     # -- which plots ------------------------------------------------------------------
     def stream_names(self) -> list[str]:
-        """Every stream with a plot (shown or not), in order."""
-        return self.query_one(StreamPlots).names() if self.is_mounted else []
+        """Every stream with a plot (shown or not), in order; none while the screen is being built (the app's
+        ``check_action`` asks at any time, Textual's footer included)."""
+        plots = self.query(StreamPlots)
+        return plots.first().names() if plots else []
 
     def shown_streams(self) -> set[str]:
         return self.query_one(StreamPlots).shown()
@@ -80,8 +82,8 @@ class RunScreen(Screen):
     def _fit(self) -> None:
         """Use the space: a wider status panel on wide terminals, a taller success table on tall ones."""
         width, height = self.size.width, self.size.height
-        if width <= 0:
-            return
+        if width <= 0 or not self.query(SuccessTable) or not self.query(StreamPlots):
+            return  # not laid out, or not composed yet
         status = self.query_one("#status", RunStatus)
         want = 38 if width < 120 else min(56, width // 3)
         if status.styles.width is None or status.styles.width.value != want:
