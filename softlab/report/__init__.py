@@ -54,12 +54,11 @@ class Figure:
         FigureCanvasAgg(self.figure)  # draw off-screen whatever backend pyplot was given
         buf = io.BytesIO()
         self.figure.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-        try:
-            import matplotlib.pyplot as plt
+        import sys
 
+        plt = sys.modules.get("matplotlib.pyplot")  # a pyplot figure is closed; importing pyplot here could pick
+        if plt is not None:                          # a GUI backend, and a plain Figure has nothing to close
             plt.close(self.figure)
-        except Exception:  # a figure made without pyplot has nothing to close
-            pass
         self.png = buf.getvalue()
         self.figure = None
         return self.png
