@@ -1,0 +1,317 @@
+"""The ``mag_gripper_table`` world: the Mag-Gripper over a garment with an embedded ferromagnetic plate (thesis §3.3).
+
+MuJoCo scene, everything in metres, z up, the table's top at z = 0:
+
+- the gripper's mount: a mocap body moved by a velocity command (what the
+  ``velocity_arm`` device's sim backend drives: ``sim.command_twist`` and
+  ``sim.plate_pose``; translations only, first-order lag ``TAU_ARM``);
+- the electromagnet: a body on a slide joint under the mount, pushed out by
+  the actuator's stroke (``linkage.magnet_extension``, 0-2 cm); its face
+  carries the FSR as a MuJoCo touch sensor (the site spans the face, so the
+  plate's pull and a touch anywhere on the face register; the real FSR has a
+  ~3 mm radius beside the magnet);
+- two jaws on slide joints (x: half the linkage's opening each side, 13 cm
+  open; z: the tips sink below the face as the jaws close, so that closed the
+  tips are the most prominent part). Their grooved TPU tips are soft
+  contacts: ``solref = (0.01, 1)`` (a 10 ms time constant, critically damped)
+  and ``solimp = (0.7, 0.95, 0.004)`` (the tip gives up to ~4 mm), friction
+  1.2 (grooves); the z joint is a spring (the tips ride up on the table);
+- the garment: a 2-D flexcomp grid (``cloth_n`` × ``cloth_n`` vertices over
+  ``cloth_size``) with the garment's whole mass (Table 3.2's weights) and a
+  vertex radius of half its thickness; it collides with the table only;
+- the plate: a steel disc (``plate_diameter_mm``, 7850 kg/m³) at the cloth's
+  centre, tied to the centre vertex by a connect constraint; its collision
+  cylinder includes the fabric layer over it (the fabric's thickness).
+  The tips' contacts have torsional friction (condim 4): two pads pinching a
+  disc at its rim would otherwise let it spin about the line between them.
+
+The electromagnet's pull (thesis §2.2.2, the U-core formula of
+``softlab_plugins.magnetics.physics.ucore_force``): ``F = mu0 N² i² A_g /
+(4 l_g²)`` with N = 1200, i = 0.41 A (the §2.2.2 example's coil: the thesis
+gives no KS0320 winding data), ``A_g`` = the smaller of the pole face
+(1 cm²) and the plate's area, and ``l_g`` the distance from the magnet's
+face centre to the plate's top, never less than the fabric's thickness (the
+cloth over the plate keeps them apart). It acts along the line from the
+plate to the face centre, on the plate only (the magnet hangs on a stiff
+joint), applied as ``xfrc_applied`` each physics step while the gripper's
+``magnet_on``. The pull is capped at ``max_force_n`` (2 N): the formula diverges as the
+gap closes, a real core saturates, and an uncapped pull of tens of newtons on
+a 2-4 g plate would carry it through the face within one 2 ms step.
+Assumptions: an unsaturated core and plate below the cap, no fringing, a
+lateral offset treated as more gap (the formula is for facing poles).
+Nothing is tuned to the thesis's results (docs/ch3_mag_gripper.md).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from softlab.api import World
+from softlab.errors import SoftlabError
+
+# the garments of Table 3.2: (mass kg, thickness m)
+GARMENTS = {"tshirt": (0.125, 0.0004), "pullover": (0.266, 0.0007), "bib": (0.043, 0.0013),
+            "towel": (0.148, 0.0025)}
+STEEL = 7850.0            # kg/m³
+TIMESTEP = 0.002          # s
+TAU_ARM = 0.05            # s, the mount's velocity lag
+MOUNT_TO_FACE = 0.060     # m, mount to the magnet's face, actuator retracted
+TIP_OPEN_ABOVE, TIP_CLOSED_BELOW = 0.006, 0.036  # m, tip bottoms vs the face: open (above), closed (below)
+MOUNT_START_Z = 0.25      # m, the mount's height at reset
+FLOOR_Z = 0.0             # the table's top
+TIP_SIZE = (0.006, 0.015, 0.010)  # half sizes (m): the grooved TPU tip pads
+FACE_RADIUS, FACE_HALF = 0.010, 0.0075  # m, the magnet's cylinder (a KS0320: 20 mm × 15 mm)
+
+
+class WorldOptions(BaseModel):
+    """Options of the ``mag_gripper_table`` world (levels of the same names set them per trial)."""
+
+    model_config = ConfigDict(extra="forbid")
+    garment: Literal["tshirt", "pullover", "bib", "towel"] = Field("tshirt", description="Table 3.2's garment")
+    plate_diameter_mm: float = Field(18.0, ge=5, le=50, description="mm, the plate's diameter (§3.3.1)")
+    plate_thickness_mm: float = Field(1.0, ge=0.2, le=5, description="mm, steel")
+    cloth_size: float = Field(0.24, ge=0.08, le=0.6, description="m, side of the garment's square")
+    cloth_n: int = Field(5, ge=3, le=15, description="vertices per side of the cloth grid (odd: one at the plate)")
+    turns: float = Field(1200, gt=0, le=1e5, description="electromagnet windings N")
+    current: float = Field(0.41, ge=0, le=5, description="A, coil current i")
+    pole_area_cm2: float = Field(1.0, gt=0, le=20, description="cm², pole face A_g")
+    max_force_n: float = Field(2.0, gt=0, le=100, description="N, cap on the pull (the core's saturation; see the module)")
+    placement_noise_mm: float = Field(0.0, ge=0, le=20, description="mm, σ of the plate's x/y placement per trial")
+
+
+def _mjcf(o: WorldOptions) -> str:
+    mass, thick = GARMENTS[o.garment]
+    r = o.plate_diameter_mm * 5e-4
+    hp = o.plate_thickness_mm * 5e-4
+    plate_mass = STEEL * np.pi * r * r * 2 * hp
+    n = o.cloth_n
+    sp = o.cloth_size / (n - 1)
+    rad = max(thick / 2, 0.0008)
+    centre = (n * n) // 2
+    gz = rad + 0.0005
+    tx, ty, tz = TIP_SIZE
+    return f"""
+<mujoco model="mag_gripper_table">
+  <option timestep="{TIMESTEP}" integrator="implicitfast" cone="elliptic"/>
+  <size memory="20M"/>
+  <worldbody>
+    <geom name="table" type="box" size="0.4 0.4 0.02" pos="0 0 -0.02" contype="1" conaffinity="14" friction="0.8"/>
+    <body name="mount" mocap="true" pos="0 0 {MOUNT_START_Z}">
+      <geom type="box" size="0.07 0.02 0.01" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>
+      <body name="magnet" pos="0 0 {-MOUNT_TO_FACE + FACE_HALF}">
+        <joint name="magnet_slide" type="slide" axis="0 0 1" range="-0.03 0.01" damping="5"/>
+        <geom name="face" type="cylinder" size="{FACE_RADIUS} {FACE_HALF}" mass="0.05" contype="8" conaffinity="0"
+              solref="0.005 1" rgba="0.6 0.6 0.7 1"/>
+        <site name="fsr" type="box" size="{FACE_RADIUS} {FACE_RADIUS} 0.002" pos="0 0 {-FACE_HALF}"/>
+      </body>
+      <body name="jaw_l" pos="0 0 0">
+        <joint name="jaw_l_x" type="slide" axis="1 0 0" range="-0.08 0.01" damping="20"/>
+        <joint name="jaw_l_z" type="slide" axis="0 0 1" range="-0.12 0.0" damping="10"/>
+        <geom name="tip_l" type="box" size="{tx} {ty} {tz}" mass="0.02" contype="8" conaffinity="0"
+              condim="4" friction="1.2 0.02 0.001" solref="0.01 1" solimp="0.7 0.95 0.004" rgba="0.2 0.6 0.9 1"/>
+      </body>
+      <body name="jaw_r" pos="0 0 0">
+        <joint name="jaw_r_x" type="slide" axis="1 0 0" range="-0.01 0.08" damping="20"/>
+        <joint name="jaw_r_z" type="slide" axis="0 0 1" range="-0.12 0.0" damping="10"/>
+        <geom name="tip_r" type="box" size="{tx} {ty} {tz}" mass="0.02" contype="8" conaffinity="0"
+              condim="4" friction="1.2 0.02 0.001" solref="0.01 1" solimp="0.7 0.95 0.004" rgba="0.2 0.6 0.9 1"/>
+      </body>
+    </body>
+    <body name="plate" pos="0 0 {gz + hp + thick}">
+      <freejoint name="plate_free"/>
+      <geom name="plate" type="cylinder" size="{r} {hp + thick}" mass="{plate_mass}" contype="4" conaffinity="8"
+            friction="1.0" rgba="0.7 0.7 0.75 1"/>
+    </body>
+    <flexcomp name="cloth" type="grid" count="{n} {n} 1" spacing="{sp} {sp} {sp}" pos="0 0 {gz}" radius="{rad}"
+              dim="2" mass="{mass}">
+      <contact condim="3" contype="2" conaffinity="0" selfcollide="none" friction="0.8"/>
+      <edge equality="true" damping="0.002"/>
+    </flexcomp>
+  </worldbody>
+  <equality>
+    <connect body1="plate" body2="cloth_{centre}" anchor="0 0 0"/>
+  </equality>
+  <actuator>
+    <position name="magnet_act" joint="magnet_slide" kp="4000" kv="40"/>
+    <position name="jaw_l_xa" joint="jaw_l_x" kp="600" forcerange="-18 18"/>
+    <position name="jaw_r_xa" joint="jaw_r_x" kp="600" forcerange="-18 18"/>
+    <position name="jaw_l_za" joint="jaw_l_z" kp="300"/>
+    <position name="jaw_r_za" joint="jaw_r_z" kp="300"/>
+  </actuator>
+  <sensor>
+    <touch name="fsr" site="fsr"/>
+  </sensor>
+</mujoco>
+"""
+
+
+class MountSim:
+    """The gripper's mount as the ``velocity_arm`` sim backend sees an end-effector: a twist in, a pose out."""
+
+    def __init__(self, world: "MagGripperTableWorld"):
+        self.w = world
+        self.cmd = np.zeros(3)
+        self.vel = np.zeros(3)
+
+    def command_twist(self, twist: Any) -> None:
+        t = np.asarray(twist, dtype=float).reshape(-1)
+        if t.shape != (6,) or not np.all(np.isfinite(t)):
+            raise SoftlabError(f"twist must be 6 finite numbers, got {twist!r}")
+        self.cmd = t[:3].copy()
+
+    def plate_pose(self) -> np.ndarray:
+        """The mount's pose (4x4, m): the end-effector the arm moves (the name is the arm device's)."""
+        T = np.eye(4)
+        T[:3, 3] = self.w.data.mocap_pos[0]
+        return T
+
+
+class MagGripperTableWorld(World):
+    """Mag-Gripper, garment with a ferromagnetic plate, table (MuJoCo); the magnet's pull by the U-core formula."""
+
+    name = "mag_gripper_table"
+    summary = "Mag-Gripper over a flexcomp garment with an embedded steel plate on a table (thesis ch. 3)"
+    Options = WorldOptions
+    bodies = ("plate", "garment_lowest")  # what the sim-only mocap_pose roles may report
+
+    def __init__(self, options: BaseModel | None = None, seed: int = 0):
+        super().__init__(options, seed)
+        import mujoco
+
+        self._mj = mujoco
+        self.gripper = None
+        self.sim = MountSim(self)
+        self._build(self.options)
+
+    # -- building -------------------------------------------------------------------------------
+    def _build(self, o: WorldOptions) -> None:
+        mj = self._mj
+        self.o = o
+        self.model = mj.MjModel.from_xml_string(_mjcf(o))
+        self.data = mj.MjData(self.model)
+        m = self.model
+        self._plate = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "plate")
+        self._magnet = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "magnet")
+        self._face_geom = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "face")
+        self._fsr = m.sensor_adr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_SENSOR, "fsr")]
+        self._vert = m.flex_vertadr[0], m.flex_vertnum[0]
+        mass, self.fabric = GARMENTS[o.garment]
+        self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision cylinder's half height
+        r = o.plate_diameter_mm * 5e-4
+        self.gap_area = min(o.pole_area_cm2 * 1e-4, np.pi * r * r)
+        self.last_force = np.zeros(3)
+        self._acc = 0.0
+        self.sim.cmd[:] = 0.0
+        self.sim.vel[:] = 0.0
+        mj.mj_forward(self.model, self.data)
+        self.rest_plate_z = float(self.data.xpos[self._plate][2])
+
+    def attach(self, gripper: Any) -> None:
+        """Called by the mag_gripper device's sim backend: the world steps it and feeds its FSR."""
+        self.gripper = gripper
+        gripper.stepper = self.step
+
+    def reset(self, trial: Any = None, participant: Any = None) -> None:
+        """A fresh scene for the trial: its levels named like an option set that option (garment, plate ...)."""
+        levels = dict(getattr(trial, "levels", {}) or {})
+        over = {k: v for k, v in levels.items() if k in WorldOptions.model_fields}
+        try:
+            o = WorldOptions(**{**self.options.model_dump(), **over})
+        except Exception as exc:
+            raise SoftlabError(f"trial levels {over} are not valid world options: {exc}") from None
+        self._build(o)
+        if o.placement_noise_mm > 0:
+            rng = np.random.default_rng(getattr(trial, "seed", self.seed))
+            dx, dy = rng.normal(0.0, o.placement_noise_mm * 1e-3, 2)
+            self.shift_garment(dx, dy)
+
+    def shift_garment(self, dx: float, dy: float) -> None:
+        """Move the garment and its plate by (dx, dy) m on the table (before the trial starts)."""
+        m, d = self.model, self.data
+        for b in range(m.nbody):
+            if m.body_mocapid[b] >= 0 or m.body_dofnum[b] == 0:
+                continue
+            if b in (self._magnet,) or self._mj.mj_id2name(m, self._mj.mjtObj.mjOBJ_BODY, b).startswith("jaw"):
+                continue
+            adr = m.jnt_qposadr[m.body_jntadr[b]]
+            d.qpos[adr] += dx
+            d.qpos[adr + 1] += dy
+        self._mj.mj_forward(m, d)
+
+    # -- physics --------------------------------------------------------------------------------
+    def face_center(self) -> np.ndarray:
+        """The magnet face's centre (m, world)."""
+        return self.data.xpos[self._magnet] - np.array([0.0, 0.0, FACE_HALF])
+
+    def magnet_pull(self) -> np.ndarray:
+        """The U-core force (N, world) on the plate now, were the magnet on (§2.2.2; see the module)."""
+        from softlab_plugins.magnetics.physics import ucore_force
+
+        top = self.data.xpos[self._plate] + np.array([0.0, 0.0, self.plate_half])
+        r = self.face_center() - top
+        r[2] = max(r[2], 0.0)  # pressed against (or into) the face: a zero axial gap, never a push
+        dist = float(np.linalg.norm(r))
+        gap = dist + self.fabric  # the fabric over the plate is part of the gap
+        f = float(ucore_force(self.o.turns, self.o.current, self.gap_area, gap)) if self.o.current > 0 else 0.0
+        f = min(f, self.o.max_force_n)
+        return f * r / dist if dist > 1e-9 else np.array([0.0, 0.0, f])
+
+    def _physics_step(self) -> None:
+        mj, m, d, g = self._mj, self.model, self.data, self.gripper
+        # the mount: first-order velocity lag, integrated
+        s = self.sim
+        s.vel += (s.cmd - s.vel) * (TIMESTEP / (TAU_ARM + TIMESTEP))
+        d.mocap_pos[0] = d.mocap_pos[0] + s.vel * TIMESTEP
+        if g is not None:
+            from softlab_plugins.grippers.mag_gripper import linkage as lk
+
+            pos = g.pot()
+            ext = lk.magnet_extension(pos)
+            half = lk.opening_from_counts(pos) / 2
+            closed = 1.0 - half / (lk.OPEN_WIDTH / 2)
+            face_z = -ext  # relative to the retracted face
+            tip_z = face_z + TIP_OPEN_ABOVE - (TIP_OPEN_ABOVE + TIP_CLOSED_BELOW) * closed
+            d.ctrl[0] = -ext
+            d.ctrl[1], d.ctrl[2] = -(half + TIP_SIZE[0]), half + TIP_SIZE[0]
+            # tip geoms' centres: their bottoms at tip_z below the retracted face
+            z_tip = -MOUNT_TO_FACE + tip_z + TIP_SIZE[2]
+            d.ctrl[3] = d.ctrl[4] = z_tip
+            if g.magnet_on:
+                self.last_force = self.magnet_pull()
+            else:
+                self.last_force = np.zeros(3)
+        d.xfrc_applied[self._plate, :3] = self.last_force
+        mj.mj_step(m, d)
+        if g is not None:
+            g.set_contact_force(min(1000.0, max(0.0, float(d.sensordata[self._fsr]))))
+            g.step(TIMESTEP)
+
+    def step(self, dt: float) -> None:
+        self._acc += float(dt)
+        while self._acc >= TIMESTEP - 1e-12:
+            self._physics_step()
+            self._acc -= TIMESTEP
+
+    # -- what sensors read ------------------------------------------------------------------------
+    def garment_vertices(self) -> np.ndarray:
+        a, n = self._vert
+        return self.data.flexvert_xpos[a:a + n].copy()
+
+    def plate_position(self) -> np.ndarray:
+        return self.data.xpos[self._plate].copy()
+
+    def body_pose(self, name: str) -> np.ndarray:
+        """Pose (4x4, m) of ``plate`` or of ``garment_lowest`` (the cloth's lowest vertex; identity rotation)."""
+        T = np.eye(4)
+        if name == "plate":
+            T[:3, :3] = self.data.xmat[self._plate].reshape(3, 3)
+            T[:3, 3] = self.data.xpos[self._plate]
+        elif name == "garment_lowest":
+            v = self.garment_vertices()
+            T[:3, 3] = v[int(np.argmin(v[:, 2]))]
+        else:
+            raise KeyError(f"the mag_gripper_table world tracks {self.bodies}, not {name!r}")
+        return T
