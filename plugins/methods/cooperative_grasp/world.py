@@ -155,12 +155,12 @@ def _mat9(q) -> tuple:
 
 
 class TransportSim:
-    """State and semi-implicit integration of box, patch and hand.
+    """State and semi-implicit integration of box, patch and hand (this Python is the reference kernel).
 
-    The 1 kHz hot path keeps 3-vectors as Python floats: numpy's per-call
-    overhead (about a microsecond) outweighs its arithmetic for 3 elements,
-    and the contact needs no grid (the region is a polygon with at most eight
-    vertices, integrated exactly).
+    The state is Python floats (numpy's per-call overhead outweighs its
+    arithmetic for 3-vectors; the contact region is a polygon, integrated
+    exactly). ``step`` runs ch4_kernel.c (:mod:`.fast_kernel`) unless
+    SOFTLAB_CH4_KERNEL=reference; code that writes the state sets ``_stale``.
     """
 
     def __init__(self, options: WorldOptions | None = None):
