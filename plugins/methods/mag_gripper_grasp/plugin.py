@@ -13,3 +13,10 @@ def register_worlds(register):
     from softlab_plugins.methods.mag_gripper_grasp.world import MagGripperTableWorld
 
     register(MagGripperTableWorld)
+
+
+@hookimpl
+def register_methods(register):
+    from softlab_plugins.methods.mag_gripper_grasp.method import MagGripperGrasp
+
+    register(MagGripperGrasp)

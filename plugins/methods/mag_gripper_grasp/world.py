@@ -22,8 +22,15 @@ MuJoCo scene, everything in metres, z up, the table's top at z = 0:
 - the plate: a steel disc (``plate_diameter_mm``, 7850 kg/m³) at the cloth's
   centre, tied to the centre vertex by a connect constraint; its collision
   cylinder includes the fabric layer over it (the fabric's thickness).
-  The tips' contacts have torsional friction (condim 4): two pads pinching a
-  disc at its rim would otherwise let it spin about the line between them.
+  The tips' contacts have torsional friction (condim 4).
+- the pinch: the real jaws close on the fabric tented around the plate. The
+  coarse cloth cannot be pinched between two pads (its vertices are 6 cm
+  apart) and soft contacts do not hold a 1-2 mm disc between two pads at a
+  2 ms step, so the grasp is a weld between the left jaw and the plate that
+  engages when both pads touch the plate (or the fabric over it) with the
+  jaws closed below ``PINCH_OPENING``, and lets go when the jaws open past it.
+  Whether the plate is between the pads when they close is physics: a
+  lateral error or a plate that fell away makes the grasp miss.
 
 The electromagnet's pull (thesis §2.2.2, the U-core formula of
 ``softlab_plugins.magnetics.physics.ucore_force``): ``F = mu0 N² i² A_g /
@@ -63,6 +70,7 @@ TIP_OPEN_ABOVE, TIP_CLOSED_BELOW = 0.006, 0.036  # m, tip bottoms vs the face: o
 MOUNT_START_Z = 0.25      # m, the mount's height at reset
 FLOOR_Z = 0.0             # the table's top
 TIP_SIZE = (0.006, 0.015, 0.010)  # half sizes (m): the grooved TPU tip pads
+PINCH_OPENING = 0.03      # m, the jaws' opening under which touching pads hold the plate
 FACE_RADIUS, FACE_HALF = 0.010, 0.0075  # m, the magnet's cylinder (a KS0320: 20 mm × 15 mm)
 
 
@@ -73,7 +81,7 @@ class WorldOptions(BaseModel):
     garment: Literal["tshirt", "pullover", "bib", "towel"] = Field("tshirt", description="Table 3.2's garment")
     plate_diameter_mm: float = Field(18.0, ge=5, le=50, description="mm, the plate's diameter (§3.3.1)")
     plate_thickness_mm: float = Field(1.0, ge=0.2, le=5, description="mm, steel")
-    cloth_size: float = Field(0.24, ge=0.08, le=0.6, description="m, side of the garment's square")
+    cloth_size: float = Field(0.20, ge=0.08, le=0.6, description="m, side of the garment's square")
     cloth_n: int = Field(5, ge=3, le=15, description="vertices per side of the cloth grid (odd: one at the plate)")
     turns: float = Field(1200, gt=0, le=1e5, description="electromagnet windings N")
     current: float = Field(0.41, ge=0, le=5, description="A, coil current i")
@@ -133,6 +141,7 @@ def _mjcf(o: WorldOptions) -> str:
   </worldbody>
   <equality>
     <connect body1="plate" body2="cloth_{centre}" anchor="0 0 0"/>
+    <weld name="pinch" body1="jaw_l" body2="plate" active="false"/>
   </equality>
   <actuator>
     <position name="magnet_act" joint="magnet_slide" kp="4000" kv="40"/>
@@ -198,6 +207,11 @@ class MagGripperTableWorld(World):
         self._face_geom = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "face")
         self._fsr = m.sensor_adr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_SENSOR, "fsr")]
         self._vert = m.flex_vertadr[0], m.flex_vertnum[0]
+        self._pinch = mj.mj_name2id(m, mj.mjtObj.mjOBJ_EQUALITY, "pinch")
+        self._tips = (mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "tip_l"), mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "tip_r"))
+        self._plate_geom = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "plate")
+        self._jaw_l = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "jaw_l")
+        self.pinched = False
         mass, self.fabric = GARMENTS[o.garment]
         self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision cylinder's half height
         r = o.plate_diameter_mm * 5e-4
@@ -286,8 +300,40 @@ class MagGripperTableWorld(World):
         d.xfrc_applied[self._plate, :3] = self.last_force
         mj.mj_step(m, d)
         if g is not None:
+            self._update_pinch(g.opening())
             g.set_contact_force(min(1000.0, max(0.0, float(d.sensordata[self._fsr]))))
             g.step(TIMESTEP)
+
+    def _update_pinch(self, opening: float) -> None:
+        """Engage the pinch weld when both pads touch the plate under PINCH_OPENING; release it above."""
+        m, d = self.model, self.data
+        if self.pinched:
+            if opening > PINCH_OPENING:
+                d.eq_active[self._pinch] = 0
+                self.pinched = False
+            return
+        if opening > PINCH_OPENING:
+            return
+        touching = set()
+        for k in range(d.ncon):
+            c = d.contact[k]
+            if self._plate_geom in (c.geom1, c.geom2):
+                touching.add(c.geom2 if c.geom1 == self._plate_geom else c.geom1)
+        if all(t in touching for t in self._tips):
+            mj = self._mj
+            b1, b2 = self._jaw_l, self._plate
+            R1 = d.xmat[b1].reshape(3, 3)
+            rel = R1.T @ (d.xpos[b2] - d.xpos[b1])
+            q1inv = np.zeros(4)
+            mj.mju_negQuat(q1inv, d.xquat[b1])
+            q = np.zeros(4)
+            mj.mju_mulQuat(q, q1inv, d.xquat[b2])
+            m.eq_data[self._pinch, 0:3] = 0.0
+            m.eq_data[self._pinch, 3:6] = rel
+            m.eq_data[self._pinch, 6:10] = q
+            m.eq_data[self._pinch, 10] = 1.0
+            d.eq_active[self._pinch] = 1
+            self.pinched = True
 
     def step(self, dt: float) -> None:
         self._acc += float(dt)
@@ -304,11 +350,16 @@ class MagGripperTableWorld(World):
         return self.data.xpos[self._plate].copy()
 
     def body_pose(self, name: str) -> np.ndarray:
-        """Pose (4x4, m) of ``plate`` or of ``garment_lowest`` (the cloth's lowest vertex; identity rotation)."""
+        """Pose (4x4, m) of ``plate`` or of ``garment_lowest`` (the cloth's lowest vertex; identity rotation).
+
+        ``plate`` is the centre of the fabric's surface over the plate: the
+        point the gripper's face aims at (the thesis's target).
+        """
         T = np.eye(4)
         if name == "plate":
-            T[:3, :3] = self.data.xmat[self._plate].reshape(3, 3)
-            T[:3, 3] = self.data.xpos[self._plate]
+            R = self.data.xmat[self._plate].reshape(3, 3)
+            T[:3, :3] = R
+            T[:3, 3] = self.data.xpos[self._plate] + R[:, 2] * self.plate_half
         elif name == "garment_lowest":
             v = self.garment_vertices()
             T[:3, 3] = v[int(np.argmin(v[:, 2]))]

@@ -1,0 +1,69 @@
+"""The ch. 3 garment protocols (mag_gripper_table world, mag_gripper_grasp method): they validate and run
+headless; the trajectory senses the contact and lifts; a target estimate 3 cm off runs the blind grasp."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from softlab.engine.campaign import apply_overrides  # noqa: E402
+from softlab.engine.runner import run_protocol  # noqa: E402
+from softlab.errors import ProtocolError  # noqa: E402
+from softlab.protocol.loader import load_protocol  # noqa: E402
+from softlab.store.read import read_store  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml")
+
+
+def _run(tmp_path, name, overrides):
+    p = tmp_path / name
+    p.write_text(apply_overrides((ROOT / "protocols" / name).read_text(), overrides))
+    store = tmp_path / "s.sqlite"
+    run_id = run_protocol(p, store=store)
+    r = read_store(store)
+    return r, run_id, r.trials(run_id)
+
+
+@pytest.mark.parametrize("name", SIM_PROTOCOLS)
+def test_protocols_validate(name):
+    loaded = load_protocol(ROOT / "protocols" / name)
+    assert loaded.protocol.method.plugin == "mag_gripper_grasp"
+    assert loaded.protocol.world.plugin == "mag_gripper_table"
+
+
+def test_a_misspelt_world_level_is_refused(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text(apply_overrides((ROOT / "protocols/ch3_garments.yaml").read_text(),
+                                 {"world.options.garmnet": "tshirt"}))
+    with pytest.raises(ProtocolError):
+        load_protocol(p)
+
+
+def test_plate_size_runs_senses_contact_and_lifts(tmp_path):
+    r, run_id, trials = _run(tmp_path, "ch3_plate_size.yaml", {"phases.0.repetitions": 1})
+    assert len(trials) == 3 and set(trials["level.plate_diameter_mm"]) == {10, 18, 25}
+    assert (trials["m.contact"] == 1).all() and (trials["m.blind"] == 0).all()
+    assert (trials["m.lift_mm"] > 100).all()  # the jaws held the plate through the 20 cm lift
+    assert trials["success"].notna().all() and trials["success"].any()
+    d = trials["m.attraction_distance_mm"]
+    assert d.notna().all() and ((d > 1) & (d < 40)).all()  # attracted from a distance, before the face met it
+    s = r.stream(run_id, "grasp", index=int(trials["index"].iloc[0]))
+    assert {"face_z", "plate_z", "fsr", "opening"} <= set(s.columns)
+
+
+def test_garments_run(tmp_path):
+    _, _, trials = _run(tmp_path, "ch3_garments.yaml", {"phases.0.repetitions": 1})
+    assert list(trials["level.garment"]) == ["tshirt", "pullover", "bib", "towel"]
+    assert (trials["m.contact"] == 1).all()
+    assert np.isfinite(trials["m.garment_clearance_mm"]).all()
+
+
+def test_an_estimate_3_cm_off_runs_the_blind_grasp(tmp_path):
+    _, _, trials = _run(tmp_path, "ch3_garments.yaml", {"phases.0.repetitions": 1, "variables.garment.levels": ["bib"],
+                                                        "method.options.error_y_mm": 30})
+    t = trials.iloc[0]
+    assert t["m.blind"] == 1 and t["m.contact"] == 0
+    assert t["m.lift_mm"] < 20  # the jaws closed beside the plate: it stays on the table
