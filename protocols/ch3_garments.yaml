@@ -25,7 +25,7 @@ rig:
 world:
   plugin: mag_gripper_table
   options:
-    plate_diameter_mm: 18
+    plate_side_mm: 18
     placement_noise_mm: 2              # mm, σ of the garment's x/y per trial
 method:
   plugin: mag_gripper_grasp

@@ -34,12 +34,12 @@ method:
     approach_m: 0.04                   # m above the target
     lift_m: 0.20                       # m
 variables:
-  plate_diameter_mm:
+  plate_side_mm:
     levels: [10, 18, 25]
-    description: the plate's diameter (mm)
+    description: side of the square plate (mm)
 phases:
   - name: plate_size
-    cross: [plate_diameter_mm]
+    cross: [plate_side_mm]
     repetitions: 10
     order: sequential
 streams:

@@ -44,7 +44,7 @@ def test_a_misspelt_world_level_is_refused(tmp_path):
 
 def test_plate_size_runs_senses_contact_and_lifts(tmp_path):
     r, run_id, trials = _run(tmp_path, "ch3_plate_size.yaml", {"phases.0.repetitions": 1})
-    assert len(trials) == 3 and set(trials["level.plate_diameter_mm"]) == {10, 18, 25}
+    assert len(trials) == 3 and set(trials["level.plate_side_mm"]) == {10, 18, 25}
     assert (trials["m.contact"] == 1).all() and (trials["m.blind"] == 0).all()
     assert (trials["m.lift_mm"] > 100).all()  # the jaws held the plate through the 20 cm lift
     assert trials["success"].notna().all() and trials["success"].any()
@@ -52,6 +52,11 @@ def test_plate_size_runs_senses_contact_and_lifts(tmp_path):
     assert d.notna().all() and ((d > 1) & (d < 40)).all()  # attracted from a distance, before the face met it
     s = r.stream(run_id, "grasp", index=int(trials["index"].iloc[0]))
     assert {"face_z", "plate_z", "fsr", "opening"} <= set(s.columns)
+    from softlab_plugins.methods.mag_gripper_grasp.method import MagGripperGrasp
+
+    (rows,) = MagGripperGrasp.__new__(MagGripperGrasp).summarize(trials, None).values()
+    assert [row["plate_side_mm"] for row in rows] == [10, 18, 25]
+    assert [row["successes"] for row in rows] == [f"{int(bool(x))}/1" for x in trials["success"]]
 
 
 def test_garments_run(tmp_path):

@@ -84,7 +84,7 @@ def test_bad_world_options_are_refused():
     from pydantic import ValidationError
 
     with pytest.raises(ValidationError):
-        WorldOptions(plate_diameter_mm=float("nan"))
+        WorldOptions(plate_side_mm=float("nan"))
     with pytest.raises(ValidationError):
         WorldOptions(garment="sock")
     assert lk.OPEN_WIDTH == pytest.approx(0.13)

@@ -75,6 +75,29 @@ class MagGripperGrasp(Method):
     def metric_names(cls, options):
         return METRICS
 
+    def summarize(self, trials: Any, protocol: Any) -> dict:
+        """Tables 3.1/3.2 as the simulation gives them: per level of each variable, successes and the metrics."""
+        if trials is None or len(trials) == 0:
+            return {}
+        levels = [c for c in trials.columns if c.startswith("level.")]
+        rows = []
+        groups = trials.groupby(levels, sort=False) if levels else [((), trials)]
+        for key, t in groups:
+            key = key if isinstance(key, tuple) else (key,)
+            row: dict[str, Any] = {c[len("level."):]: v for c, v in zip(levels, key)}
+            ok = t["success"].dropna() if "success" in t else []
+            row["successes"] = f"{int(sum(bool(x) for x in ok))}/{len(t)}"
+            for m, label in (("m.contact", "contact sensed"), ("m.blind", "blind grasps")):
+                if m in t:
+                    row[label] = int(t[m].fillna(0).sum())
+            for m, label in (("m.attraction_distance_mm", "attraction distance (mm, mean)"),
+                             ("m.grasp_offset_mm", "grasp offset (mm, max)")):
+                if m in t and t[m].notna().any():
+                    v = t[m].dropna()
+                    row[label] = round(float(v.mean() if "mean" in label else v.max()), 1)
+            rows.append(row)
+        return {"grasps (thesis Tables 3.1-3.2; simulation, untuned)": rows}
+
     def _options(self, ctx: Any) -> GraspOptions:
         levels = {k: v for k, v in ctx.trial.levels.items() if k in GraspOptions.model_fields}
         if "magnet" in levels and isinstance(levels["magnet"], str):
@@ -207,13 +230,17 @@ class _Grasp:
             h = o.blind_side_mm * 5e-4
             for dx, dy in ((-h, -h), (h, -h), (h, h), (-h, h)):
                 corner = (est[0] + dx, est[1] + dy)
-                self._move_face_to((*corner, est[2] + o.approach_m * 0.5))
+                # the plate may jump to the face on the way: that contact closes the jaws too
+                contact = self._move_face_to((*corner, est[2] + o.approach_m * 0.5),
+                                             until=lambda s: s["state"] == "GRASP")
+                if contact:
+                    break
                 if g.state() != "PRE":
                     g.pre_grasp(0.0, magnet=o.magnet)
                 contact = self._descend(corner, est[2])
                 if contact:
                     break
-            if not contact:
+            if not contact and g.state() in ("PRE", "IDLE"):
                 g.grasp()  # close blind where the last descent ended
         ctx.state("grasp")
         m = self.mount()

@@ -7,7 +7,8 @@ MuJoCo scene, everything in metres, z up, the table's top at z = 0:
   ``sim.plate_pose``; translations only, first-order lag ``TAU_ARM``);
 - the electromagnet: a body on a slide joint under the mount, pushed out by
   the actuator's stroke (``linkage.magnet_extension``, 0-2 cm); its face
-  carries the FSR as a MuJoCo touch sensor (the site spans the face, so the
+  carries the FSR as a MuJoCo touch sensor (the site spans the face and 3 mm
+  beyond its rim, where a flat contact's points fall, so the
   plate's pull and a touch anywhere on the face register; the real FSR has a
   ~3 mm radius beside the magnet);
 - two jaws on slide joints (x: half the linkage's opening each side, 13 cm
@@ -19,13 +20,13 @@ MuJoCo scene, everything in metres, z up, the table's top at z = 0:
 - the garment: a 2-D flexcomp grid (``cloth_n`` × ``cloth_n`` vertices over
   ``cloth_size``) with the garment's whole mass (Table 3.2's weights) and a
   vertex radius of half its thickness; it collides with the table only;
-- the plate: a steel disc (``plate_diameter_mm``, 7850 kg/m³) at the cloth's
+- the plate: a square steel plate (``plate_side_mm``, §3.3.1's 1.0, 1.8, 2.5 cm; 7850 kg/m³) at the cloth's
   centre, tied to the centre vertex by a connect constraint; its collision
-  cylinder includes the fabric layer over it (the fabric's thickness).
+  box includes the fabric layer over it (the fabric's thickness).
   The tips' contacts have torsional friction (condim 4).
 - the pinch: the real jaws close on the fabric tented around the plate. The
   coarse cloth cannot be pinched between two pads (its vertices are 6 cm
-  apart) and soft contacts do not hold a 1-2 mm disc between two pads at a
+  apart) and soft contacts do not hold a 1-2 mm plate between two pads at a
   2 ms step, so the grasp is a weld between the left jaw and the plate that
   engages when both pads touch the plate (or the fabric over it) with the
   jaws closed below ``PINCH_OPENING``, and lets go when the jaws open past it.
@@ -79,7 +80,7 @@ class WorldOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     garment: Literal["tshirt", "pullover", "bib", "towel"] = Field("tshirt", description="Table 3.2's garment")
-    plate_diameter_mm: float = Field(18.0, ge=5, le=50, description="mm, the plate's diameter (§3.3.1)")
+    plate_side_mm: float = Field(18.0, ge=5, le=50, description="mm, side of the square plate (§3.3.1)")
     plate_thickness_mm: float = Field(1.0, ge=0.2, le=5, description="mm, steel")
     cloth_size: float = Field(0.20, ge=0.08, le=0.6, description="m, side of the garment's square")
     cloth_n: int = Field(5, ge=3, le=15, description="vertices per side of the cloth grid (odd: one at the plate)")
@@ -92,9 +93,9 @@ class WorldOptions(BaseModel):
 
 def _mjcf(o: WorldOptions) -> str:
     mass, thick = GARMENTS[o.garment]
-    r = o.plate_diameter_mm * 5e-4
+    r = o.plate_side_mm * 5e-4
     hp = o.plate_thickness_mm * 5e-4
-    plate_mass = STEEL * np.pi * r * r * 2 * hp
+    plate_mass = STEEL * (2 * r) ** 2 * 2 * hp
     n = o.cloth_n
     sp = o.cloth_size / (n - 1)
     rad = max(thick / 2, 0.0008)
@@ -113,24 +114,24 @@ def _mjcf(o: WorldOptions) -> str:
         <joint name="magnet_slide" type="slide" axis="0 0 1" range="-0.03 0.01" damping="5"/>
         <geom name="face" type="cylinder" size="{FACE_RADIUS} {FACE_HALF}" mass="0.05" contype="8" conaffinity="0"
               solref="0.005 1" rgba="0.6 0.6 0.7 1"/>
-        <site name="fsr" type="box" size="{FACE_RADIUS} {FACE_RADIUS} 0.002" pos="0 0 {-FACE_HALF}"/>
+        <site name="fsr" type="box" size="{FACE_RADIUS + 0.003} {FACE_RADIUS + 0.003} 0.003" pos="0 0 {-FACE_HALF}"/>
       </body>
       <body name="jaw_l" pos="0 0 0">
         <joint name="jaw_l_x" type="slide" axis="1 0 0" range="-0.08 0.01" damping="20"/>
         <joint name="jaw_l_z" type="slide" axis="0 0 1" range="-0.12 0.0" damping="10"/>
-        <geom name="tip_l" type="box" size="{tx} {ty} {tz}" mass="0.02" contype="8" conaffinity="0"
+        <geom name="tip_l" type="box" size="{tx} {ty} {tz}" mass="0.06" contype="8" conaffinity="0"
               condim="4" friction="1.2 0.02 0.001" solref="0.01 1" solimp="0.7 0.95 0.004" rgba="0.2 0.6 0.9 1"/>
       </body>
       <body name="jaw_r" pos="0 0 0">
         <joint name="jaw_r_x" type="slide" axis="1 0 0" range="-0.01 0.08" damping="20"/>
         <joint name="jaw_r_z" type="slide" axis="0 0 1" range="-0.12 0.0" damping="10"/>
-        <geom name="tip_r" type="box" size="{tx} {ty} {tz}" mass="0.02" contype="8" conaffinity="0"
+        <geom name="tip_r" type="box" size="{tx} {ty} {tz}" mass="0.06" contype="8" conaffinity="0"
               condim="4" friction="1.2 0.02 0.001" solref="0.01 1" solimp="0.7 0.95 0.004" rgba="0.2 0.6 0.9 1"/>
       </body>
     </body>
     <body name="plate" pos="0 0 {gz + hp + thick}">
       <freejoint name="plate_free"/>
-      <geom name="plate" type="cylinder" size="{r} {hp + thick}" mass="{plate_mass}" contype="4" conaffinity="8"
+      <geom name="plate" type="box" size="{r} {r} {hp + thick}" mass="{plate_mass}" contype="4" conaffinity="8"
             friction="1.0" rgba="0.7 0.7 0.75 1"/>
     </body>
     <flexcomp name="cloth" type="grid" count="{n} {n} 1" spacing="{sp} {sp} {sp}" pos="0 0 {gz}" radius="{rad}"
@@ -140,15 +141,15 @@ def _mjcf(o: WorldOptions) -> str:
     </flexcomp>
   </worldbody>
   <equality>
-    <connect body1="plate" body2="cloth_{centre}" anchor="0 0 0"/>
-    <weld name="pinch" body1="jaw_l" body2="plate" active="false"/>
+    <connect body1="plate" body2="cloth_{centre}" anchor="0 0 0" solref="0.004 1"/>
+    <weld name="pinch" body1="jaw_l" body2="plate" active="false" solref="0.004 1"/>
   </equality>
   <actuator>
     <position name="magnet_act" joint="magnet_slide" kp="4000" kv="40"/>
     <position name="jaw_l_xa" joint="jaw_l_x" kp="600" forcerange="-18 18"/>
     <position name="jaw_r_xa" joint="jaw_r_x" kp="600" forcerange="-18 18"/>
-    <position name="jaw_l_za" joint="jaw_l_z" kp="300"/>
-    <position name="jaw_r_za" joint="jaw_r_z" kp="300"/>
+    <position name="jaw_l_za" joint="jaw_l_z" kp="1000" forcerange="-15 15"/>
+    <position name="jaw_r_za" joint="jaw_r_z" kp="1000" forcerange="-15 15"/>
   </actuator>
   <sensor>
     <touch name="fsr" site="fsr"/>
@@ -213,9 +214,9 @@ class MagGripperTableWorld(World):
         self._jaw_l = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "jaw_l")
         self.pinched = False
         mass, self.fabric = GARMENTS[o.garment]
-        self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision cylinder's half height
-        r = o.plate_diameter_mm * 5e-4
-        self.gap_area = min(o.pole_area_cm2 * 1e-4, np.pi * r * r)
+        self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision box's half height
+        r = o.plate_side_mm * 5e-4
+        self.gap_area = min(o.pole_area_cm2 * 1e-4, (2 * r) ** 2)
         self.last_force = np.zeros(3)
         self._acc = 0.0
         self.sim.cmd[:] = 0.0
