@@ -15,7 +15,7 @@ from softlab.protocol.loader import load_protocol  # noqa: E402
 from softlab.store.read import read_store  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml")
+SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml", "ch3_uncertainty.yaml")
 
 
 def _run(tmp_path, name, overrides):
@@ -72,3 +72,26 @@ def test_an_estimate_3_cm_off_runs_the_blind_grasp(tmp_path):
     t = trials.iloc[0]
     assert t["m.blind"] == 1 and t["m.contact"] == 0
     assert t["m.lift_mm"] < 20  # the jaws closed beside the plate: it stays on the table
+
+
+def test_uncertainty_runs_both_axes_with_and_without_the_blind_grasp(tmp_path):
+    _, _, trials = _run(tmp_path, "ch3_uncertainty.yaml", {"phases.0.repetitions": 1, "phases.1.repetitions": 1})
+    cells = set(zip(trials["phase"], trials["level.error_x_mm"], trials["level.error_y_mm"], trials["level.blind_grasp"]))
+    assert cells == {("error_x", 10, 0, "on"), ("error_x", 10, 0, "off"), ("error_y", 0, 10, "on"),
+                     ("error_y", 0, 10, "off")}
+    off = trials[trials["level.blind_grasp"] == "off"]
+    assert (off["m.blind"] == 0).all()  # never the square pattern when it is off
+    assert (trials[trials["m.blind"] == 1]["level.blind_grasp"] == "on").all()
+
+
+@pytest.mark.parametrize("override", [{"variables.blind_grasp.levels": ["on", "off", "maybe"]},
+                                      {"variables.error_x_mm.levels": [10, 0, float("nan")]},
+                                      {"variables.error_x_mm.levels": [10, 0, 500]}])
+def test_bad_levels_are_located_problems(tmp_path, override):
+    p = tmp_path / "u.yaml"
+    p.write_text(apply_overrides((ROOT / "protocols/ch3_uncertainty.yaml").read_text(), override))
+    with pytest.raises(ProtocolError) as err:
+        load_protocol(p)
+    (key,) = override
+    name = key.split(".")[1]
+    assert f"variables.{name}.levels[2]" in str(err.value)  # file, line and key of the bad level

@@ -100,8 +100,12 @@ class MagGripperGrasp(Method):
 
     def _options(self, ctx: Any) -> GraspOptions:
         levels = {k: v for k, v in ctx.trial.levels.items() if k in GraspOptions.model_fields}
-        if "magnet" in levels and isinstance(levels["magnet"], str):
-            levels["magnet"] = levels["magnet"].lower() in ("on", "true", "yes", "1")
+        for flag in ("magnet", "blind_grasp"):  # levels "on"/"off" (or true/false)
+            if flag in levels and isinstance(levels[flag], str):
+                word = levels[flag].strip().lower()
+                if word not in ("on", "off", "true", "false"):
+                    raise SoftlabError(f"trial {ctx.trial.index}: level {levels[flag]!r} of '{flag}' is not on or off")
+                levels[flag] = word in ("on", "true")
         try:
             return GraspOptions(**{**self.options.model_dump(), **levels})
         except Exception as exc:
