@@ -32,13 +32,14 @@ documents = st.recursive(
 )
 
 
-def load(text):
+def load(text, also=()):
+    """Load fuzzed text: it loads, or every problem is located in the protocol (or in a file it names, ``also``)."""
     try:
         lp = load_protocol("fuzz.yaml", pm=PM, text=text)
     except ProtocolError as exc:
         assert exc.problems
         for p in exc.problems:
-            assert p.message and p.where.file == "fuzz.yaml"
+            assert p.message and p.where.file in ("fuzz.yaml", *also)
         return
     expand(lp.protocol)
 
@@ -80,7 +81,9 @@ def test_random_edits_of_a_valid_protocol(pos, cut, insert):
 @given(st.text(max_size=300) | st.builds(lambda n, w: w * n, st.integers(100, 3000), st.sampled_from(["x", "d/", "../"])))
 def test_random_rig_references(ref):
     start, end = GOOD.index("rig:\n"), GOOD.index("world:")
-    load(GOOD[:start] + "rig: " + json.dumps(ref) + "\n" + GOOD[end:])
+    # Hypothesis also draws string constants from the code (e.g. "pyproject.toml"): a reference to a real
+    # file that is no rig is located in that file, which is right
+    load(GOOD[:start] + "rig: " + json.dumps(ref) + "\n" + GOOD[end:], also=(ref,))
 
 
 @SETTINGS
