@@ -15,7 +15,7 @@ from softlab.protocol.loader import load_protocol  # noqa: E402
 from softlab.store.read import read_store  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml", "ch3_uncertainty.yaml")
+SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml", "ch3_uncertainty.yaml", "ch3_magnet_on_off.yaml")
 
 
 def _run(tmp_path, name, overrides):
@@ -95,3 +95,13 @@ def test_bad_levels_are_located_problems(tmp_path, override):
     (key,) = override
     name = key.split(".")[1]
     assert f"variables.{name}.levels[2]" in str(err.value)  # file, line and key of the bad level
+
+
+def test_magnet_on_off_attracts_only_with_the_magnet(tmp_path):
+    r, run_id, trials = _run(tmp_path, "ch3_magnet_on_off.yaml", {"phases.0.repetitions": 1})
+    on = trials[trials["level.magnet"] == "on"].iloc[0]
+    off = trials[trials["level.magnet"] == "off"].iloc[0]
+    assert on["m.contact"] == 1 and off["m.contact"] == 1  # without the magnet the face touches the plate
+    assert on["m.attraction_distance_mm"] > 1 and np.isnan(off["m.attraction_distance_mm"])
+    s = r.stream(run_id, "grasp", index=int(off["index"]))
+    assert (s["magnet"] == 0).all()  # the magnet never came on
