@@ -66,6 +66,10 @@ def _drive(handle, interactive: bool, printer) -> int:
 
     def on_signal(signum, frame):  # a clean stop: the current attempt is cut off, resumable
         _stop(handle, f"terminated by signal {signal.Signals(signum).name}")
+        if interactive:  # the monitor leaves too: after a hang-up no key can reach it
+            from softlab.tui import leave_live
+
+            leave_live()
 
     server = _control_server(handle)
     old = {}

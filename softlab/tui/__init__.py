@@ -11,6 +11,24 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+_live_app: Any = None  # the live monitor of this process while launch_live runs (for leave_live)
+
+
+def leave_live() -> None:
+    """Make the live monitor of this process leave, from any thread or a signal handler.
+
+    `softlab run` calls it on SIGTERM / SIGHUP after stopping the run: a monitor whose terminal hung up
+    (an ssh link dropped, a tmux server killed) cannot be left with a key, and without this it would go on
+    drawing into nothing. The app's own loop does the exit (``call_soon_threadsafe`` wakes it).
+    """
+    app = _live_app
+    loop = getattr(app, "_loop", None) if app is not None else None
+    if loop is not None:
+        try:
+            loop.call_soon_threadsafe(app.exit)
+        except RuntimeError:  # the loop closed meanwhile: the app has left already
+            pass
+
 
 def launch_live(handle: Any, participant_view: bool | None = None) -> None:
     """Run the monitor in this thread for a running engine; return when the app exits.
@@ -23,11 +41,14 @@ def launch_live(handle: Any, participant_view: bool | None = None) -> None:
     from softlab.tui.app import SoftlabApp
     from softlab.tui.sources import LiveSource
 
+    global _live_app
     source = LiveSource(handle)
     app = SoftlabApp(source, participant_view=participant_view)
+    _live_app = app
     try:
         app.run()
     finally:
+        _live_app = None
         source.close()
         if str(getattr(handle, "state", "")) not in FINAL_STATES:
             try:

@@ -67,14 +67,20 @@ class Terminal:
     def send(self, keys: str) -> None:
         os.write(self.fd, keys.encode())
 
+    def hang_up(self) -> None:
+        """The terminal goes away (an ssh link dropped, a tmux server killed): the master side closes."""
+        os.close(self.fd)
+        self.fd = None
+
     def close(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
-        os.close(self.fd)
+        if self.fd is not None:
+            os.close(self.fd)
 
 
-def test_softlab_run_shows_the_monitor_and_the_stop_key_ends_it(tmp_path):
+def _start(tmp_path):
     sys.path.insert(0, str(HERE))
     import tuifake
 
@@ -92,7 +98,11 @@ def test_softlab_run_shows_the_monitor_and_the_stop_key_ends_it(tmp_path):
         LINES="24",
     )
     env.pop("TEXTUAL", None)
-    term = Terminal([sys.executable, "-m", "softlab", "run", str(protocol), "--store", str(store)], env)
+    return Terminal([sys.executable, "-m", "softlab", "run", str(protocol), "--store", str(store)], env), store
+
+
+def test_softlab_run_shows_the_monitor_and_the_stop_key_ends_it(tmp_path):
+    term, store = _start(tmp_path)
     try:
         assert term.read_until(r"tui-demo", 90), term.text[-2000:]
         assert term.read_until(r"trial\s+\d+\s+of\s+40", 60), term.text[-2000:]
@@ -113,3 +123,27 @@ def test_softlab_run_shows_the_monitor_and_the_stop_key_ends_it(tmp_path):
         (run,) = reader.runs()
         assert run["status"] == "stopped"
         assert 0 < run["n_finished"] < 40
+
+
+def test_a_hang_up_stops_the_run_and_the_monitor_leaves(tmp_path):
+    """The terminal dies under a live monitor and the process gets SIGHUP: the run stops cleanly (resumable,
+    the signal recorded as the reason) and the process exits, instead of drawing into a dead terminal."""
+    import signal
+
+    term, store = _start(tmp_path)
+    try:
+        assert term.read_until(r"trial\s+([2-9]|[1-3]\d)\s+of\s+40", 120), term.text[-2000:]
+        term.hang_up()
+        term.proc.send_signal(signal.SIGHUP)
+        code = term.proc.wait(timeout=60)
+    finally:
+        term.close()
+    assert code == 1  # stopped (resumable)
+
+    from softlab.store.read import read_store
+
+    with read_store(store) as reader:
+        (run,) = reader.runs()
+        assert run["status"] == "stopped"
+        assert 0 < run["n_finished"] < 40
+        assert "SIGHUP" in (run["reason"] or "")
