@@ -451,7 +451,9 @@ class ControlServer:
         if op in ("status", "ping"):
             pending = h.pending() if callable(getattr(h, "pending", None)) else []
             return {"run": self.run_id, "pid": os.getpid(), "pending": pending}
-        if str(getattr(h, "state", "")) in FINAL_STATES and op != "verdict":
+        # a late verdict is still taken, and the emergency stop never refused (softlab.states: after the end
+        # it puts the rig in its safe state again); the rest has nothing left to act on
+        if str(getattr(h, "state", "")) in FINAL_STATES and op not in ("verdict", "estop"):
             raise SoftlabError(f"run {self.run_id} has ended ({h.state})")
         simple: dict[str, Callable[..., None]] = {"pause": h.pause, "resume": h.resume, "abort": h.abort_trial,
                                                   "estop": h.emergency_stop, "ready": h.ready}

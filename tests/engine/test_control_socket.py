@@ -335,3 +335,16 @@ def test_request_arguments_are_checked_before_the_engine_is_called():
         reply = server.request(line)
         assert reply["ok"] is False and words in reply["error"], (line, reply)
     assert len(rec.calls) == 1  # none of the bad ones reached the engine
+
+
+def test_after_the_run_ends_the_estop_is_still_taken_and_the_rest_refused():
+    """The emergency stop is never refused (docs/engine.md, the state machine), not even through the socket
+    in the moment between the run's end and the socket's close; a pause then is refused with a reason."""
+    rec = _Recorder()
+    rec.state = "done"
+    server = ControlServer(rec)
+    assert server.request(b'{"op": "estop", "who": "x"}', pid=7)["ok"] is True
+    assert rec.calls == [("emergency_stop", (), {"origin": "control socket: x (pid 7)"})]
+    reply = server.request(b'{"op": "pause", "who": "x"}', pid=7)
+    assert reply["ok"] is False and "has ended" in reply["error"]
+    assert len(rec.calls) == 1
