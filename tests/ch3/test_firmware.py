@@ -73,8 +73,11 @@ def test_pre_grasp_contact_grasp_release(gripper, emu):
     emu.force(0.0)
     gripper.release()
     assert until(lambda: abs(gripper.opening() - HALF_OPENING) < 0.004)
-    pins = emu.pins()
-    assert pins["mag"] == 0 and pins["in1"] == 0 and pins["in2"] == 0
+    # the servo stops inside its dead band (6 counts), which it may reach a few ticks after the opening is
+    # within this test's 4 mm: wait for the motor pins, then the magnet must still be off
+    assert until(lambda: emu.pins()["in1"] == 0 and emu.pins()["in2"] == 0, 1.0)
+    assert abs(gripper.opening() - HALF_OPENING) < 0.004
+    assert emu.pins()["mag"] == 0
 
 
 def test_duty_limit_turns_the_magnet_off(gripper, emu):
