@@ -31,15 +31,7 @@ from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
     MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message, twist_message,
 )
-
-def _need_world(world: Any, name: str) -> Any:
-    sim = getattr(world, "sim", None)
-    if sim is None:
-        raise SoftlabError(
-            f"the sim backend of '{name}' needs the cooperative_transport_world",
-            hint="add `world: {plugin: cooperative_transport_world}` to the protocol",
-        )
-    return sim
+from softlab_plugins.simworld import need_sim
 
 
 # -- arm -----------------------------------------------------------------------------
@@ -265,7 +257,7 @@ class VelocityArm(DevicePlugin):
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
         opts = cls.options_from(options)
         if backend == "sim":
-            return SimVelocityArm(_need_world(world, cls.name))
+            return SimVelocityArm(need_sim(world, cls.name))
         if backend == "real":
             return RosbridgeVelocityArm(opts.real)
         raise SoftlabError(f"velocity_arm has no backend '{backend}'", hint="use sim or real")

@@ -32,21 +32,12 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
+from softlab_plugins.simworld import need_sim
 
 RDT_REQUEST = struct.Struct("!HHI")
 RDT_RECORD = struct.Struct("!3I6i")
 RDT_HEADER = 0x1234
 CMD_STOP, CMD_STREAM, CMD_BIAS = 0, 2, 0x42
-
-
-def _need_world(world: Any, name: str) -> Any:
-    sim = getattr(world, "sim", None)
-    if sim is None:
-        raise SoftlabError(
-            f"the sim backend of '{name}' needs the cooperative_transport_world",
-            hint="add `world: {plugin: cooperative_transport_world}` to the protocol",
-        )
-    return sim
 
 
 def check_host(host: str) -> str:
@@ -327,7 +318,7 @@ class NetFT(DevicePlugin):
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
         opts = cls.options_from(options)
         if backend == "sim":
-            return SimNetFT(_need_world(world, cls.name), opts.sim, seed=int(getattr(world, "seed", 0) or 0))
+            return SimNetFT(need_sim(world, cls.name), opts.sim, seed=int(getattr(world, "seed", 0) or 0))
         if backend == "real":
             return NetFTReal(opts.real)
         raise SoftlabError(f"ati_netft has no backend '{backend}'", hint="use sim or real")
