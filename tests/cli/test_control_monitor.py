@@ -19,6 +19,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import fakes_engine  # noqa: E402
+from fake_plugins import fake_plugins  # noqa: E402
 
 pytest.importorskip("textual")
 
@@ -27,15 +28,8 @@ WAIT = 30
 
 @pytest.fixture
 def pm():
-    from softlab.plugins import PluginManager, set_plugin_manager
-    import softlab_plugins.criteria.plugin as criteria
-
-    m = PluginManager(load_entry_points=False)
-    m.add(fakes_engine, name="fakes_engine")
-    m.add(criteria, name="criteria")
-    set_plugin_manager(m)
-    yield m
-    set_plugin_manager(None)
+    with fake_plugins(fakes_engine, "fakes_engine") as m:
+        yield m
     fakes_engine.FakeMethod.on_checkpoint = None
 
 

@@ -3,21 +3,15 @@
 import pytest
 
 import tuifake
+from fake_plugins import fake_plugins
 
 runner = pytest.importorskip("softlab.engine.runner", reason="the engine is not there yet")
 
 
 @pytest.fixture
 def pm():
-    from softlab.plugins import PluginManager, set_plugin_manager
-    import softlab_plugins.criteria.plugin as criteria
-
-    m = PluginManager(load_entry_points=False)
-    m.add(tuifake, name="tuifake")
-    m.add(criteria, name="criteria")
-    set_plugin_manager(m)
-    yield m
-    set_plugin_manager(None)
+    with fake_plugins(tuifake, "tuifake") as m:
+        yield m
 
 
 async def test_a_refused_request_is_shown_as_a_notification_and_logged(tmp_path, pm):
