@@ -209,7 +209,7 @@ def scripted_planner(depth, K, pose, *, width, rng, config=None, quality=None):
                         0.06, 0.9, 250, {})
 
 
-def run(scene, *, hand=None, arm=None, camera=None, world=True, **opts):
+def run(scene, *, hand=None, arm=None, camera=None, world=True, planner=scripted_planner, **opts):
     o = GraspOptions(hand="pisa_iit_softhand", side="right", object="cuboid_box", approach_height_m=0.2,
                      descend_speed=0.1, move_speed=0.5, lift_s=2.0, lift_speed=0.05, close_s=0.5, ramp_s=0.2,
                      rate_hz=50, **opts)
@@ -220,7 +220,7 @@ def run(scene, *, hand=None, arm=None, camera=None, world=True, **opts):
         # the wrist straight above the centre, o_h (in the wrist frame) put on the grasp centre
         return np.asarray(planned.center) - O_H, np.array([1.0, 0, 0, 0]), {"scripted": True}
 
-    result = _Trial(ctx, o, planner=scripted_planner, aligner=aligner).run()
+    result = _Trial(ctx, o, planner=planner, aligner=aligner).run()
     assert isinstance(result, TrialResult)
     return result, ctx
 
@@ -238,6 +238,11 @@ def test_empty_depth_image_is_no_grasp_found():
     result, ctx = run(Scene(), camera=Camera(empty=True))
     assert (result.success, result.outcome) == (False, "no_grasp_found")
     assert result.metrics["planned"] == 0.0 and "grasp" not in ctx.streams
+
+
+def test_empty_depth_image_through_the_real_planner_is_no_grasp_found():
+    result, _ = run(Scene(), camera=Camera(empty=True), planner=None)  # softlab_plugins.grasp_planning's
+    assert (result.success, result.outcome) == (False, "no_grasp_found")
 
 
 def test_object_out_of_reach_is_unreachable_before_any_move():

@@ -311,12 +311,17 @@ class _Trial:
         return planned
 
     def align(self, planned):
-        if self.aligner is None:
-            from softlab_plugins.grasp_planning.align import wrist_pose_for
-        else:
-            wrist_pose_for = self.aligner
         self.ctx.state("align")
-        pos, quat, info = wrist_pose_for(planned, self.o.hand, self.o.side, self.closure, alignment=self.o.alignment)
+        if self.aligner is not None:
+            pos, quat, info = self.aligner(planned, self.o.hand, self.o.side, self.closure, alignment=self.o.alignment)
+        else:
+            from softlab_plugins.grasp_planning.align import quat_wxyz, wrist_pose_for
+
+            def feasible(T):  # §1.4.2: a candidate the arm cannot reach is refused; α goes before θ
+                return not self.arm.reachable(T[:3, 3], quat_wxyz(T[:3, :3]))
+
+            pos, quat, info = wrist_pose_for(planned, self.o.hand, self.o.side, self.closure,
+                                             alignment=self.o.alignment, feasible=feasible)
         self.data["alignment_info"] = _plain(info)
         return self.np.asarray(pos, float), self.np.asarray(quat, float)
 

@@ -38,6 +38,14 @@ def validate_protocol(protocol):
         base = GraspOptions(**{k: v for k, v in (method.options or {}).items() if k not in LEVEL_OPTIONS})
     except Exception:
         return []  # the options' own errors are reported where they are checked
+    world = getattr(protocol, "world", None)
+    if world is not None and world.plugin == "tabletop":
+        for key in ("hand", "side"):
+            w = (world.options or {}).get(key)
+            if w is not None and w != getattr(base, key):
+                problems.append(Problem(f"the method's {key} '{getattr(base, key)}' is not the world's '{w}'",
+                                        Location(path=("method", "options", key)),
+                                        f"set method.options.{key}: {w} (the world's hand is the one it moves)"))
     for name, variable in protocol.variables.items():
         if name not in LEVEL_OPTIONS:
             continue
