@@ -29,6 +29,8 @@ from typing import TYPE_CHECKING, Callable
 import pluggy
 
 if TYPE_CHECKING:  # the real types, for readers and type checkers; never imported at run time
+    from pathlib import Path
+
     from softlab.api import TrialResult, TrialSpec
     from softlab.engine.engine import RunInfo
     from softlab.errors import Problem
@@ -183,4 +185,18 @@ def report_sections(run: ReportRun) -> list[Section] | None:
     with a matplotlib figure or PNG bytes and an ``alt`` text. When no plugin returns a section
     for a run, the report shows its method's ``summarize`` tables instead. A hook that raises
     becomes a section naming the plugin and the error; the report goes on.
+    """
+
+
+@hookspec
+def thesis_results() -> list[str | Path] | None:
+    """Give ``softlab reproduce`` the thesis data files this plugin ships (one per chapter).
+
+    Fires once per ``softlab reproduce`` invocation, when it collects the chapters, before any
+    run starts. Return the paths of YAML data files (softlab.reproduce describes the format):
+    a chapter's number and title, its protocols (file names, looked up in the protocols folder,
+    with the overrides of ``--quick``) and its results (the thesis's number with its section or
+    table, where softlab's number is in ``softlab show --json``, a band, a docs anchor). Two
+    files with the same chapter number, or a path that is not a file, stop the command with an
+    error naming both plugins; the core never knows a chapter on its own.
     """

@@ -93,7 +93,7 @@ LAYERS = [
     {"errors", "api", "hookspecs", "states"},
     {"plugins", "plugin_cache", "protocol", "hardware", "store", "analysis"},
     {"engine"},
-    {"cli", "tui", "report", "testing", "testing_net", "scaffold", "__main__"},
+    {"cli", "tui", "report", "reproduce", "testing", "testing_net", "scaffold", "__main__"},
 ]
 
 

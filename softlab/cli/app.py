@@ -36,6 +36,7 @@ CORE_COMMANDS: dict[str, tuple[str, str]] = {
     "monitor": ("softlab.cli.monitor", "Watch a run live (or read a finished one) in the terminal UI."),
     "control": ("softlab.cli.control", "Control a running run from another terminal: pause, resume, stop, e-stop."),
     "report": ("softlab.cli.report", "Write a report of runs (HTML or Markdown): provenance, tables, figures."),
+    "reproduce": ("softlab.cli.reproduce", "Re-run the thesis in simulation: one report, the thesis's numbers beside softlab's."),
     "compare": ("softlab.cli.compare", "Compare a metric between conditions with the right statistical test."),
     "power": ("softlab.cli.power", "Estimate statistical power by simulating virtual participants."),
     "doctor": ("softlab.cli.doctor", "Check Python, packages, MuJoCo, serial ports, a rig's hosts, disk; say what to fix."),

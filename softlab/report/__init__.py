@@ -33,6 +33,17 @@ class Table:
 
 
 @dataclass
+class Link:
+    """A table cell that links somewhere (a docs section): ``text`` shown, ``href`` relative to the page."""
+
+    text: str
+    href: str
+
+    def __str__(self) -> str:
+        return self.text
+
+
+@dataclass
 class Figure:
     """A figure: a matplotlib Figure (``figure``) or PNG bytes (``png``), with the alt text every image needs."""
 

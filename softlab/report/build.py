@@ -46,6 +46,7 @@ class Report:
     created: str
     runs: list[RunReport]
     comparisons: list[Section] = field(default_factory=list)
+    preface: list[Section] = field(default_factory=list)  # before the runs (softlab reproduce's thesis tables)
 
 
 def load_run(reader: Any, run_id: str, pm: Any = None) -> ReportRun:
@@ -299,7 +300,7 @@ def comparisons(runs: list[ReportRun], metrics: list[str] | None = None) -> list
     return out
 
 
-def build_report(reader: Any, run_ids: list[str], pm: Any = None) -> Report:
+def build_report(reader: Any, run_ids: list[str], pm: Any = None, compare: bool = True) -> Report:
     """Every section of every run, in order: provenance, core sections, the plugins', then the comparisons."""
     from datetime import datetime, timezone
 
@@ -322,7 +323,7 @@ def build_report(reader: Any, run_ids: list[str], pm: Any = None) -> Report:
                                run.info.get("rig_text") or "", _seeds(run), sections + own))
     title = "softlab report: " + ", ".join(r.id for r in runs)
     created = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    return Report(title, __version__, created, parts, comparisons(runs) if len(runs) > 1 else [])
+    return Report(title, __version__, created, parts, comparisons(runs) if compare and len(runs) > 1 else [])
 
 
 def fmt(v: Any) -> str:

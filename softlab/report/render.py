@@ -14,7 +14,7 @@ import re
 from pathlib import Path
 from typing import Callable
 
-from softlab.report import Figure, Section, Table
+from softlab.report import Figure, Link, Section, Table
 from softlab.report.build import Report, fmt
 
 FORMATS = ("html", "md")
@@ -45,8 +45,9 @@ def _html_table(t: Table):
     head = "".join(f"<th scope=\"col\">{escape(str(c))}</th>" for c in t.columns)
     body = []
     for row in t.rows:
-        cells = "".join(f"<td class=\"num\">{escape(fmt(v))}</td>" if _is_num(v) else f"<td>{escape(fmt(v))}</td>"
-                        for v in row)
+        cells = "".join(f"<td class=\"num\">{escape(fmt(v))}</td>" if _is_num(v) else
+                        f"<td><a href=\"{escape(v.href)}\">{escape(v.text)}</a></td>" if isinstance(v, Link) else
+                        f"<td>{escape(fmt(v))}</td>" for v in row)
         body.append(f"<tr>{cells}</tr>")
     parts.append(f"<div class=\"scroll\"><table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody>"
                  "</table></div>")
@@ -88,7 +89,8 @@ def _md_table(t: Table) -> str:
     lines.append("| " + " | ".join(_md_escape(c) or " " for c in t.columns) + " |")
     lines.append("|" + "|".join("---:" if t.rows and _is_num(t.rows[0][i]) else "---"
                                 for i in range(len(t.columns))) + "|")
-    lines += ["| " + " | ".join(_md_escape(fmt(v)) for v in row) + " |" for row in t.rows]
+    lines += ["| " + " | ".join(f"[{_md_escape(v.text)}]({v.href})" if isinstance(v, Link) else _md_escape(fmt(v))
+                                for v in row) + " |" for row in t.rows]
     if t.note:
         lines += ["", f"*{_md_escape(t.note)}*"]
     return "\n".join(lines) + "\n"

@@ -39,3 +39,11 @@ def report_sections(run):
     from .report import sections
 
     return sections(run)
+
+
+@hookimpl
+def thesis_results():
+    """The thesis's numbers of ch. 1 for ``softlab reproduce thesis`` (the data file beside this module)."""
+    from pathlib import Path
+
+    return [Path(__file__).with_name("thesis_ch1.yaml")]

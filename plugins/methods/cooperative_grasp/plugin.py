@@ -93,3 +93,11 @@ def validate_protocol(protocol):
                 "give method.options.controller.patch the world's world.options.patch.size",
             ))
     return problems
+
+
+@hookimpl
+def thesis_results():
+    """The thesis's numbers of ch. 4 for ``softlab reproduce thesis`` (the data file beside this module)."""
+    from pathlib import Path
+
+    return [Path(__file__).with_name("thesis_ch4.yaml")]

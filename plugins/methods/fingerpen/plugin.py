@@ -65,3 +65,11 @@ def report_sections(run):
     from softlab_plugins.methods.fingerpen.report import sections
 
     return sections(run)
+
+
+@hookimpl
+def thesis_results():
+    """The thesis's numbers of ch. 5 for ``softlab reproduce thesis`` (the data file beside this module)."""
+    from pathlib import Path
+
+    return [Path(__file__).with_name("thesis_ch5.yaml")]

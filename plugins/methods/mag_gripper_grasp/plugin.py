@@ -52,3 +52,11 @@ def validate_protocol(protocol):
                                         + (" (on or off)" if name in ("magnet", "blind_grasp") else ""),
                                         Location(path=("variables", name, "levels", i))))
     return problems
+
+
+@hookimpl
+def thesis_results():
+    """The thesis's numbers of ch. 3 for ``softlab reproduce thesis`` (the data file beside this module)."""
+    from pathlib import Path
+
+    return [Path(__file__).with_name("thesis_ch3.yaml")]

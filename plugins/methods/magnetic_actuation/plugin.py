@@ -57,3 +57,11 @@ def validate_protocol(protocol):
                 problems.append(Problem(f"level {level!r} of '{name}' is not a valid {name}: {detail}",
                                         Location(path=("variables", name, "levels", i))))
     return problems
+
+
+@hookimpl
+def thesis_results():
+    """The thesis's numbers of ch. 2 for ``softlab reproduce thesis`` (the data file beside this module)."""
+    from pathlib import Path
+
+    return [Path(__file__).with_name("thesis_ch2.yaml")]
