@@ -129,6 +129,28 @@ def antipodal_pairs(scene: DepthScene, *, width: float, friction: float = 0.8, g
     return pts[i[in_cones]], pts[j[in_cones]]
 
 
+def antipodal_pairs_reference(scene: DepthScene, *, width: float, friction: float = 0.8,
+                              grad_thresh: float = 0.0025) -> tuple[np.ndarray, np.ndarray]:
+    """The same pairs as :func:`antipodal_pairs` (without subsampling), one pair at a time in Python loops:
+    the reference the tests and ``bench_ch1_planner`` check the vectorised sampler against."""
+    pts, nrm = edge_pixels(scene, grad_thresh=grad_thresh)
+    cos_cone = math.cos(math.atan(friction))
+    out1, out2 = [], []
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            if float(nrm[i] @ nrm[j]) >= -cos_cone:
+                continue
+            du, dv = pts[i, 0] - pts[j, 0], pts[i, 1] - pts[j, 1]
+            dist = math.hypot(du, dv)
+            z = min(scene.smooth[int(pts[i, 1]), int(pts[i, 0])], scene.smooth[int(pts[j, 1]), int(pts[j, 0])])
+            if dist == 0 or math.hypot(du / scene.K.fx, dv / scene.K.fy) * z >= width:
+                continue
+            if (nrm[i, 0] * du + nrm[i, 1] * dv) / dist > cos_cone and -(nrm[j, 0] * du + nrm[j, 1] * dv) / dist > cos_cone:
+                out1.append(pts[i])
+                out2.append(pts[j])
+    return np.reshape(out1, (-1, 2)), np.reshape(out2, (-1, 2))
+
+
 def pair_grasps(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Grasp centres (u, v) and jaw angles in [0, π) of pixel pairs."""
     c = 0.5 * (p1 + p2)
