@@ -3,7 +3,9 @@
 sim: the world's patch wrench (the load on the plate, at C, plate frame)
 plus a constant bias and white noise; ``stall_at_s`` freezes it (stale
 data) for fault tests. The world must have a ``sim`` with ``_wrench``,
-``wrench_plate``, ``t`` and ``trial_seed`` (the cooperative_transport_world).
+``wrench_plate``, ``t`` and ``trial_seed`` (the cooperative_transport_world),
+or with ``wrist_wrench()``, ``t`` and ``trial_seed`` (the ch. 1 tabletop: the
+contact load on the hand, wrist frame).
 
 real: Raw Data Transfer over UDP (port 49152, big-endian): request
 ``!HHI`` = (0x1234, command, count); command 2 starts an endless stream
@@ -73,6 +75,8 @@ class SimNetFT:
 
     def __init__(self, sim: Any, o: SimFTOptions, seed: int = 0):
         self.sim = sim
+        # the tabletop's sim computes its wrench on demand (wrist_wrench()); the transport world keeps _wrench
+        self._wrist_wrench = getattr(sim, "wrist_wrench", None)
         self.o = o
         self.rng = np.random.default_rng([o.seed, seed, 0x47])
         self.bias = np.asarray(o.bias, float)
@@ -106,13 +110,13 @@ class SimNetFT:
         n0, n1, n2, n3, n4, n5 = self._rows[k]
         self._k = k + 1
         # plain floats: six numbers are cheaper in Python than through numpy's per-call overhead
-        w0, w1, w2, w3, w4, w5 = self.sim._wrench
+        w0, w1, w2, w3, w4, w5 = self.sim._wrench if self._wrist_wrench is None else self._wrist_wrench()
         b0, b1, b2, b3, b4, b5 = self._bias_minus_offset
         return np.array((w0 + b0 + n0, w1 + b1 + n1, w2 + b2 + n2, w3 + b3 + n3, w4 + b4 + n4, w5 + b5 + n5)), t
 
     def tare(self) -> None:
         # a tare averages many samples: take the noise-free reading
-        self.offset = self.sim.wrench_plate + self.bias
+        self.offset = (self.sim.wrench_plate if self._wrist_wrench is None else self._wrist_wrench()) + self.bias
         self._bias_minus_offset = (self.bias - self.offset).tolist()
         # the method tares at every trial start: restart the noise from the trial's seed, so that
         # a trial's samples do not depend on how many trials this rig ran before (resume)
