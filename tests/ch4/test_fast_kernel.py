@@ -246,3 +246,39 @@ def test_an_unwritable_cache_falls_back_with_a_reason(monkeypatch, tmp_path):
     monkeypatch.setenv(fk.ENV, "fast")
     with pytest.raises(SoftlabError, match="SOFTLAB_CACHE_DIR"):
         TransportSim()
+
+
+def test_the_compiled_smoother_retries_and_clips_as_the_reference(monkeypatch):
+    """ruckig's step with limits it refuses (a zero acceleration limit: the retry with the unscaled limits) and
+    targets beyond the norm bounds (the clip): the compiled smoother gives the reference's twist, acceleration
+    and counts bit for bit."""
+    import ctypes
+
+    ref, fast = _controllers(monkeypatch, "ep")
+    if fast._ck.sm is None:
+        pytest.skip(f"no compiled smoother: {fk.smoother_why_not()}")
+    lib = fk.load_smoother()
+    smooth = lib.softlab_ch4_smooth
+    smooth.argtypes = [ctypes.c_void_p] * 6
+    D6 = ctypes.c_double * 6
+    v, a = D6(), D6()
+    rng = np.random.default_rng(11)
+    retried = clipped = 0
+    target = [0.0] * 6
+    for k in range(3000):
+        if k % 400 == 0:  # held long enough for the twist to reach it: beyond the norm bounds, clipped
+            target = [float(x) for x in rng.normal(0.0, 0.4, 6)]
+        amax = [float(x) for x in np.abs(rng.normal(1.0, 0.5, 6)) + 1e-3]
+        jerk = [float(x) for x in np.abs(rng.normal(30.0, 10.0, 6)) + 1e-3]
+        if k % 7 == 0:
+            amax[k % 6] = 0.0  # ruckig refuses it
+        nv = ref._otg_step(target, amax, jerk)
+        flags = smooth(fast._ck.sm, D6(*target), D6(*amax), D6(*jerk), v, a)
+        assert list(v) == list(nv) and list(a) == list(ref._a), k
+        retried += flags & 1
+        clipped += (flags >> 1) & 1
+        assert (retried, clipped) == (ref.fallback_count, ref.clip_count), k
+    assert retried > 100 and clipped > 100, (retried, clipped)
+    pos, vel, acc = fast._ck.smoother_state()
+    assert (pos, vel, acc) == (list(ref._inp.current_position), list(ref._inp.current_velocity),
+                               list(ref._inp.current_acceleration))

@@ -519,3 +519,14 @@ int softlab_ch4_control(double *K) {
                 K + K_AM + 3, K + K_JM + 3);
     return 0;
 }
+
+/* softlab_ch4_control, then the smoothing of ch4_smoother.cpp (ruckig and the norm clip; the function
+ * comes from that library, as a pointer: this file stays C, built in a fraction of a second). The
+ * smoother's velocity and acceleration live in K[K_V..], K[K_A..] (the new twist is K[K_V..] after the
+ * call). Returns 1 when the sample is not finite (nothing smoothed), else 2 * the smoother's flags. */
+typedef int (*softlab_ch4_smooth_fn)(void *, const double *, const double *, const double *, double *, double *);
+
+int softlab_ch4_control_smoothed(double *K, void *smoother, softlab_ch4_smooth_fn smooth) {
+    if (softlab_ch4_control(K)) return 1;
+    return 2 * smooth(smoother, K + K_TG, K + K_AM, K + K_JM, K + K_V, K + K_A);
+}

@@ -253,11 +253,13 @@ class ForceController:
         self._out = OutputParameter(6)
         self._inp.control_interface = ControlInterface.Velocity
         self.last = Diagnostics()
-        # the compiled arithmetic (ch4_kernel.c) unless SOFTLAB_CH4_KERNEL asks for this reference
-        from .fast_kernel import ControlKernel, kernel
+        # the compiled arithmetic (ch4_kernel.c) and ruckig's step (ch4_smoother.cpp) unless
+        # SOFTLAB_CH4_KERNEL asks for this reference
+        from .fast_kernel import ControlKernel, kernel, smoother
 
         lib = kernel()
-        self._ck, self.kernel = (None, "reference") if lib is None else (ControlKernel(self, lib), "fast")
+        self._sstale = 2  # the compiled smoother's copy of ruckig's input: 2 all of it, 1 v and a, 0 none
+        self._ck, self.kernel = (None, "reference") if lib is None else (ControlKernel(self, lib, smoother()), "fast")
         self.reset()
 
     # -- state ---------------------------------------------------------------
@@ -272,6 +274,7 @@ class ForceController:
         self._last_stamp: float | None = None
         self._same = 0
         self._kstale = True  # the compiled kernel's filter state and tare are out of date
+        self._sstale = 2  # and the compiled smoother's input: all of it
         self.fallback_count = 0  # cycles where ruckig failed with the direction-scaled limits
         self.clip_count = 0  # cycles where the smoothed twist was clipped back onto a norm bound
         inp = self._inp
@@ -399,6 +402,7 @@ class ForceController:
         self._a = [0.0] * 6
         self._inp.current_velocity = [0.0] * 6
         self._inp.current_acceleration = [0.0] * 6
+        self._sstale = max(self._sstale, 1)  # the compiled smoother's velocity and acceleration too
 
     def _smooth(self, xi) -> list:
         """Bound |v|, |ω| on the target, then one jerk-limited ruckig step with direction-scaled axis limits.

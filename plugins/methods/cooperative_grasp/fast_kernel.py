@@ -81,23 +81,28 @@ def build() -> Path:
     if cc is None:
         raise SoftlabError("no C compiler (cc, gcc or clang) to build the ch. 4 kernel",
                            hint=f"install one, or set {ENV}=reference")
+    return _compile(out, [cc, *FLAGS, "-o", "{out}", str(SOURCE), "-lm"], cc)
+
+
+def _compile(out: Path, argv: list[str], cc: str, what: str = "the ch. 4 kernel") -> Path:
+    """Run ``argv`` (its "{out}" a temporary file beside ``out``), then move the result to ``out`` atomically."""
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
     except OSError as exc:
-        raise SoftlabError(f"cannot write the ch. 4 kernel into {out.parent}: {exc.strerror or exc}",
+        raise SoftlabError(f"cannot write {what} into {out.parent}: {exc.strerror or exc}",
                            hint=f"set SOFTLAB_CACHE_DIR to a writable folder, or {ENV}=reference") from None
     os.close(fd)
     try:
         try:
-            proc = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True,
+            proc = subprocess.run([tmp if a == "{out}" else a for a in argv], capture_output=True, text=True,
                                   timeout=300)
         except (OSError, subprocess.TimeoutExpired) as exc:
-            raise SoftlabError(f"building the ch. 4 kernel with {cc} failed: {exc}",
+            raise SoftlabError(f"building {what} with {cc} failed: {exc}",
                                hint=f"set {ENV}=reference to run the pure-Python kernel") from None
         if proc.returncode != 0:
             first = (proc.stderr.strip().splitlines() or ["(no message)"])[0]
-            raise SoftlabError(f"building the ch. 4 kernel with {cc} failed: {first}",
+            raise SoftlabError(f"building {what} with {cc} failed: {first}",
                                hint=f"set {ENV}=reference to run the pure-Python kernel")
         os.replace(tmp, out)
     finally:
@@ -141,6 +146,108 @@ def kernel():
 def why_not() -> str:
     """Why ``auto`` fell back to the reference kernel ("" when it did not)."""
     return _why_not
+
+
+# -- the controller's smoother: ruckig's C++ (vendor/ruckig) and ch4_smoother.cpp, one library --------------
+SMOOTHER = Path(__file__).with_name("ch4_smoother.cpp")
+VENDOR = Path(__file__).with_name("vendor") / "ruckig"
+RUCKIG_VERSION = "0.19.4"  # the vendored sources' version: the reference path's wheel must be the same
+CXXFLAGS = (*FLAGS, "-std=c++17")
+
+_smoother = None
+_smoother_why_not = ""
+
+
+def _cxx_compiler() -> str | None:
+    for name in (os.environ.get("CXX", ""), "c++", "g++", "clang++"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def _smoother_sources() -> list[Path]:
+    return [SMOOTHER, *sorted((VENDOR / "src").glob("*.cpp"))]
+
+
+def smoother_path() -> Path:
+    """Where the built smoother lives: softlab's cache, keyed by every source and header it is built from."""
+    from softlab.plugin_cache import cache_dir
+
+    h = hashlib.sha256(" ".join(CXXFLAGS).encode() + platform.machine().encode())
+    for f in [*_smoother_sources(), *sorted((VENDOR / "include" / "ruckig").glob("*.hpp"))]:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return cache_dir() / "kernels" / f"ch4_smoother-{h.hexdigest()[:16]}.so"
+
+
+def build_smoother() -> Path:
+    """Compile ch4_smoother.cpp with ruckig's sources into the cache (once: about 10 s of CPU); its path."""
+    if not SMOOTHER.is_file() or not (VENDOR / "src").is_dir():
+        raise SoftlabError("the ch. 4 smoother's sources (ch4_smoother.cpp, vendor/ruckig) are missing from this install",
+                           hint=f"reinstall softlab, or set {ENV}=reference")
+    out = smoother_path()
+    if out.is_file():
+        return out
+    cxx = _cxx_compiler()
+    if cxx is None:
+        raise SoftlabError("no C++ compiler (c++, g++ or clang++) to build the ch. 4 controller's smoother",
+                           hint=f"install one, or set {ENV}=reference")
+    return _compile(out, [cxx, *CXXFLAGS, "-I", str(VENDOR / "include"), "-o", "{out}",
+                          *(str(f) for f in _smoother_sources()), "-lm"], cxx, "the ch. 4 smoother")
+
+
+def _installed_ruckig() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ruckig")
+    except PackageNotFoundError:
+        return "none"
+
+
+def load_smoother():
+    """The loaded smoother library (built if needed); raises SoftlabError when it cannot be."""
+    global _smoother
+    if _smoother is None:
+        have = _installed_ruckig()
+        if have != RUCKIG_VERSION:
+            # another ruckig may round differently: the compiled path would no longer be the reference's
+            raise SoftlabError(f"the ch. 4 smoother is ruckig {RUCKIG_VERSION}, the reference path's is {have}",
+                               hint=f"install ruckig=={RUCKIG_VERSION}, or set {ENV}=reference")
+        try:
+            lib = ctypes.CDLL(str(build_smoother()))
+        except OSError as exc:
+            raise SoftlabError(f"loading the ch. 4 smoother failed: {exc}",
+                               hint=f"set {ENV}=reference to run the pure-Python kernel") from None
+        lib.softlab_ch4_smoother_new.restype = ctypes.c_void_p
+        lib.softlab_ch4_smoother_new.argtypes = [ctypes.c_void_p]
+        lib.softlab_ch4_smoother_free.restype = None
+        lib.softlab_ch4_smoother_free.argtypes = [ctypes.c_void_p]
+        for name in ("softlab_ch4_smoother_set", "softlab_ch4_smoother_get"):
+            getattr(lib, name).restype = None
+            getattr(lib, name).argtypes = [ctypes.c_void_p] * 4
+        _smoother = lib
+    return _smoother
+
+
+def smoother():
+    """The smoother library the environment asks for, or None (reference, or ``auto`` where it cannot be built:
+    the controller's arithmetic is then compiled and ruckig's step runs through its Python wheel)."""
+    global _smoother_why_not
+    want = choice()
+    if want == "reference":
+        return None
+    if want == "fast":
+        return load_smoother()
+    try:
+        return load_smoother()
+    except SoftlabError as exc:
+        _smoother_why_not = exc.message
+        return None
+
+
+def smoother_why_not() -> str:
+    """Why ``auto`` runs ruckig through its Python wheel ("" when it does not)."""
+    return _smoother_why_not
 
 
 class Compiled:
@@ -213,21 +320,27 @@ class Compiled:
 
 # the controller's vector K (offsets: the K_* #defines of ch4_kernel.c)
 K_IN, K_OUT, K_BIAS, K_N, K_CONST, K_VERTS = 0, 18, 58, 78, 81, 111
+K_V = 6  # the smoother's velocity (the twist) and acceleration, K[6:18]
 
 
 class ControlKernel:
-    """A :class:`~.controller.ForceController`'s cycle through the C arithmetic; ruckig's step stays in Python.
+    """A :class:`~.controller.ForceController`'s cycle through the compiled arithmetic and, where the smoother
+    library is built, the compiled ruckig step too (one C call a cycle); else ruckig's step stays in Python.
 
     The filter's state lives in the kernel's vector (the controller's
     ``reset`` and ``tare`` set ``_kstale`` and the next cycle copies the tare
-    and the restart in); the smoother's velocity and acceleration go in every
-    cycle, the filtered wrench, e_c, ξ_d, the bounded target and the axis
-    limits come out.
+    and the restart in). With the compiled smoother, the smoother's velocity
+    and acceleration live there too and ruckig's input in the smoother
+    (``reset`` and ``_halt`` set ``_sstale``); the controller's ``_v``, ``_a``
+    and ``_inp`` are then the reference path's only. Without it, the
+    smoother's velocity and acceleration go in every cycle, the filtered
+    wrench, e_c, ξ_d, the bounded target and the axis limits come out.
     """
 
-    def __init__(self, ctrl, lib):
+    def __init__(self, ctrl, lib, smoother_lib=None):
         import ctypes
         import struct
+        import weakref
 
         from .algorithms import TANGENTIAL_EPS
 
@@ -243,17 +356,55 @@ class ControlKernel:
                        ctrl._aamax, ctrl._jjmax, float(TANGENTIAL_EPS), float(len(ctrl._verts)), *verts)
         self.K = K
         self._in = struct.Struct("18d").pack_into
+        self._w_in = struct.Struct("6d").pack_into
         self._out = struct.Struct("40d").unpack_from
+        self._fused_out = struct.Struct("52d").unpack_from
         self._state = struct.Struct("20d").pack_into
         self._normal = struct.Struct("3d").pack_into
         self._control = lib.softlab_ch4_control
         self._normal_in = None
+        self.sm = None
+        if smoother_lib is not None:
+            c6 = (ctypes.c_double * 7)(ctrl.dt, ctrl._amax, ctrl._aamax, ctrl._jmax, ctrl._jjmax, ctrl._vmax,
+                                       ctrl._wmax)
+            handle = smoother_lib.softlab_ch4_smoother_new(c6)
+            if not handle:
+                raise SoftlabError("the ch. 4 smoother could not be created", hint=f"set {ENV}=reference")
+            self.sm = ctypes.c_void_p(handle)
+            self._sm_lib = smoother_lib
+            weakref.finalize(self, smoother_lib.softlab_ch4_smoother_free, handle)
+            fused = lib.softlab_ch4_control_smoothed
+            fused.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+            fused.restype = ctypes.c_int
+            fn = ctypes.cast(smoother_lib.softlab_ch4_smooth, ctypes.c_void_p)
+            self._fused = fused
+            self._fused_args = (ctypes.addressof(K), self.sm, fn)
 
     def push(self) -> None:
         """The controller's tare, sign and filter state into the vector (after ``reset`` or ``tare``)."""
         c = self.c
         self._state(self.K, K_BIAS * 8, *c._bias, c._sign, 1.0 if c._started else 0.0, *c._x, *c._xd)
         c._kstale = False
+
+    def push_smoother(self) -> None:
+        """The reference smoother's state into the compiled one (after ``reset``: all of ruckig's input; after
+        ``_halt``: its velocity and acceleration, zero)."""
+        import ctypes
+
+        c = self.c
+        D6 = ctypes.c_double * 6
+        pos = D6(*c._inp.current_position) if c._sstale == 2 else None
+        self._sm_lib.softlab_ch4_smoother_set(self.sm, pos, D6(*c._v), D6(*c._a))
+        self._in(self.K, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *c._v, *c._a)
+        c._sstale = 0
+
+    def smoother_state(self) -> tuple[list, list, list]:
+        """ruckig's current position, velocity and acceleration in the compiled smoother (for tests)."""
+        import ctypes
+
+        out = [(ctypes.c_double * 6)() for _ in range(3)]
+        self._sm_lib.softlab_ch4_smoother_get(self.sm, *out)
+        return tuple(list(a) for a in out)
 
     def step(self, w0: float, w1: float, w2: float, w3: float, w4: float, w5: float, normal) -> tuple:
         """``ForceController.step_floats`` after the stamp check and the wrench's conversion to floats."""
@@ -270,8 +421,16 @@ class ControlKernel:
                 self._normal(K, K_N * 8, nx, ny, nz)
             else:
                 bad_normal = True  # raised below, after the wrench's own check (the reference's order)
-        self._in(K, 0, w0, w1, w2, w3, w4, w5, *c._v, *c._a)
-        if self._control(K):
+        if self.sm is not None:
+            if c._sstale:
+                self.push_smoother()
+            self._w_in(K, 0, w0, w1, w2, w3, w4, w5)
+            # a bad normal faults before the smoothing (the reference's order): the arithmetic alone
+            r = self._control(K) if bad_normal else self._fused(*self._fused_args)
+        else:
+            self._in(K, 0, w0, w1, w2, w3, w4, w5, *c._v, *c._a)
+            r = self._control(K)
+        if r & 1:
             sign, b = c._sign, c._bias
             z = [sign * (w0 - b[0]), sign * (w1 - b[1]), sign * (w2 - b[2]),
                  sign * (w3 - b[3]), sign * (w4 - b[4]), sign * (w5 - b[5])]
@@ -284,9 +443,18 @@ class ControlKernel:
             c._halt()
             c.last.fault = "normal"
             raise DeviceFault("contact normal is zero or not finite", device="normal", kind="fault")
+        last = c.last
+        if self.sm is not None:
+            T = self._fused_out(K, K_V * 8)
+            if r:
+                c.fallback_count += (r >> 1) & 1
+                c.clip_count += (r >> 2) & 1
+            twist = T[0:6]
+            last._wrench, last._e_c, last._xi_d, last._twist = T[12:18], T[18:24], T[24:30], twist
+            last.p_min, last.f_n, last.f_t, last.m_n = T[51], T[48], T[49], T[50]
+            return twist
         T = self._out(K, K_OUT * 8)
         twist = tuple(c._otg_step(list(T[18:24]), list(T[24:30]), list(T[30:36])))
-        last = c.last
         last._wrench, last._e_c, last._xi_d, last._twist = T[0:6], T[6:12], T[12:18], twist
         last.p_min, last.f_n, last.f_t, last.m_n = T[39], T[36], T[37], T[38]
         return twist
