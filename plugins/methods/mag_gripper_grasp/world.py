@@ -60,6 +60,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from softlab.api import World
 from softlab.errors import SoftlabError
 
+from .objects import OBJECTS
+
 # the garments of Table 3.2: (mass kg, thickness m)
 GARMENTS = {"tshirt": (0.125, 0.0004), "pullover": (0.266, 0.0007), "bib": (0.043, 0.0013),
             "towel": (0.148, 0.0025)}
@@ -73,12 +75,19 @@ FLOOR_Z = 0.0             # the table's top
 TIP_SIZE = (0.006, 0.015, 0.010)  # half sizes (m): the grooved TPU tip pads
 PINCH_OPENING = 0.03      # m, the jaws' opening under which touching pads hold the plate
 FACE_RADIUS, FACE_HALF = 0.010, 0.0075  # m, the magnet's cylinder (a KS0320: 20 mm × 15 mm)
+FSR_RADIUS = 0.003        # m, the FSR's active area (facts: "FSR radius ~3 mm"; §3.3.4 "about 3 mm")
+FSR_HALF = 0.0002         # m, half the FSR's thickness (a thin-film FSR is 0.3-0.5 mm): it stands off the face
+TIP_FRICTION = 1.2        # the grooved TPU tips' friction coefficient (the pinch's μ)
+TIP_PRESS = 4.0           # N, the most each tip's vertical spring presses on the table (the hollow TPU tip and the
+#                           arm's compliance; at 4 N the tips' friction, 1.2 x 4 N, is below the jaws' 18 N: they slide)
 
 
 class WorldOptions(BaseModel):
     """Options of the ``mag_gripper_table`` world (levels of the same names set them per trial)."""
 
     model_config = ConfigDict(extra="forbid")
+    object: Literal["garment", "box", "comb", "barrette", "paper_clip"] = Field(
+        "garment", description="what lies on the table: the garment, or one of §3.3.5's small objects (objects.py)")
     garment: Literal["tshirt", "pullover", "bib", "towel"] = Field("tshirt", description="Table 3.2's garment")
     plate_side_mm: float = Field(18.0, ge=5, le=50, description="mm, side of the square plate (§3.3.1)")
     plate_thickness_mm: float = Field(1.0, ge=0.2, le=5, description="mm, steel")
@@ -87,11 +96,24 @@ class WorldOptions(BaseModel):
     turns: float = Field(1200, gt=0, le=1e5, description="electromagnet windings N")
     current: float = Field(0.41, ge=0, le=5, description="A, coil current i")
     pole_area_cm2: float = Field(1.0, gt=0, le=20, description="cm², pole face A_g")
+    grip_force_n: float = Field(18.0, gt=0, le=18, description="N, the jaws' squeeze on what they hold (the PQ12's "
+                                "18 N at most): with the tips' μ it bounds the pinch")
     max_force_n: float = Field(2.0, gt=0, le=100, description="N, cap on the pull (the core's saturation; see the module)")
     placement_noise_mm: float = Field(0.0, ge=0, le=20, description="mm, σ of the plate's x/y placement per trial")
 
 
-def _mjcf(o: WorldOptions) -> str:
+def _object_xml(o: WorldOptions) -> tuple[str, str]:
+    """(bodies, equalities) of what lies on the table: the garment with its plate, or one §3.3.5 object."""
+    if o.object != "garment":
+        ob = OBJECTS[o.object]
+        hx, hy, hz = (s / 2 for s in ob.size)
+        body = f"""
+    <body name="plate" pos="0 0 {hz}">
+      <freejoint name="plate_free"/>
+      <geom name="plate" type="box" size="{hx} {hy} {hz}" mass="{ob.mass}" contype="4" conaffinity="8"
+            friction="0.6" rgba="0.8 0.5 0.3 1"/>
+    </body>"""
+        return body, ""
     mass, thick = GARMENTS[o.garment]
     r = o.plate_side_mm * 5e-4
     hp = o.plate_thickness_mm * 5e-4
@@ -101,7 +123,26 @@ def _mjcf(o: WorldOptions) -> str:
     rad = max(thick / 2, 0.0008)
     centre = (n * n) // 2
     gz = rad + 0.0005
+    body = f"""
+    <body name="plate" pos="0 0 {gz + hp + thick}">
+      <freejoint name="plate_free"/>
+      <geom name="plate" type="box" size="{r} {r} {hp + thick}" mass="{plate_mass}" contype="4" conaffinity="8"
+            friction="1.0" rgba="0.7 0.7 0.75 1"/>
+    </body>
+    <flexcomp name="cloth" type="grid" count="{n} {n} 1" spacing="{sp} {sp} {sp}" pos="0 0 {gz}" radius="{rad}"
+              dim="2" mass="{mass}">
+      <contact condim="3" contype="2" conaffinity="0" selfcollide="none" friction="0.8"/>
+      <edge equality="true" damping="0.002"/>
+    </flexcomp>"""
+    return body, f'<connect body1="plate" body2="cloth_{centre}" anchor="0 0 0" solref="0.004 1"/>'
+
+
+def _mjcf(o: WorldOptions, extra_bodies: str = "") -> str:
+    """The scene; ``extra_bodies`` (MJCF) is added to the worldbody (tests put probes there)."""
     tx, ty, tz = TIP_SIZE
+    bodies, connect = _object_xml(o)
+    fz = -FACE_HALF - FSR_HALF  # the FSR's centre, on the face
+    tip_contact = 'solref="0.01 1" solimp="0.7 0.95 0.004"'
     return f"""
 <mujoco model="mag_gripper_table">
   <option timestep="{TIMESTEP}" integrator="implicitfast" cone="elliptic"/>
@@ -114,42 +155,34 @@ def _mjcf(o: WorldOptions) -> str:
         <joint name="magnet_slide" type="slide" axis="0 0 1" range="-0.03 0.01" damping="5"/>
         <geom name="face" type="cylinder" size="{FACE_RADIUS} {FACE_HALF}" mass="0.05" contype="8" conaffinity="0"
               solref="0.005 1" rgba="0.6 0.6 0.7 1"/>
-        <site name="fsr" type="box" size="{FACE_RADIUS + 0.003} {FACE_RADIUS + 0.003} 0.003" pos="0 0 {-FACE_HALF}"/>
+        <geom name="fsr_pad" type="cylinder" size="{FSR_RADIUS} {FSR_HALF}" pos="0 0 {fz}" mass="0.0005"
+              contype="8" conaffinity="0" solref="0.005 1" rgba="0.9 0.8 0.2 1"/>
+        <site name="fsr" type="cylinder" size="{FSR_RADIUS} {FSR_HALF + 0.001}" pos="0 0 {fz}"/>
       </body>
       <body name="jaw_l" pos="0 0 0">
         <joint name="jaw_l_x" type="slide" axis="1 0 0" range="-0.08 0.01" damping="20"/>
         <joint name="jaw_l_z" type="slide" axis="0 0 1" range="-0.12 0.0" damping="10"/>
         <geom name="tip_l" type="box" size="{tx} {ty} {tz}" mass="0.06" contype="8" conaffinity="0"
-              condim="4" friction="1.2 0.02 0.001" solref="0.01 1" solimp="0.7 0.95 0.004" rgba="0.2 0.6 0.9 1"/>
+              condim="4" friction="{TIP_FRICTION} 0.02 0.001" {tip_contact} rgba="0.2 0.6 0.9 1"/>
       </body>
       <body name="jaw_r" pos="0 0 0">
         <joint name="jaw_r_x" type="slide" axis="1 0 0" range="-0.01 0.08" damping="20"/>
         <joint name="jaw_r_z" type="slide" axis="0 0 1" range="-0.12 0.0" damping="10"/>
         <geom name="tip_r" type="box" size="{tx} {ty} {tz}" mass="0.06" contype="8" conaffinity="0"
-              condim="4" friction="1.2 0.02 0.001" solref="0.01 1" solimp="0.7 0.95 0.004" rgba="0.2 0.6 0.9 1"/>
+              condim="4" friction="{TIP_FRICTION} 0.02 0.001" {tip_contact} rgba="0.2 0.6 0.9 1"/>
       </body>
-    </body>
-    <body name="plate" pos="0 0 {gz + hp + thick}">
-      <freejoint name="plate_free"/>
-      <geom name="plate" type="box" size="{r} {r} {hp + thick}" mass="{plate_mass}" contype="4" conaffinity="8"
-            friction="1.0" rgba="0.7 0.7 0.75 1"/>
-    </body>
-    <flexcomp name="cloth" type="grid" count="{n} {n} 1" spacing="{sp} {sp} {sp}" pos="0 0 {gz}" radius="{rad}"
-              dim="2" mass="{mass}">
-      <contact condim="3" contype="2" conaffinity="0" selfcollide="none" friction="0.8"/>
-      <edge equality="true" damping="0.002"/>
-    </flexcomp>
+    </body>{bodies}{extra_bodies}
   </worldbody>
   <equality>
-    <connect body1="plate" body2="cloth_{centre}" anchor="0 0 0" solref="0.004 1"/>
+    {connect}
     <weld name="pinch" body1="jaw_l" body2="plate" active="false" solref="0.004 1"/>
   </equality>
   <actuator>
     <position name="magnet_act" joint="magnet_slide" kp="4000" kv="40"/>
-    <position name="jaw_l_xa" joint="jaw_l_x" kp="600" forcerange="-18 18"/>
-    <position name="jaw_r_xa" joint="jaw_r_x" kp="600" forcerange="-18 18"/>
-    <position name="jaw_l_za" joint="jaw_l_z" kp="1000" forcerange="-15 15"/>
-    <position name="jaw_r_za" joint="jaw_r_z" kp="1000" forcerange="-15 15"/>
+    <position name="jaw_l_xa" joint="jaw_l_x" kp="6000" forcerange="-18 18"/>
+    <position name="jaw_r_xa" joint="jaw_r_x" kp="6000" forcerange="-18 18"/>
+    <position name="jaw_l_za" joint="jaw_l_z" kp="1000" forcerange="-{TIP_PRESS} {TIP_PRESS}"/>
+    <position name="jaw_r_za" joint="jaw_r_z" kp="1000" forcerange="-{TIP_PRESS} {TIP_PRESS}"/>
   </actuator>
   <sensor>
     <touch name="fsr" site="fsr"/>
@@ -197,26 +230,34 @@ class MagGripperTableWorld(World):
         self._build(self.options)
 
     # -- building -------------------------------------------------------------------------------
-    def _build(self, o: WorldOptions) -> None:
+    def _build(self, o: WorldOptions, extra_bodies: str = "") -> None:
         mj = self._mj
         self.o = o
-        self.model = mj.MjModel.from_xml_string(_mjcf(o))
+        self.model = mj.MjModel.from_xml_string(_mjcf(o, extra_bodies))
         self.data = mj.MjData(self.model)
         m = self.model
         self._plate = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "plate")
         self._magnet = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "magnet")
         self._face_geom = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "face")
         self._fsr = m.sensor_adr[mj.mj_name2id(m, mj.mjtObj.mjOBJ_SENSOR, "fsr")]
-        self._vert = m.flex_vertadr[0], m.flex_vertnum[0]
+        self._vert = (m.flex_vertadr[0], m.flex_vertnum[0]) if m.nflex else (0, 0)
         self._pinch = mj.mj_name2id(m, mj.mjtObj.mjOBJ_EQUALITY, "pinch")
         self._tips = (mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "tip_l"), mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "tip_r"))
         self._plate_geom = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "plate")
         self._jaw_l = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "jaw_l")
+        self._jaw_act = [mj.mj_name2id(m, mj.mjtObj.mjOBJ_ACTUATOR, a) for a in ("jaw_l_xa", "jaw_r_xa")]
         self.pinched = False
-        mass, self.fabric = GARMENTS[o.garment]
-        self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision box's half height
-        r = o.plate_side_mm * 5e-4
-        self.gap_area = min(o.pole_area_cm2 * 1e-4, (2 * r) ** 2)
+        self.slipped = False  # the pinch let go under a load above μ·F_grip (until the jaws open again)
+        if o.object == "garment":
+            mass, self.fabric = GARMENTS[o.garment]
+            self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision box's half height
+            r = o.plate_side_mm * 5e-4
+            self.gap_area = min(o.pole_area_cm2 * 1e-4, (2 * r) ** 2)
+        else:
+            ob = OBJECTS[o.object]
+            self.fabric = 0.0
+            self.plate_half = ob.size[2] / 2
+            self.gap_area = min(o.pole_area_cm2 * 1e-4, ob.iron_area)
         self.last_force = np.zeros(3)
         self._acc = 0.0
         self.sim.cmd[:] = 0.0
@@ -269,7 +310,7 @@ class MagGripperTableWorld(World):
         r = self.face_center() - top
         r[2] = max(r[2], 0.0)  # pressed against (or into) the face: a zero axial gap, never a push
         dist = float(np.linalg.norm(r))
-        gap = dist + self.fabric  # the fabric over the plate is part of the gap
+        gap = max(dist + self.fabric, 1e-4)  # the fabric over the plate is part of the gap (and the FSR's film)
         f = float(ucore_force(self.o.turns, self.o.current, self.gap_area, gap)) if self.o.current > 0 else 0.0
         f = min(f, self.o.max_force_n)
         return f * r / dist if dist > 1e-9 else np.array([0.0, 0.0, f])
@@ -305,21 +346,58 @@ class MagGripperTableWorld(World):
             g.set_contact_force(min(1000.0, max(0.0, float(d.sensordata[self._fsr]))))
             g.step(TIMESTEP)
 
-    def _update_pinch(self, opening: float) -> None:
-        """Engage the pinch weld when both pads touch the plate under PINCH_OPENING; release it above."""
-        m, d = self.model, self.data
-        if self.pinched:
-            if opening > PINCH_OPENING:
-                d.eq_active[self._pinch] = 0
-                self.pinched = False
-            return
-        if opening > PINCH_OPENING:
-            return
-        touching = set()
+    def grip_force(self) -> float:
+        """F_grip (N): the squeeze on each face of what the jaws hold, while they are closed on it.
+
+        The jaws' drive stalls on what it holds and pushes with its force, ``grip_force_n`` (the PQ12's
+        18 N by default). It is an input, not the pads' contact normals: those do not measure a pinch here
+        (the tips ride onto a 1-2 mm plate as they close, and its edges are not squeezed; docs/ch3_mag_gripper.md).
+        """
+        return self.o.grip_force_n if self.pinched else 0.0
+
+    def _touching(self) -> set:
+        d, out = self.data, set()
         for k in range(d.ncon):
             c = d.contact[k]
             if self._plate_geom in (c.geom1, c.geom2):
-                touching.add(c.geom2 if c.geom1 == self._plate_geom else c.geom1)
+                out.add(c.geom2 if c.geom1 == self._plate_geom else c.geom1)
+        return out
+
+    def pinch_force(self) -> float:
+        """The force (N) the engaged pinch transmits to the plate (or object) now: the weld's translational part."""
+        if not self.pinched:
+            return 0.0
+        d = self.data
+        rows = np.flatnonzero((d.efc_type == self._mj.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self._pinch))
+        return float(np.linalg.norm(d.efc_force[rows[:3]])) if len(rows) >= 3 else 0.0  # its x, y, z rows
+
+    def friction_limit(self) -> float:
+        """2 μ F_grip (N): the most the two pads' friction holds (μ the tips', ``TIP_FRICTION``)."""
+        return 2.0 * TIP_FRICTION * self.grip_force()
+
+    def _update_pinch(self, opening: float) -> None:
+        """The pinch: a constraint that engages when both pads touch the plate under PINCH_OPENING and slips
+        (lets go) as soon as the force it transmits exceeds the pads' friction limit 2 μ F_grip.
+
+        A weld while it holds (MuJoCo's implicit constraint: stable at a 2 ms step, where soft contacts let
+        a 1-2 mm plate creep out), bounded by Coulomb's law rather than a weld's unlimited force. After a
+        slip the pads' ordinary contacts are all that is left, and the pinch does not stick again until the
+        jaws open past PINCH_OPENING (a new grasp).
+        """
+        m, d = self.model, self.data
+        if opening > PINCH_OPENING:
+            if self.pinched:
+                self._set_pinch(False)
+            self.slipped = False
+            return
+        if self.pinched:
+            if self.pinch_force() > self.friction_limit():
+                self._set_pinch(False)
+                self.slipped = True
+            return
+        if self.slipped:
+            return
+        touching = self._touching()
         if all(t in touching for t in self._tips):
             mj = self._mj
             b1, b2 = self._jaw_l, self._plate
@@ -333,8 +411,11 @@ class MagGripperTableWorld(World):
             m.eq_data[self._pinch, 3:6] = rel
             m.eq_data[self._pinch, 6:10] = q
             m.eq_data[self._pinch, 10] = 1.0
-            d.eq_active[self._pinch] = 1
-            self.pinched = True
+            self._set_pinch(True)
+
+    def _set_pinch(self, on: bool) -> None:
+        self.data.eq_active[self._pinch] = 1 if on else 0
+        self.pinched = on
 
     def step(self, dt: float) -> None:
         self._acc += float(dt)
@@ -344,14 +425,25 @@ class MagGripperTableWorld(World):
 
     # -- what sensors read ------------------------------------------------------------------------
     def garment_vertices(self) -> np.ndarray:
+        """The cloth's vertices now (N x 3, m); none (0 x 3) with a small object on the table."""
         a, n = self._vert
         return self.data.flexvert_xpos[a:a + n].copy()
+
+    def lowest_point(self) -> np.ndarray:
+        """The lowest point (m) of what lies on the table: the cloth's lowest vertex, or the object's lowest corner."""
+        v = self.garment_vertices()
+        if len(v) == 0:
+            d, g = self.data, self._plate_geom
+            half = self.model.geom_size[g]
+            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+            v = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T
+        return v[int(np.argmin(v[:, 2]))]
 
     def plate_position(self) -> np.ndarray:
         return self.data.xpos[self._plate].copy()
 
     def body_pose(self, name: str) -> np.ndarray:
-        """Pose (4x4, m) of ``plate`` or of ``garment_lowest`` (the cloth's lowest vertex; identity rotation).
+        """Pose (4x4, m) of ``plate`` or of ``garment_lowest`` (``lowest_point``; identity rotation).
 
         ``plate`` is the centre of the fabric's surface over the plate: the
         point the gripper's face aims at (the thesis's target).
@@ -362,8 +454,7 @@ class MagGripperTableWorld(World):
             T[:3, :3] = R
             T[:3, 3] = self.data.xpos[self._plate] + R[:, 2] * self.plate_half
         elif name == "garment_lowest":
-            v = self.garment_vertices()
-            T[:3, 3] = v[int(np.argmin(v[:, 2]))]
+            T[:3, 3] = self.lowest_point()
         else:
             raise KeyError(f"the mag_gripper_table world tracks {self.bodies}, not {name!r}")
         return T
