@@ -159,6 +159,19 @@ def _interactive(headless: bool) -> bool:
     return True
 
 
+def _serve_on_lan(loaded) -> None:
+    """--lan: set the option ``lan`` of every device that has one (a page for participants, e.g. a touchscreen's)."""
+    from softlab.errors import SoftlabError
+
+    opts = getattr(loaded, "device_options", None) or {}
+    roles = [role for role, o in opts.items() if "lan" in type(o).model_fields]
+    if not roles:
+        raise SoftlabError("--lan: no device of this rig serves a page on the LAN",
+                           hint="leave --lan out (it applies to devices with a 'lan' option, e.g. a touchscreen)")
+    for role in roles:
+        opts[role] = opts[role].model_copy(update={"lan": True})
+
+
 @app.command("run")
 def run(
     protocol: Path = typer.Argument(..., help="protocol file (YAML)"),
@@ -167,6 +180,8 @@ def run(
     store: Optional[Path] = typer.Option(None, "--store", help="store file (default $SOFTLAB_STORE or "
                                          "./softlab-store.sqlite)"),
     headless: bool = typer.Option(False, "--headless", help="no monitor: progress lines on stderr"),
+    lan: bool = typer.Option(False, "--lan", help="devices that serve a page to participants serve it on the "
+                             "LAN (HTTPS, a per-run token), not only on this machine"),
 ) -> None:
     """Run a protocol on the simulated or real rig, recording every trial."""
     from softlab.engine.progress import ProgressPrinter
@@ -182,6 +197,8 @@ def run(
 
         seed = check_seed(seed, "--seed")
     loaded = load_protocol(protocol, backend=backend)
+    if lan:
+        _serve_on_lan(loaded)
     interactive = _interactive(headless)
     printer = ProgressPrinter()
     handle = start_run(loaded, store=store, seed=seed, headless=not interactive,

@@ -70,16 +70,26 @@ class FingerPenStudy(Method):
         fig = figure(name)
         screen = ctx.devices["screen"]
         offset = (0.0, 0.0) if fig.kind == "word" else tuple(float(v) for v in o.displacement_px)
+        if getattr(screen, "operator_paced", False):
+            # a person's screen (the capture page): the operator shows each trial when the participant is set
+            ctx.state("ready")
+            ctx.ask("show the next task on the participant's screen", choices=["show"], default="show")
         ctx.state("present")
         screen.present({"figure": fig.name, "kind": fig.kind, "offset": offset, "posture": posture,
                         "participant": ctx.participant, "seed": ctx.trial.seed, "box": fig.box}, ctx.clock)
         ctx.state("writing")
         cols: dict[str, list] = {k: [] for k in ("t", "x", "y", "stroke", "pointer")}
+        extra: list[str] = []  # the page's pressure and contact size, when the backend has them
 
         def step(tick) -> bool:
+            if hasattr(screen, "events"):
+                for kind, message in screen.events():
+                    ctx.event(kind, message)
             samples = screen.poll()
             if samples:
-                chunk = {k: np.array([s[k] for s in samples], float) for k in cols}
+                if not extra and not cols["t"]:
+                    extra.extend(k for k in ("pressure", "width", "height") if k in samples[0])
+                chunk = {k: np.array([s[k] for s in samples], float) for k in (*cols, *extra)}
                 ctx.record("touch", chunk, t=chunk["t"])
                 for k in cols:
                     cols[k].extend(chunk[k].tolist())

@@ -1,0 +1,106 @@
+"""The capture page's messages at the boundary: malformed, oversized, non-finite, out-of-range, replayed and
+out-of-order input is refused, and a refused batch leaves the trial's ledger as it was."""
+
+import json
+
+import pytest
+
+from softlab_plugins.sensors.touchscreen import messages as M
+
+T0 = 1.7e12  # page clock, ms since 1970
+
+
+def batch(seq, samples, trial="t1"):
+    return json.dumps({"type": "batch", "trial": trial, "seq": seq, "samples": samples})
+
+
+def row(t, x=100.0, y=500.0, phase=1, pointer=3, p=0.5):
+    return [t, x, y, p, 10.0, 12.0, pointer, phase]
+
+
+BAD = {
+    "not JSON": "{batch",
+    "a list": "[1, 2]",
+    "no type": '{"trial": "t1"}',
+    "unknown type": '{"type": "pause"}',
+    "operator's estop": '{"type": "estop"}',
+    "NaN": batch(1, [[T0, "NaN", 1, 0.5, 1, 1, 1, 0]]).replace('"NaN"', "NaN"),
+    "Infinity": batch(1, [[T0, 1, 1, 0.5, 1, 1, 1, 0]]).replace(f"{T0}", "Infinity", 1),
+    "a string coordinate": batch(1, [[T0, "1", 1, 0.5, 1, 1, 1, 0]]),
+    "true as a number": batch(1, [[T0, True, 1, 0.5, 1, 1, 1, 0]]),
+    "pressure > 1": batch(1, [row(T0, p=1.5, phase=0)]),
+    "negative time": batch(1, [row(-1.0, phase=0)]),
+    "phase 3": batch(1, [row(T0, phase=3)]),
+    "fractional pointer": batch(1, [[T0, 1, 1, 0.5, 1, 1, 1.5, 0]]),
+    "short sample": batch(1, [[T0, 1, 1]]),
+    "empty batch": batch(1, []),
+    "too many samples": batch(1, [row(T0 + i, phase=0 if i == 0 else 1) for i in range(M.MAX_SAMPLES + 1)]),
+    "extra key": json.dumps({"type": "done", "trial": "t1", "seq": 1, "admin": True}),
+    "seq 0": batch(0, [row(T0, phase=0)]),
+    "oversized": json.dumps({"type": "hello", "screen": {}, "pad": "x" * M.MAX_MESSAGE}),
+    "hello without dpr": json.dumps({"type": "hello", "screen": {k: 100 for k in M.SCREEN_KEYS if k != "dpr"}}),
+    "hello dpr 0": json.dumps({"type": "hello", "screen": {**{k: 100 for k in M.SCREEN_KEYS}, "dpr": 0,
+                                                          "scale": 1}}),
+    "binary": b"\x00\x01",
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_messages_are_refused_with_a_reason(name):
+    with pytest.raises(M.Refused) as e:
+        M.parse(BAD[name])
+    assert str(e.value)
+
+
+def test_a_good_hello_and_batch_parse():
+    hello = M.parse(json.dumps({"type": "hello", "screen": {**{k: 100.0 for k in M.SCREEN_KEYS}, "dpr": 3,
+                                                           "scale": 1}}))
+    assert hello["screen"]["dpr"] == 3.0
+    msg = M.parse(batch(1, [row(T0, phase=0), row(T0 + 8), row(T0 + 16, phase=2)]))
+    assert [s[0] for s in msg["samples"]] == [T0, T0 + 8, T0 + 16]
+
+
+def ledger():
+    return M.TrialLedger("t1", 390.0, 844.0)
+
+
+def test_ledger_takes_batches_once_and_in_order():
+    led = ledger()
+    first = led.accept(M.parse(batch(1, [row(T0, phase=0), row(T0 + 8)])))
+    assert [s["stroke"] for s in first] == [0, 0]
+    assert led.accept(M.parse(batch(1, [row(T0, phase=0), row(T0 + 8)]))) == []  # replayed: not taken twice
+    with pytest.raises(M.Refused, match="out of order"):
+        led.accept(M.parse(batch(3, [row(T0 + 30)])))
+    second = led.accept(M.parse(batch(2, [row(T0 + 16, phase=2), row(T0 + 40, phase=0), row(T0 + 48)])))
+    assert [s["stroke"] for s in second] == [0, 1, 1]
+    assert led.seq == 2
+
+
+@pytest.mark.parametrize("samples, why", [
+    ([row(T0, phase=0), row(T0 - 1)], "backwards"),
+    ([row(T0, phase=0), row(T0 + 1, x=5000.0)], "off the canvas"),
+    ([row(T0, phase=0), row(T0 + 1, y=-900.0)], "off the canvas"),
+    ([row(T0, phase=1)], "before touching down"),
+    ([row(T0, phase=0, pointer=3), row(T0 + 1, pointer=4)], "before touching down"),
+])
+def test_a_refused_batch_changes_nothing(samples, why):
+    led = ledger()
+    led.accept(M.parse(batch(1, [row(T0 - 10, phase=0), row(T0 - 5, phase=2)])))
+    before = (led.seq, led.last_t, led.stroke, set(led.down))
+    with pytest.raises(M.Refused, match=why):
+        led.accept(M.parse(batch(2, samples)))
+    assert (led.seq, led.last_t, led.stroke, set(led.down)) == before
+
+
+def test_done_needs_every_batch_and_a_touch():
+    led = ledger()
+    with pytest.raises(M.Refused, match="before any touch"):
+        led.finish(M.parse(json.dumps({"type": "done", "trial": "t1", "seq": 0})))
+    led.accept(M.parse(batch(1, [row(T0, phase=0), row(T0 + 5, phase=2)])))
+    with pytest.raises(M.Refused, match="another trial"):
+        led.finish(M.parse(json.dumps({"type": "done", "trial": "t0", "seq": 1})))
+    with pytest.raises(M.Refused, match="last taken"):
+        led.finish(M.parse(json.dumps({"type": "done", "trial": "t1", "seq": 2})))
+    assert led.finish(M.parse(json.dumps({"type": "done", "trial": "t1", "seq": 1}))) is True
+    with pytest.raises(M.Refused, match="after done"):
+        led.accept(M.parse(batch(2, [row(T0 + 9, phase=0)])))

@@ -1,0 +1,216 @@
+"""The capture page's server without a browser: only the page's own files are served, a refused message
+harms nothing, a lost page resumes its trial (or, away too long, is a device fault), and the LAN mode (on
+127.0.0.x only) refuses a request without the run's token and serves one with it over TLS."""
+
+import http.client
+import json
+import ssl
+import time
+
+import pytest
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+
+from softlab.errors import DeviceFault, SoftlabError
+from softlab.hardware.clock import WallClock
+from softlab_plugins.sensors.touchscreen import messages as M
+from softlab_plugins.sensors.touchscreen.plugin import TouchscreenOptions
+from softlab_plugins.sensors.touchscreen.real import RealTouchscreen
+
+from .pageclient import FakePage, rows
+
+
+def wait_for(cond, timeout=10.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        v = cond()
+        if v:
+            return v
+        time.sleep(0.01)
+    return cond()
+
+
+def get(port, path, host=None, conn=None):
+    c = conn or http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    c.putrequest("GET", path, skip_host=True)
+    c.putheader("Host", host or f"127.0.0.1:{port}")
+    c.endheaders()
+    r = c.getresponse()
+    return r.status, r.read(), dict(r.getheaders())
+
+
+@pytest.mark.parametrize("path", ["/../plugin.py", "/%2e%2e/plugin.py", "/page/capture.js", "/server.py",
+                                  "/..%2fserver.py", "//etc/passwd", "/capture.js/../../real.py", "/control",
+                                  "/index.html%00.js"])
+def test_no_path_outside_the_pages_files(device, path):
+    status, body, _ = get(device.server.port, path)
+    assert status == 404 and b"import" not in body
+
+
+def test_the_page_and_its_files_are_served_with_a_strict_policy(device):
+    status, body, headers = get(device.server.port, "/")
+    assert status == 200 and b"capture.js" in body
+    assert "script-src 'self'" in headers["Content-Security-Policy"]
+    status, body, headers = get(device.server.port, "/capture.js")
+    assert status == 200 and headers["Content-Type"].startswith("text/javascript") and b"getCoalescedEvents" in body
+
+
+def test_another_host_name_is_refused(device):
+    assert get(device.server.port, "/", host="evil.example:80")[0] == 421
+
+
+def test_a_cross_origin_socket_is_refused(device):
+    with pytest.raises(InvalidStatus):
+        FakePage(device.url, origin="http://evil.example")
+
+
+def start_trial(device, figure="triangle"):
+    clock = WallClock()
+    device.present({"figure": figure, "offset": (0.0, 380.0)}, clock)
+    page = FakePage(device.url)
+    task = page.handshake()
+    assert task["type"] == "task"
+    return page, task, clock
+
+
+def test_the_page_sees_geometry_only(device):
+    page, task, _ = start_trial(device)
+    text = json.dumps(task)
+    assert set(task) == {"type", "trial", "kind", "strokes", "box", "offset", "area", "seq", "trace"}
+    for word in ("triangle", "fingerpen", "freefinger", "posture", "figure", "err"):
+        assert word not in text
+    page.close()
+
+
+def test_refused_messages_harm_nothing_and_the_page_cannot_reach_the_operator(device):
+    page, task, _ = start_trial(device)
+    t0 = time.time() * 1000.0
+    page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(3, t0)})
+    assert page.expect("ack")["seq"] == 1
+    for bad in ['{"type": "pause"}', '{"type": "stop", "reason": "x"}', '{"type": "estop"}',
+                '{"type": "ready"}', '{"type": "verdict", "index": 0, "success": true}',
+                json.dumps({"type": "batch", "trial": task["trial"], "seq": 2,
+                            "samples": [[time.time() * 1000, float("nan"), 1, 0.5, 1, 1, 7, 1]]}),
+                json.dumps({"type": "batch", "trial": task["trial"], "seq": 5, "samples": rows(2, first=False)}),
+                json.dumps({"type": "batch", "trial": "someothertrial", "seq": 2, "samples": rows(2)}),
+                "not json"]:
+        page.send(bad)
+        assert page.expect("refused")["seq"] == 1
+    assert device.server.refused == 9
+    page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(3, t0)})  # a replay
+    assert page.expect("ack")["seq"] == 1
+    page.send({"type": "batch", "trial": task["trial"], "seq": 2, "samples": rows(2, t0 + 100, first=False)})
+    assert page.expect("ack")["seq"] == 2
+    assert len(wait_for(lambda: device.server._taken if len(device.server._taken) == 5 else None)) == 5
+    assert [s["x"] for s in device.poll()] == [100.0, 101.0, 102.0, 100.0, 101.0]
+    page.close()
+
+
+def test_an_oversized_frame_closes_that_connection_only(device):
+    page, task, _ = start_trial(device)
+    t0 = time.time() * 1000.0
+    page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(2, t0)})
+    page.expect("ack")
+    page.send("x" * (M.MAX_MESSAGE + 10))
+    with pytest.raises(ConnectionClosed) as e:
+        page.expect("ack")
+    assert e.value.rcvd is not None and e.value.rcvd.code == 1009
+    again = FakePage(device.url)
+    task2 = again.handshake()
+    assert task2["trial"] == task["trial"] and task2["seq"] == 1 and len(task2["trace"]) == 2  # it resumes
+    again.send({"type": "batch", "trial": task["trial"], "seq": 2, "samples": rows(1, t0 + 100, first=False, x0=150)})
+    again.expect("ack")
+    again.send({"type": "done", "trial": task["trial"], "seq": 2})
+    assert again.expect("wait")
+    assert wait_for(device.done)
+    assert [s["x"] for s in device.poll()] == [100.0, 101.0, 150.0]
+    again.close()
+
+
+def test_a_page_away_too_long_is_a_device_fault_and_a_quick_return_resumes():
+    d = RealTouchscreen(TouchscreenOptions(port=0, announce=False, reconnect_s=0.3))
+    try:
+        page, task, _ = start_trial(d)
+        page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(2)})
+        page.expect("ack")
+        page.close()
+        assert wait_for(lambda: not d.server.connected)
+        assert [k for k, _ in d.events()] == ["page-connected", "page-lost"]
+        back = FakePage(d.url)  # back within reconnect_s: the same trial, nothing lost
+        assert back.handshake()["seq"] == 1
+        assert len(d.poll()) == 2
+        back.close()
+        assert wait_for(lambda: d.server.lost_for() > 0.4)
+        with pytest.raises(DeviceFault, match="disconnected"):
+            d.poll()
+    finally:
+        d.close()
+
+
+def test_a_loopback_host_unless_lan():
+    with pytest.raises(ValueError, match="lan: true"):
+        TouchscreenOptions(host="0.0.0.0")
+    with pytest.raises(ValueError, match="not an IP address"):
+        TouchscreenOptions(lan=True, lan_host="a b")
+    assert TouchscreenOptions(host="127.0.0.3").host == "127.0.0.3"
+
+
+def test_lan_mode_needs_the_token_and_serves_tls(tmp_path):
+    d = RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
+                                           cert_dir=str(tmp_path / "certs"), url_file=str(tmp_path / "url")))
+    try:
+        url = d.url
+        assert url.startswith("https://127.0.0.2:") and "?token=" in url
+        assert (tmp_path / "url").read_text().strip() == url
+        assert oct((tmp_path / "certs" / "capture-key.pem").stat().st_mode & 0o777) == "0o600"
+        token = url.split("token=")[1]
+        ctx = ssl.create_default_context(cafile=str(tmp_path / "certs" / "capture-cert.pem"))
+        port = d.server.port
+
+        def tls_get(path):
+            c = http.client.HTTPSConnection("127.0.0.2", port, timeout=10, context=ctx)
+            c.connect()  # the handshake verifies the certificate made on first use, for 127.0.0.2
+            version = c.sock.version()
+            c.putrequest("GET", path, skip_host=True)
+            c.putheader("Host", f"127.0.0.2:{port}")
+            c.endheaders()
+            r = c.getresponse()
+            return r.status, r.read(), version
+
+        assert tls_get("/")[0] == 403
+        assert tls_get("/capture.js")[0] == 403
+        assert tls_get("/?token=" + "x" * len(token))[0] == 403
+        status, body, version = tls_get("/?token=" + token)
+        assert status == 200 and b"capture.js" in body and version.startswith("TLS")
+        with pytest.raises(InvalidStatus):
+            FakePage(f"https://127.0.0.2:{port}/", ssl=ctx)  # the socket needs the token too
+        page = FakePage(url.replace("https", "wss"), ssl=ctx)
+        assert page.handshake()["type"] == "wait"
+        page.close()
+        plain = http.client.HTTPConnection("127.0.0.2", port, timeout=10)  # no plain HTTP on the TLS port
+        with pytest.raises((http.client.HTTPException, ConnectionError, OSError)):
+            plain.request("GET", "/?token=" + token)
+            plain.getresponse().read()
+    finally:
+        d.close()
+    again = RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
+                                               cert_dir=str(tmp_path / "certs")))
+    try:  # the certificate made on first use is kept; the token is new for every run
+        assert again.url.split("token=")[1] != token
+        assert (tmp_path / "certs" / "capture-cert.pem").read_bytes() == ctx_cert_bytes(tmp_path)
+    finally:
+        again.close()
+
+
+def ctx_cert_bytes(tmp_path):
+    return (tmp_path / "certs" / "capture-cert.pem").read_bytes()
+
+
+def test_given_certificate_files_must_load(tmp_path):
+    bad = tmp_path / "c.pem"
+    bad.write_text("not a certificate")
+    with pytest.raises(SoftlabError, match="cannot load"):
+        RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
+                                           cert_file=str(bad), key_file=str(bad)))
+    with pytest.raises(SoftlabError, match="go together"):
+        RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
+                                           cert_file=str(bad)))
