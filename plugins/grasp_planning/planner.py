@@ -13,8 +13,8 @@ Where softlab differs (stated, not hidden): a candidate's centre is moved to the
 contacts before it is scored (the jaws of a parallel gripper centre the object as they close, and
 o_NN then lies on the object); candidates are mixed in (u, v, ρ cos 2θ, ρ sin 2θ), ρ the jaw's half
 opening in pixels, since a jaw angle is defined modulo π; the best grasp over all iterations is
-returned (Dex-Net returns the best of the last); equal qualities are ordered by how well the contact
-normals line up with the jaw axis (a 10⁻³ tie-break that never outweighs a quality step).
+returned (Dex-Net returns the best of the last); equal qualities (the analytic quality is a fraction of
+noisy copies, so ties are common) are ordered by how well the contact normals line up with the jaw axis.
 
 ``plan`` returns a :class:`PlanResult` (the grasp or the reason there is none); ``plan_grasp`` the grasp
 or ``None``, ``why_no_grasp`` the reason.
@@ -39,7 +39,6 @@ from .sampler import DepthScene, antipodal_pairs, close_jaws, pair_grasps, prepa
 
 #: the jaw width Dex-Net 2.0 plans for (m); a soft hand's comes from its closure's aperture
 DEXNET_JAW_WIDTH = 0.05
-TIE_BREAK = 1e-3
 
 
 @dataclass(frozen=True)
@@ -124,7 +123,7 @@ class _Scored:
     angle: np.ndarray
     z: np.ndarray
     q: np.ndarray
-    key: np.ndarray
+    align: np.ndarray  # the smaller cosine between a contact normal and its jaw: the tie-break
     contact_width: np.ndarray
     s: np.ndarray  # (n, 2) contacts along the line from the (snapped) centre, px
 
@@ -143,8 +142,13 @@ def _score(scene: DepthScene, u, v, angle, width: float, cfg: PlannerConfig, qua
     if q.shape != (len(u),) or not np.all(np.isfinite(q)):
         raise SoftlabError("grasp quality function returned a wrong shape or non-finite values")
     align_cos = np.where(j.ok, np.minimum(j.cos1, j.cos2), -1.0)
-    return _Scored(us, vs, angle, j.z, q, q + TIE_BREAK * align_cos, j.width,
+    return _Scored(us, vs, angle, j.z, q, align_cos, j.width,
                    np.stack([j.s1 - mid, j.s2 - mid], axis=-1))
+
+
+def _ranked(q: np.ndarray, align: np.ndarray) -> np.ndarray:
+    """Indices from best to worst: by quality, then by the normals' alignment, then by order."""
+    return np.lexsort((np.arange(len(q)), -align, -q))
 
 
 def _features(sc: _Scored, idx: np.ndarray, rho: float) -> np.ndarray:
@@ -183,7 +187,7 @@ def plan(depth, K: Intrinsics, camera_pose, *, width: float, rng: np.random.Gene
     rho = 0.5 * width * 0.5 * (K.fx + K.fy) / z_ref
     for it in range(1, cfg.n_iters + 1):
         n_elite = max(int(math.ceil(cfg.elite_frac * len(current.q))), 1)
-        elite = np.argsort(-current.key, kind="stable")[:n_elite]
+        elite = _ranked(current.q, current.align)[:n_elite]
         k = max(int(math.ceil(cfg.gmm_component_frac * n_elite)), 1)
         mix = gmm.fit(_features(current, elite, rho), k, rng, reg_covar=cfg.gmm_reg_covar)
         X = mix.sample(cfg.n_gmm_samples, rng)
@@ -191,8 +195,7 @@ def plan(depth, K: Intrinsics, camera_pose, *, width: float, rng: np.random.Gene
         current = _score(scene, X[:, 0], X[:, 1], ang, width, cfg, quality, rng)
         rounds.append((current, it))
     ev = np.concatenate([np.stack([r.u, r.v, r.angle, r.q, np.full(len(r.q), it)], axis=-1) for r, it in rounds])
-    keys = np.concatenate([r.key for r, _ in rounds])
-    b = int(np.argmax(keys))
+    b = int(_ranked(np.concatenate([r.q for r, _ in rounds]), np.concatenate([r.align for r, _ in rounds]))[0])
     offsets = np.cumsum([0] + [len(r.q) for r, _ in rounds])
     r_i = int(np.searchsorted(offsets, b, side="right") - 1)
     best, i = rounds[r_i][0], b - offsets[r_i]
