@@ -207,6 +207,38 @@ def align(
                    f"translation {_vec(al.T[:3, 3] * 1000, '{:.1f}')} mm")
 
 
+@app.command("plan-grasp")
+def plan_grasp(
+    depth: Path = typer.Argument(..., help="depth image: .npy 2-D array in metres (0 = no return)"),
+    hand: str = typer.Option(..., "--hand", help="pisa_iit_softhand or rbo_hand2"),
+    side: Optional[str] = typer.Option(None, "--side", help="right or left (the SoftHand has both)"),
+    alignment: str = typer.Option("cs", "--alignment", help="cs (CS-alignment) or s (middle finger along the grasp)"),
+    closure: Optional[str] = typer.Option(None, "--closure", help="the closure to align (default: chosen by the actual width)"),
+    width_mm: Optional[float] = typer.Option(None, "--width", help="jaw opening to plan for (mm; default: the closure's aperture, or the hand's widest)"),
+    camera_height: float = typer.Option(0.6, "--camera-height", help="camera above the table, looking straight down (m)"),
+    fovy: float = typer.Option(45.0, "--fovy", help="vertical field of view (deg), square pixels, centred"),
+    intrinsics: Optional[Path] = typer.Option(None, "--intrinsics", help="JSON file: fx, fy, cx, cy (px), optional camera_pose (4x4 world-from-camera)"),
+    seed: int = typer.Option(0, "--seed", help="seed of the planner's random generator"),
+    gqcnn: Optional[Path] = typer.Option(None, "--gqcnn", help="score with a GQ-CNN from this local weights file"),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="write a Fig. 1.7/1.11-style overlay to this PNG"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON (metres, radians, world frame)"),
+) -> None:
+    """Plan a top-down grasp on a depth image (Dex-Net 2.0 CEM) and align a hand's closure to it (§1.2).
+    Exit code 1 when no grasp is found."""
+    from softlab_plugins.grasp_planning.command import describe, plan_and_align
+
+    out, result, K, pose, image = plan_and_align(
+        depth, hand=hand, side=side, alignment=alignment, closure=closure, width_mm=width_mm,
+        camera_height=camera_height, fovy=fovy, intrinsics=intrinsics, seed=seed, gqcnn=gqcnn)
+    if plot:
+        from softlab_plugins.grasp_planning.plot import plot_plan
+
+        plot_plan(image, K, pose, result, plot, hand=out.get("hand"), title=f"{depth.name}: {hand}")
+    typer.echo(json.dumps(out, indent=2) if as_json else describe(out) + (f"\n  plot: {plot}" if plot else ""))
+    if out["grasp"] is None:
+        raise typer.Exit(1)
+
+
 @app.command("models")
 def models(
     out: Path = typer.Option(Path("devices/hands"), "--out", help="directory for the MJCF files"),
