@@ -1,11 +1,13 @@
 """The monitor app: one RunScreen fed by a source (live bus or store), operator keys, modal prompts.
 
 Threading: the engine runs in its own thread; its documents reach this app
-only through the feed, which posts :class:`EngineActivity` (thread-safe in
-Textual) at most once per drain. Redraws are coalesced to at most
+only through the feed, a queue the engine appends to and this app polls
+(the source's ``poll_s``: 0.1 s live, 0.5 s from the store) — nothing runs
+on the engine's thread for the monitor but one C-level append per document
+(softlab.tui.feed says why). Redraws are coalesced to at most
 ``MAX_REDRAW_HZ`` and paced to keep the UI thread's CPU share under
-``UI_CPU_BUDGET`` (see ``_redraw_due_in``); a slow 2 Hz poll catches anything a wake-up missed and
-drives the store source in ``softlab monitor``.
+``UI_CPU_BUDGET`` (see ``_redraw_due_in``), which counts the feed's
+decimation too.
 
 Keys: ``!``/F12 emergency stop (F12 is a priority binding, so it works even
 while typing in a text field, where ``!`` is just a character), p pause,
@@ -24,13 +26,13 @@ call goes through ``_send`` to ``self.control`` (the source's controller).
 
 from __future__ import annotations
 
+import gc
 import time
 from typing import Any
 
 from textual.app import App
 from textual.binding import Binding
 
-from softlab.tui.messages import EngineActivity
 from softlab.tui.model import RunModel
 from softlab.tui.screens import (NoteScreen, PromptScreen, QuestionnaireScreen, QuitScreen, RunScreen, StreamsScreen,
                                  VerdictScreen)
@@ -39,6 +41,7 @@ MAX_REDRAW_HZ = 4.0
 UI_CPU_BUDGET = 0.02  # share of wall time the UI thread may spend between redraws
 MAX_WAIT_S = 1.0  # the slowest redraw pace, whatever a redraw costs
 POLL_S = 0.5
+FREEZE_AFTER_REDRAWS = 2  # the live app freezes its heap out of the collector then (see _freeze_heap)
 CONTROL_ACTIONS = {"pause", "resume", "abort_trial", "stop_run", "emergency_stop", "note", "verdict", "ready"}
 
 
@@ -64,14 +67,15 @@ class SoftlabApp(App):
         Binding("ctrl+q", "quit_app", "Quit", priority=True, show=False),  # Textual's own quit would not ask
     ]
 
-    def __init__(self, source: Any, participant_view: bool | None = None, poll_s: float = POLL_S,
+    def __init__(self, source: Any, participant_view: bool | None = None, poll_s: float | None = None,
                  exit_on_finish: bool = False):
         super().__init__()
         self.exit_on_finish = exit_on_finish  # leave as soon as the run is over (benchmarks, scripts)
         self.source = source
         self.control = source.control
         self.model = RunModel()
-        self.poll_s = poll_s
+        # the live feed is polled often (nothing wakes the UI from the engine's thread); the store, slowly
+        self.poll_s = poll_s if poll_s is not None else float(getattr(source, "poll_s", POLL_S))
         source.prime(self.model)
         if participant_view is None:
             # a blinded protocol starts in the participant's view: the screen may face them
@@ -80,6 +84,7 @@ class SoftlabApp(App):
         self._last_redraw = 0.0
         self._cpu_at_redraw = 0.0
         self.redraws = 0  # model refreshes done (the benchmark reports the rate)
+        self._heap_frozen = False
         self._timer = None
         self._modal_request: str | None = None
         self._stop_requested = False
@@ -92,15 +97,37 @@ class SoftlabApp(App):
     # -- life cycle -----------------------------------------------------------------
     def on_mount(self) -> None:
         self.push_screen(self.run_screen)
-        self.source.set_wake(lambda: self.post_message(EngineActivity()))
-        self.set_interval(self.poll_s, self._paced_refresh)
+        self.set_interval(self.poll_s, self._poll)
         self.call_after_refresh(self.refresh_model)
 
     def on_unmount(self) -> None:
         self.source.close()
+        if self._heap_frozen:
+            gc.unfreeze()
+            self._heap_frozen = False
 
-    def on_engine_activity(self, message: EngineActivity) -> None:
-        self._paced_refresh()
+    def _freeze_heap(self) -> None:
+        """Take the UI's start-up heap out of the cyclic collector's sight (``gc.freeze``).
+
+        The engine's thread allocates a few objects per document, so it runs
+        most of the process's garbage collections, and each one traverses every
+        tracked object, the UI's too: a mounted Textual app holds tens of
+        thousands (widgets, styles, caches). bench_monitor.py measured the
+        engine's own CPU per document 10–15 % higher with the monitor attached,
+        and the same as headless with the collector off. Frozen objects are
+        still freed by reference counting; only cycles among them wait for
+        ``gc.unfreeze`` when the app leaves. Done once, after the first full
+        draws (most of what the app will ever hold exists by then).
+        """
+        gc.collect()
+        gc.freeze()
+        self._heap_frozen = True
+
+    def _poll(self) -> None:
+        """A poll tick: redraw (paced) when documents wait, and at least every POLL_S for the clocks."""
+        pending = getattr(self.source, "pending", None)
+        if pending is None or pending() or time.monotonic() - self._last_redraw >= POLL_S:
+            self._paced_refresh()
 
     def _paced_refresh(self, rearm: bool = True) -> None:
         """Redraw now, or set one timer for when the pacing allows it (never more than one pending)."""
@@ -142,6 +169,8 @@ class SoftlabApp(App):
         self._last_redraw = time.monotonic()
         self._cpu_at_redraw = time.thread_time()
         self.redraws += 1
+        if self.redraws == FREEZE_AFTER_REDRAWS and self.source.live and not self._heap_frozen:
+            self._freeze_heap()
         docs = self.source.drain()
         before = self.model.version
         self.model.apply_all(docs)

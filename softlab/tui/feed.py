@@ -1,15 +1,25 @@
-"""Getting documents from the engine's thread to the UI's: a bus subscriber that decimates and coalesces.
+"""Getting documents from the engine's thread to the UI's: a queue the engine appends to, decimated by the UI.
 
-The bus calls subscribers on the engine's thread, so :class:`LiveFeed` does
-O(1) work per document there: it appends non-sample documents to a deque and,
-for a ``samples`` chunk, keeps a strided view of its rows (decimation in the
-subscriber: a 1 kHz stream becomes the few hundred points a terminal plot
-can show; a skipped one-row chunk costs a few dictionary lookups). Samples
-never wake the UI (plots follow its redraws); other documents wake it at
-most once per drain: the first one after a drain calls ``wake`` (the app posts itself a message, which Textual makes
-thread-safe); documents that arrive before the UI drains ride on that one
-wake-up. The UI drains at its own pace (the app caps it at ~15 Hz), so a
-fast engine never floods the UI's queue and a slow UI never blocks the engine.
+The bus calls subscribers on the engine's thread, once per document (a 1 kHz
+stream recorded one row per tick is a thousand documents a second), and
+whatever a subscriber does there the engine waits for. So the subscriber
+:class:`LiveFeed` gives the bus is ``deque.append`` itself: one C call, no
+Python frame, no dictionary lookup (``bench_monitor.py`` measured the former
+Python subscriber, which decimated on the engine's thread, at 1.6 µs of the
+engine's ~25 µs per document; the append costs a few tens of ns). Everything
+else happens on the UI thread, at its own pace: :meth:`LiveFeed.drain`
+takes the queued documents, hands the non-sample ones to the model in
+order, and passes each ``samples`` chunk to its stream's :class:`StreamTap`,
+which keeps a strided view of the rows (decimation: a 1 kHz stream becomes
+the few hundred points a terminal plot can show; a skipped one-row chunk
+costs a few attribute lookups, under the UI's CPU budget, not the engine's).
+
+Nothing wakes the UI from the engine's thread: the app polls the feed
+(``LiveSource.poll_s``, 0.1 s), so a prompt or a trial's end shows within
+a poll plus the redraw pacing. The queue is bounded (``max_queue``); if a
+stalled UI (a suspended terminal) lets it overflow, the oldest documents are
+dropped, :attr:`LiveFeed.overflowed` says so, and the source rebuilds the
+trials from the store (trial documents are idempotent).
 
 :class:`StreamTap` keeps per stream a bounded buffer of decimated rows
 covering the last ``window_s`` of run-clock time.
@@ -18,8 +28,6 @@ covering the last ``window_s`` of run-clock time.
 from __future__ import annotations
 
 from collections import deque
-from typing import Callable
-
 import numpy as np
 
 
@@ -107,48 +115,55 @@ class StreamTap:
 
 
 class LiveFeed:
-    """A bus subscriber: queues documents for the UI thread and decimates sample chunks."""
+    """A bus subscriber (:attr:`append`, C-level) and the UI-side drain that decimates sample chunks."""
 
-    def __init__(self, wake: Callable[[], None] | None = None, window_s: float = 5.0, max_points: int = 320):
-        self.wake = wake
+    MAX_QUEUE = 1_000_000  # documents; about 40 s at the fastest engine rate measured, minutes at a rig's
+
+    def __init__(self, window_s: float = 5.0, max_points: int = 320, max_queue: int = MAX_QUEUE):
         self.window_s = window_s
         self.max_points = max_points
-        self._docs: deque[dict] = deque()
+        self._docs: deque[dict] = deque(maxlen=max_queue)
+        #: what the bus calls on the engine's thread: deque.append, so no Python code runs there
+        self.append = self._docs.append
         self.taps: dict[str, StreamTap] = {}
-        self._woken = False
         self.streams_changed = False
+        self.overflowed = False
 
-    def __call__(self, doc: dict) -> None:  # engine thread: keep it to a few dict lookups
-        if doc.get("type") == "samples":
-            tap = self.taps.get(doc.get("stream"))
+    def __call__(self, doc: dict) -> None:
+        """The same as :attr:`append` (for callers that hold the feed itself)."""
+        self._docs.append(doc)
+
+    def pending(self) -> int:
+        """Documents waiting (the UI's poll asks before doing anything)."""
+        return len(self._docs)
+
+    def drain(self) -> list[dict]:  # UI thread
+        """The queued non-sample documents, oldest first; sample chunks go to their taps on the way."""
+        q = self._docs
+        if len(q) == q.maxlen:
+            self.overflowed = True  # the oldest were dropped: the source resynchronises from the store
+        popleft = q.popleft
+        taps = self.taps
+        out = []
+        # take only what is there now: the engine keeps appending while this runs
+        for _ in range(len(q)):
+            doc = popleft()
+            if doc.get("type") != "samples":
+                out.append(doc)
+                continue
+            tap = taps.get(doc.get("stream"))
             if tap is not None and tap._calibrated and tap.index == doc.get("index"):
                 n = len(doc["data"])
                 if tap._skip >= n:  # the common case at 1 kHz, one row per document: nothing kept
                     tap._skip -= n
                     tap.rows_seen += n
-                    return
+                    continue
             if tap is None:
                 name = doc.get("stream")
-                tap = self.taps[name] = StreamTap(str(name), self.window_s, self.max_points)
+                tap = taps[name] = StreamTap(str(name), self.window_s, self.max_points)
             tap.add(doc.get("columns") or (), doc.get("data"), doc.get("index"))
-            # kept rows do not wake the UI: plots follow its own redraws (documents and its poll)
             self.streams_changed = True
-            return
-        self._docs.append(doc)
-        if not self._woken:
-            self._woken = True
-            if self.wake is not None:
-                self.wake()
-
-    def drain(self) -> list[dict]:  # UI thread
-        """Every queued document, oldest first. Re-arms the wake-up first, so none is stranded."""
-        self._woken = False
-        out = []
-        while True:
-            try:
-                out.append(self._docs.popleft())
-            except IndexError:
-                return out
+        return out
 
     def windows(self) -> dict[str, tuple[list[str], np.ndarray]]:
         self.streams_changed = False

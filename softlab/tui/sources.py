@@ -24,13 +24,15 @@ class LiveSource:
     """Documents from a running engine's bus; controls go to its handle."""
 
     live = True
+    #: how often the app polls the feed: nothing wakes it from the engine's thread (see softlab.tui.feed)
+    poll_s = 0.1
 
     def __init__(self, handle: Any, window_s: float = 5.0, max_points: int = 320):
         self.handle = handle
         self.control = handle
         self.feed = LiveFeed(window_s=window_s, max_points=max_points)
         # subscribe at once: the engine is already running in its own thread
-        self._unsubscribe: Callable[[], None] = handle.bus.subscribe(self.feed)
+        self._unsubscribe: Callable[[], None] = handle.bus.subscribe(self.feed.append)
 
     def prime(self, model) -> None:
         """What the handle knows before any document arrives: run id, protocol, schedule."""
@@ -55,24 +57,33 @@ class LiveSource:
 
     def _backfill(self, model) -> None:
         """Trials finished before the monitor attached, read from the store (trial documents are idempotent)."""
+        if model.run_id:
+            model.apply_all(self._stored_trial_docs(model.run_id))
+
+    def _stored_trial_docs(self, run_id: str) -> list[dict]:
         path = getattr(self.handle, "store_path", None)
-        if not path or not model.run_id:
-            return
+        if not path or not run_id:
+            return []
         try:
             from softlab.store.read import read_store
 
             with read_store(path) as reader:
-                src = StoreSource(model.run_id, reader=reader)
+                src = StoreSource(run_id, reader=reader)
                 docs = src._trial_docs(src._trial_rows())
         except Exception:  # nothing stored yet, or no store module: the bus brings the rest
-            return
-        model.apply_all(sorted(docs, key=lambda d: d["t"]))
+            return []
+        return sorted(docs, key=lambda d: d["t"])
 
-    def set_wake(self, wake: Callable[[], None]) -> None:
-        self.feed.wake = wake
+    def pending(self) -> int:
+        return self.feed.pending()
 
     def drain(self) -> list[dict]:
-        return self.feed.drain()
+        docs = self.feed.drain()
+        if self.feed.overflowed:  # a stalled UI let the queue drop documents: the store has the trials
+            self.feed.overflowed = False
+            run_id = str(getattr(self.handle, "run_id", "") or "")
+            docs = self._stored_trial_docs(run_id) + docs
+        return docs
 
     @property
     def streams_changed(self) -> bool:
@@ -149,9 +160,6 @@ class StoreSource:
     def prime(self, model) -> None:
         self.poll()
         model.run_id = self.run_id
-
-    def set_wake(self, wake: Callable[[], None]) -> None:  # polled, never woken
-        pass
 
     def poll(self) -> None:
         """Read what is new in the store into the pending documents."""

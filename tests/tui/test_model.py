@@ -163,17 +163,20 @@ def test_tap_decimates_a_1khz_stream_and_keeps_spacing_across_chunks():
     assert tap.window()[1].shape[0] == 1
 
 
-def test_feed_wakes_once_per_drain_and_strands_nothing():
-    """Many documents from another thread → few wake-ups, and every document is drained exactly once."""
-    wakes = []
-    feed = LiveFeed(wake=lambda: wakes.append(1))
+def test_feed_strands_nothing_and_runs_no_python_on_the_engine_thread():
+    """Many documents from another thread are drained exactly once, in order; the bus's subscriber is
+    deque.append itself (a builtin: no Python frame on the engine's thread)."""
+    import types
+
+    feed = LiveFeed()
+    assert isinstance(feed.append, types.BuiltinFunctionType)
     n = 20000
     got = []
     done = threading.Event()
 
     def engine():
         for i in range(n):
-            feed({"type": "event", "i": i})
+            feed.append({"type": "event", "i": i})
         done.set()
 
     th = threading.Thread(target=engine)
@@ -183,12 +186,29 @@ def test_feed_wakes_once_per_drain_and_strands_nothing():
     th.join()
     got.extend(d["i"] for d in feed.drain())
     assert got == list(range(n))
-    assert len(wakes) <= len(got)
-    # no drain between these: one wake for all of them
-    before = len(wakes)
-    for i in range(100):
-        feed({"type": "event", "i": i})
-    assert len(wakes) == before + 1
+    assert feed.pending() == 0 and not feed.overflowed
+
+
+def test_a_feed_that_overflows_says_so_and_keeps_the_newest():
+    """A stalled UI: the bounded queue drops the oldest documents and the feed reports the overflow."""
+    feed = LiveFeed(max_queue=100)
+    for i in range(250):
+        feed.append({"type": "event", "i": i})
+    got = [d["i"] for d in feed.drain()]
+    assert feed.overflowed
+    assert got == list(range(150, 250))
+
+
+def test_a_live_source_resynchronises_trials_from_the_store_after_an_overflow():
+    """After an overflow the drained documents start with the trials the store holds (idempotent)."""
+    src = LiveSource(FakeHandle())
+    stored = [{"type": "trial-stop", "run": "r", "t": 1.0, "index": 0, "attempt": 0, "final": True}]
+    src._stored_trial_docs = lambda run_id: list(stored)
+    src.feed.append({"type": "event", "i": 1})
+    assert [d["type"] for d in src.drain()] == ["event"]  # no overflow: nothing re-read
+    src.feed.overflowed = True
+    src.feed.append({"type": "event", "i": 2})
+    assert [d["type"] for d in src.drain()] == ["trial-stop", "event"]
 
 
 def test_redraw_pacing_keeps_the_ui_cpu_share_under_budget(monkeypatch):
@@ -233,10 +253,10 @@ def test_a_retried_attempt_does_not_count_as_finished():
     assert model.finished == 1
 
 
-def test_samples_never_wake_the_ui_and_skipped_rows_cost_no_array_work():
-    """A 1 kHz stream, one row per document: no wake-ups at all, and only every stride-th row is kept."""
-    wakes = []
-    feed = LiveFeed(wake=lambda: wakes.append(1), window_s=5.0, max_points=250)
+def test_samples_are_decimated_in_the_drain_and_skipped_rows_cost_no_array_work():
+    """A 1 kHz stream, one row per document: the drain hands no sample to the model, and only every
+    stride-th row is kept."""
+    feed = LiveFeed(window_s=5.0, max_points=250)
 
     class Rows(list):
         """A one-row chunk that records whether anything beyond len() looked at it."""
@@ -248,9 +268,10 @@ def test_samples_never_wake_the_ui_and_skipped_rows_cost_no_array_work():
             return np.array(list(self), dtype=float)
 
     for i in range(5000):
-        feed({"type": "samples", "stream": "ft", "index": 0, "columns": ["t", "f"], "data": Rows([[i * 1e-3, 1.0]])})
+        feed.append({"type": "samples", "stream": "ft", "index": 0, "columns": ["t", "f"],
+                     "data": Rows([[i * 1e-3, 1.0]])})
+    assert feed.drain() == []
     tap = feed.taps["ft"]
-    assert wakes == []
     assert tap.stride == 20 and tap.rows_seen == 5000
     # calibration looks at the first 32 rows; after that only the kept rows (every 20th) are converted
     assert Rows.touched <= 32 + 5000 // 20 + 1
