@@ -346,6 +346,102 @@ void softlab_ch4_substep(double *S, const double *P) {
     S[TT] += h;
 }
 
+/* ---- the virtual operator's hand (operator.py: Operator.impedance), for softlab_ch4_step ----
+ * Its parameters O change at the operator's planning instants only (fast_kernel.py copies them in after
+ * each plan); O[O_TAU] is the time since the plan, set before every world step. */
+#define O_TAU 0
+#define O_HZ 1
+#define O_XG 2      /* 3 */
+#define O_VG 5      /* 3 */
+#define O_HASU 8    /* 1.0 with a path direction u */
+#define O_U 9       /* 3 */
+#define O_TOL 12
+#define O_K 13      /* 9 */
+#define O_D 22      /* 9 */
+#define O_PUSH 31
+#define O_GRIP 32
+#define O_PF 33     /* push factor */
+#define O_NOISE 34  /* 6 */
+#define O_CARRIED 40
+#define O_RREF 41   /* 9 */
+#define O_KROT 50
+#define O_DR 51
+#define O_WREF 52   /* 3 */
+#define NOP 55
+
+int softlab_ch4_operator_layout(void) { return NOP; }
+
+static void impedance(const double *S, const double *O, double *H) {
+    const double *R = S + RB;
+    double r0 = R[0], r1 = R[1], r2 = R[2], r3 = R[3], r4 = R[4], r5 = R[5], r6 = R[6], r7 = R[7], r8 = R[8];
+    double hz = O[O_HZ];
+    double rx = r2 * hz, ry = r5 * hz, rz = r8 * hz;
+    double xb0 = S[XB], xb1 = S[XB + 1], xb2 = S[XB + 2];
+    double vb0 = S[VB], vb1 = S[VB + 1], vb2 = S[VB + 2];
+    double wb0 = S[WB], wb1 = S[WB + 1], wb2 = S[WB + 2];
+    double tau = O[O_TAU];
+    const double *xG = O + O_XG, *vG = O + O_VG;
+    double ex = xG[0] + vG[0] * tau - (xb0 + rx);
+    double ey = xG[1] + vG[1] * tau - (xb1 + ry);
+    double ez = xG[2] + vG[2] * tau - (xb2 + rz);
+    double dvx = vG[0] - (vb0 + wb1 * rz - wb2 * ry);
+    double dvy = vG[1] - (vb1 + wb2 * rx - wb0 * rz);
+    double dvz = vG[2] - (vb2 + wb0 * ry - wb1 * rx);
+    double ax_, ay_, az_;
+    if (O[O_HASU] != 0.0) {
+        double u0 = O[O_U], u1 = O[O_U + 1], u2 = O[O_U + 2];
+        double s = ex * u0 + ey * u1 + ez * u2;
+        ax_ = s * u0; ay_ = s * u1; az_ = s * u2;
+    } else {
+        ax_ = ay_ = az_ = 0.0;
+    }
+    double px = ex - ax_, py = ey - ay_, pz = ez - az_;
+    double n_perp = sqrt(px * px + py * py + pz * pz);
+    double k;
+    if (n_perp > 1e-12) {
+        double d = n_perp - O[O_TOL];
+        k = ((0.0 > d) ? 0.0 : d) / n_perp;  /* Python's max(d, 0.0) */
+    } else {
+        k = 0.0;
+    }
+    ex = ax_ + k * px; ey = ay_ + k * py; ez = az_ + k * pz;
+    const double *K = O + O_K, *D = O + O_D;
+    double Fx = K[0] * ex + K[1] * ey + K[2] * ez + D[0] * dvx + D[1] * dvy + D[2] * dvz;
+    double Fy = K[3] * ex + K[4] * ey + K[5] * ez + D[3] * dvx + D[4] * dvy + D[5] * dvz;
+    double Fz = K[6] * ex + K[7] * ey + K[8] * ez + D[6] * dvx + D[7] * dvy + D[8] * dvz;
+    double fn = Fx * r2 + Fy * r5 + Fz * r8;
+    double tx = Fx - fn * r2, ty = Fy - fn * r5, tz = Fz - fn * r8;
+    double push = (O[O_PUSH] + O[O_GRIP] * sqrt(tx * tx + ty * ty + tz * tz)) * O[O_PF];
+    const double *n = O + O_NOISE;
+    Fx += -push * r2 + n[0];
+    Fy += -push * r5 + O[O_CARRIED] + n[1];
+    Fz += -push * r8 + n[2];
+    const double *q = O + O_RREF;
+    double e21 = q[6] * r3 + q[7] * r4 + q[8] * r5;
+    double e12 = q[3] * r6 + q[4] * r7 + q[5] * r8;
+    double e02 = q[0] * r6 + q[1] * r7 + q[2] * r8;
+    double e20 = q[6] * r0 + q[7] * r1 + q[8] * r2;
+    double e10 = q[3] * r0 + q[4] * r1 + q[5] * r2;
+    double e01 = q[0] * r3 + q[1] * r4 + q[2] * r5;
+    double kr = 0.5 * O[O_KROT], dr = O[O_DR];
+    const double *wr = O + O_WREF;
+    H[0] = Fx; H[1] = Fy; H[2] = Fz;
+    H[3] = kr * (e21 - e12) + dr * (wr[0] - wb0) + n[3];
+    H[4] = kr * (e02 - e20) + dr * (wr[1] - wb1) + n[4];
+    H[5] = kr * (e10 - e01) + dr * (wr[2] - wb2) + n[5];
+}
+
+void softlab_ch4_substep(double *S, const double *P);
+
+/* n substeps of TransportSim.step with the virtual operator's hand computed here at each (O given) */
+void softlab_ch4_step(double *S, const double *P, const double *O, int n) {
+    for (int i = 0; i < n; i++) {
+        impedance(S, O, S + HAND);
+        S[HAVE] = 1.0;
+        softlab_ch4_substep(S, P);
+    }
+}
+
 /* ---- the force controller's arithmetic (controller.py: ForceController.step_floats up to ruckig) ----
  * The tare and sign, the finiteness test, the fixed-gain filter, Alg. 2's kernel (algorithms._ep_kernel;
  * SP takes its e_f and -m_c), xi = K_c e_c, the target's norm bound and the direction-scaled axis limits

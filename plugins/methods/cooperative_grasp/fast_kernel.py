@@ -41,6 +41,7 @@ S_XP, S_VP, S_WP, S_QP, S_RP = 22, 25, 28, 31, 35
 S_Z, S_SLIP, S_T, S_NF, S_CA, S_WR, S_CF = 44, 47, 48, 49, 50, 51, 57
 S_CMD = 69  # inputs: the commanded twist (6), the hand's wrench (6), a hand flag, h
 N_STATE, N_PARAM = 83, 33
+N_OP = 55  # the virtual operator's impedance parameters (the O_* #defines)
 
 _lib = None
 _why_not = ""
@@ -274,8 +275,26 @@ class Compiled:
         self.S = (ctypes.c_double * N_STATE)()
         self._state_in = struct.Struct(f"{S_CMD}d").pack_into
         self._state_out = struct.Struct(f"{S_CMD}d").unpack_from
+        self._state_hand_out = struct.Struct(f"{S_CMD + 12}d").unpack_from  # and the hand's wrench
         self._inputs = struct.Struct("14d").pack_into  # the commanded twist, the hand, the hand flag, h
         self._substep = lib.softlab_ch4_substep
+        # the virtual operator's hand in C (softlab_ch4_step): its parameters O, copied after each plan
+        if lib.softlab_ch4_operator_layout() != N_OP:
+            raise SoftlabError("the ch. 4 kernel's operator layout does not match fast_kernel.py",
+                               hint=f"set {ENV}=reference, and report it")
+        self.O = (ctypes.c_double * N_OP)()
+        self._op_in = struct.Struct(f"{N_OP}d").pack_into
+        self._cmd_in = struct.Struct("6d").pack_into
+        self._hh_in = struct.Struct("d").pack_into
+        self._step = lib.softlab_ch4_step
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
+        self._step.restype = None
+        self._args = (ctypes.addressof(self.S), ctypes.addressof(P), ctypes.addressof(self.O))
+        self._op = None  # the operator whose parameters O holds, and after how many of its plans
+        self._op_plans = -1
+        from .operator import Operator
+
+        self._Operator = Operator
 
     def push(self) -> None:
         """Copy the simulator's state into the kernel's vector (after a reset or a reference contact)."""
@@ -285,12 +304,21 @@ class Compiled:
                        *(s._corner_fields or (0.0,) * 12))
         s._stale = False
 
-    def step(self, dt: float) -> None:
-        """``TransportSim.step`` with the compiled substep; the hand's impedance stays in Python.
+    def push_operator(self, op) -> None:
+        """The virtual operator's impedance parameters into O (after each of its plans)."""
+        u = op._u
+        self._op_in(self.O, 0, op._since_plan, op.hz, *op._xG, *op._vG, 0.0 if u is None else 1.0,
+                    *(u or (0.0, 0.0, 0.0)), op._tolerance, *op._K, *op._D, op._push, op._grip_load, op.push_factor,
+                    *op._noise, op._carried, *op._Rref, op.k_rot, op.D_r, *op._wref)
+        self._op, self._op_plans = op, op.plans
 
-        The operator's impedance reads only the box's state, which the
-        substep's end-effector lag and contact leave unchanged: computing it
-        before the call gives what ``TransportSim._substep`` computes mid-way.
+    def step(self, dt: float) -> None:
+        """``TransportSim.step`` with the compiled substep; a virtual operator's hand is computed in C too,
+        any other hand's impedance (a test's stand-in) in Python.
+
+        The impedance reads only the box's state, which the substep's
+        end-effector lag and contact leave unchanged: computing it before the
+        substep gives what ``TransportSim._substep`` computes mid-way.
         """
         sim = self.sim
         n = sim._substeps
@@ -298,8 +326,27 @@ class Compiled:
         sim._h = h
         if sim._stale:
             self.push()
-        S, P, inputs, at, substep, out = self.S, self.P, self._inputs, S_CMD * 8, self._substep, self._state_out
+        S, out = self.S, self._state_hand_out
         op = sim.operator
+        if type(op) is self._Operator:
+            if op is not self._op or op.plans != self._op_plans:
+                self.push_operator(op)
+            else:
+                self.O[0] = op._since_plan
+            self._cmd_in(S, S_CMD * 8, *sim._cmd)
+            self._hh_in(S, (S_CMD + 13) * 8, h)
+            self._step(*self._args, n)
+            T = out(S)
+            sim._xb, sim._vb, sim._wb, sim._qb, sim._Rb = T[0:3], T[3:6], T[6:9], T[9:13], T[13:22]
+            sim._xp, sim._vp, sim._wp, sim._qp, sim._Rp = T[22:25], T[25:28], T[28:31], T[31:35], T[35:44]
+            sim._z, sim.slipping, sim.t, sim.normal_force, sim.contact_area = \
+                T[44:47], T[47] != 0.0, T[48], T[49], T[50]
+            sim._wrench, sim._corner_fields = T[51:57], T[57:69]
+            sim.hand_wrench = (T[69 + 6:69 + 9], T[69 + 9:69 + 12])
+            sim._pose_cache = None
+            op.after_step(sim, dt)
+            return
+        P, inputs, at, substep, out = self.P, self._inputs, S_CMD * 8, self._substep, self._state_out
         for _ in range(n):
             if op is not None:
                 (f0, f1, f2), (m0, m1, m2) = op.impedance(sim)

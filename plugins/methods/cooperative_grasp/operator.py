@@ -254,6 +254,7 @@ class Operator:
         # the parameters the impedance reads every physics step, as plain attributes
         self._tolerance, self._push, self._grip_load = params.tolerance, params.push, params.grip_load
         self._carried = params.weight_share * self.weight  # the weight share carried as feed-forward
+        self.plans = 0
         self._plan(sim)
 
     @property
@@ -307,6 +308,7 @@ class Operator:
 
     def _plan(self, sim: Any) -> None:
         p = self.p
+        self.plans += 1  # the compiled world copies the impedance's parameters again after each plan
         x, R, v, w = self._reference9()
         self._xref, self._Rref_plain = x, R
         pb = self.place_bias.tolist()  # plain floats: numpy scalars would slow every impedance step
