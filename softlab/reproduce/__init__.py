@@ -34,7 +34,7 @@ index, a mapping selects the list items whose fields equal its values (an
 empty mapping selects all; a key ending in ``~`` matches a comma-separated
 field such as a cell, ``{cell~: "alignment=cs"}``, whatever its other parts). When the path selects several numbers,
 ``reduce: sum | mean`` combines them; ``over`` (a second path, summed)
-divides the result: a success rate over several cells is
+divides the result (their sum when no reduce is given): a success rate over several cells is
 ``{path: [success, {}, successes], over: [success, {}, judged]}``.
 """
 
@@ -183,13 +183,13 @@ def parse_chapters(text: str | None, available: list[int]) -> list[int]:
     have = ", ".join(map(str, available)) or "none"
     if text is None:
         return list(available)
-    out: list[int] = []
-    for part in str(text).split(","):
-        part = part.strip()
-        if not part.isdigit() or not part.isascii():
+    parts = [p.strip() for p in str(text).split(",")]
+    for part in parts:  # every word a number before any is looked up
+        if not part.isdigit() or not part.isascii() or len(part) > 3:
             raise SoftlabError(f"--chapters {text!r}: '{part}' is not a chapter number",
                                hint=f"a comma-separated list of chapter numbers, e.g. --chapters 1,2 (have: {have})")
-        n = int(part)
+    out: list[int] = []
+    for n in map(int, parts):
         if n not in available:
             raise SoftlabError(f"--chapters {text!r}: no installed plugin gives chapter {n}",
                                hint=f"chapters available: {have}")
@@ -243,7 +243,7 @@ def _number(x: Any, what: str) -> float:
 def extract(show: dict, value: Value) -> float:
     """softlab's number: the value's path in a show document (PathMissing when absent or not a number)."""
     nums = [_number(x, "the value") for x in _walk(show, value.path)]
-    if len(nums) > 1 and value.reduce is None:
+    if len(nums) > 1 and value.reduce is None and value.over is None:
         raise PathMissing(f"the path selects {len(nums)} numbers; give reduce: sum or mean")
     out = sum(nums) / len(nums) if value.reduce == "mean" else sum(nums)
     if value.over is not None:

@@ -46,6 +46,7 @@ class Job:
     store: str | None = None
     resume: str | None = None  # an unfinished run to continue
     label: str = ""
+    caller_pid: int = 0  # the reproduce process: a worker whose parent is gone stops its run (resumable)
 
 
 @dataclass
@@ -94,17 +95,55 @@ def run_reproduce_job(job: Job, quiet: bool = False) -> tuple[str, str]:
         handle = start_run(loaded, store=job.store, seed=job.seed, headless=True, observers=observers)
     with _LIVE_LOCK:
         _LIVE.add(handle)
+    _watch_caller(job, handle)
+    old = _term_interrupts(job)
     try:
         try:
             status = handle.wait()
         except KeyboardInterrupt:
-            handle.stop("interrupted (Ctrl-C): softlab reproduce resumes it")
+            handle.stop("interrupted: softlab reproduce resumes it")
             handle.wait()
             raise
     finally:
         with _LIVE_LOCK:
             _LIVE.discard(handle)
+        if old is not None:
+            import signal
+
+            signal.signal(signal.SIGTERM, old)
     return handle.run_id, status
+
+
+def _term_interrupts(job: Job) -> Any:
+    """In a worker process's main thread: SIGTERM interrupts the wait (the caller's Ctrl-C); returns the old handler."""
+    import os
+    import signal
+
+    if not job.caller_pid or job.caller_pid == os.getpid() or threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, interrupt)
+
+
+def _watch_caller(job: Job, handle: Any) -> None:
+    """In a worker process: stop the run when the caller dies (kill -9), so no orphan keeps the run's lock."""
+    import os
+
+    if not job.caller_pid or job.caller_pid == os.getpid() or os.getppid() != job.caller_pid:
+        return
+
+    from softlab.states import FINAL_STATES
+
+    def watch() -> None:
+        while handle.wait(0.5) not in FINAL_STATES:
+            if os.getppid() != job.caller_pid:
+                handle.stop("softlab reproduce ended (killed?): softlab reproduce resumes it")
+                return
+
+    threading.Thread(target=watch, name="reproduce-caller-watch", daemon=True).start()
 
 
 def stop_live(reason: str) -> int:
@@ -149,6 +188,7 @@ def plan_jobs(chapters: list, protocols_dir: Path, store: str | None, quick: boo
     validate (with its quick overrides) is "invalid", with the error's first line.
     """
     import contextlib
+    import os
 
     from softlab.store.read import read_store, store_path
 
@@ -168,7 +208,7 @@ def plan_jobs(chapters: list, protocols_dir: Path, store: str | None, quick: boo
                     out.message = f"{entry.file} is not in {protocols_dir}: not built yet"
                     continue
                 job = Job(ch.number, key, str(path), 0, dict(entry.quick) if quick else {}, store,
-                          label=f"ch{ch.number} {key}")
+                          label=f"ch{ch.number} {key}", caller_pid=os.getpid())
                 try:
                     loaded = load_job(job)
                 except SoftlabError as exc:  # reported in its row and the runs table; the other chapters go on
@@ -188,8 +228,13 @@ def plan_jobs(chapters: list, protocols_dir: Path, store: str | None, quick: boo
 
 def run_jobs(jobs: list[Job], known: dict[tuple, Outcome], executor: str = "process", max_workers: int | None = None,
              pm: Any = None, say: Callable[[str], None] | None = None, quiet: bool = False) -> None:
-    """Run the jobs through the executor, filling their outcomes; a Ctrl-C stops them resumably and re-raises."""
-    from softlab.engine.campaign import CampaignJob, get_executor, record_documents, run_job_documents
+    """Run the jobs through the executor, filling their outcomes; a Ctrl-C stops them resumably and re-raises.
+
+    Worker processes are started with SIGINT ignored, so a terminal's Ctrl-C
+    reaches this process only; it then asks each worker to stop its run
+    (SIGTERM, which a running job turns into a clean stop) and waits for them.
+    """
+    from softlab.engine.campaign import CampaignJob, _source, get_executor, record_documents, run_job_documents
 
     say = say or (lambda s: None)
     if not jobs:
@@ -199,49 +244,66 @@ def run_jobs(jobs: list[Job], known: dict[tuple, Outcome], executor: str = "proc
     total = len(jobs)
     done = 0
     try:
-        with ex:
-            futures = {}
+        futures = {}
+        with _sigint_ignored():  # a process pool spawns its workers while jobs are submitted
             for job in jobs:
                 if on_client:  # the whole run on a worker; the caller records it
                     cj = CampaignJob(Path(job.protocol), seed=job.seed, overrides=dict(job.overrides))
-                    from softlab.engine.campaign import _source
-
                     futures[ex.submit(run_job_documents, cj, _source(cj)[0])] = job
                 else:
                     futures[ex.submit(run_reproduce_job, job, quiet)] = job
-            for fut in as_completed(futures):
-                job = futures[fut]
-                out = known[(job.chapter, job.key)]
-                done += 1
-                try:
-                    if on_client:
-                        run_id, docs = fut.result()
-                        record_documents(docs, job.store)
-                        status = next((d.get("status") for d in reversed(docs) if d["type"] == "run-stop"), "done")
-                    else:
-                        run_id, status = fut.result()
-                    out.how = "resumed" if job.resume else "ran"
-                    out.run_id, out.status = run_id, status
-                except KeyboardInterrupt:
-                    raise
-                except Exception as exc:
-                    out.how, out.message = "failed", f"{type(exc).__name__}: {exc}"
-                say(f"[{done}/{total}] ch{job.chapter} {job.key}: {out.how}"
-                    + (f" {out.run_id} ({out.status})" if out.run_id else "")
-                    + (f": {out.message}" if out.message else ""))
+        for fut in as_completed(futures):
+            job = futures[fut]
+            out = known[(job.chapter, job.key)]
+            done += 1
+            try:
+                if on_client:
+                    run_id, docs = fut.result()
+                    record_documents(docs, job.store)
+                    status = next((d.get("status") for d in reversed(docs) if d["type"] == "run-stop"), "done")
+                else:
+                    run_id, status = fut.result()
+                out.how = "resumed" if job.resume else "ran"
+                out.run_id, out.status = run_id, status
+            except Exception as exc:
+                out.how, out.message = "failed", f"{type(exc).__name__}: {exc}"
+            say(f"[{done}/{total}] ch{job.chapter} {job.key}: {out.how}"
+                + (f" {out.run_id} ({out.status})" if out.run_id else "")
+                + (f": {out.message}" if out.message else ""))
     except KeyboardInterrupt:
         stop_live("interrupted (Ctrl-C): softlab reproduce resumes it")
         _stop_workers(ex)
+        ex.shutdown(wait=True, cancel_futures=True)
         raise
+    ex.shutdown(wait=True)
+
+
+class _sigint_ignored:
+    """SIGINT ignored for a while (in the main thread only): processes spawned meanwhile inherit it."""
+
+    def __enter__(self):
+        import signal
+
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        return False
 
 
 def _stop_workers(ex: Any) -> None:
-    """A process pool's workers get SIGINT (their run stops, resumable); a terminal's Ctrl-C already sent it."""
+    """Ask a process pool's workers to stop their runs: SIGTERM (a running job stops its run cleanly)."""
     import os
     import signal
 
     for p in list((getattr(ex, "_processes", None) or {}).values()):
         try:
-            os.kill(p.pid, signal.SIGINT)
+            os.kill(p.pid, signal.SIGTERM)
         except (OSError, AttributeError):
             pass

@@ -3,7 +3,9 @@
 One panel per permanent magnet (grade × size); in each, P(guidance succeeds)
 against the displacement |r|, one line per electromagnet (turns × current,
 labelled with its moment N i S). matplotlib is imported inside
-:func:`plot_chart` only (never at the CLI's start-up).
+:func:`chart_figure` only (never at the CLI's start-up); :func:`chart_series`
+is the data both the figure and the report's design-chart section
+(:mod:`.report`) show.
 """
 
 from __future__ import annotations
@@ -28,30 +30,45 @@ def chart_table(trials: Any, run_id: str):
     return done
 
 
-def plot_chart(trials: Any, run_id: str, out: str | Path) -> Path:
-    """Write the chart (PNG, PDF or SVG by the suffix); returns the path."""
-    out = Path(out)
-    if out.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise SoftlabError(f"--out {out}: the chart must be .png, .pdf or .svg")
-    if not out.parent.exists():
-        raise SoftlabError(f"--out {out}: the folder {out.parent} does not exist")
-    df = chart_table(trials, run_id)
-    import matplotlib
+def chart_series(df: Any) -> list[dict]:
+    """The chart's lines: one per magnet (grade, size) and coil (turns, current), points sorted by |r|.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    magnets = sorted({(str(g), str(s)) for g, s in zip(df["level.grade"], df["level.magnet"])})
-    cols = min(3, len(magnets))
-    rows = -(-len(magnets) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False, sharex=True, sharey=True)
-    for ax, (grade, size) in zip(axes.flat, magnets):
+    Each: ``grade``, ``magnet``, ``turns``, ``current``, ``moment_em`` (A·m²),
+    ``moment_pm`` (A·m²) and ``points`` [(|r| mm, P(success), force at the
+    start mN)]. The figure and the report's table are both drawn from this.
+    """
+    out = []
+    for grade, size in sorted({(str(g), str(s)) for g, s in zip(df["level.grade"], df["level.magnet"])}):
         sub = df[(df["level.grade"].astype(str) == grade) & (df["level.magnet"].astype(str) == size)]
         for (turns, current), g in sorted(sub.groupby(["level.turns", "level.current"])):
             g = g.sort_values("level.displacement_mm")
-            m = g["m.moment_em"].iloc[0] if "m.moment_em" in g else float("nan")
-            ax.plot(g["level.displacement_mm"], g["m.p_success"], marker="o",
-                    label=f"N={turns:g}, i={current:g} A ({m:.3g} A·m²)")
+            first = g.iloc[0]
+            out.append({
+                "grade": grade, "magnet": size, "turns": float(turns), "current": float(current),
+                "moment_em": float(first["m.moment_em"]) if "m.moment_em" in g else float("nan"),
+                "moment_pm": float(first["m.moment_pm"]) if "m.moment_pm" in g else float("nan"),
+                "points": [(float(d), float(p), float(f) if f == f else float("nan")) for d, p, f in
+                           zip(g["level.displacement_mm"], g["m.p_success"],
+                               g["m.force_start_mN"] if "m.force_start_mN" in g else [float("nan")] * len(g))],
+            })
+    return out
+
+
+def chart_figure(series: list[dict], run_id: str):
+    """The chart as a matplotlib Figure (no pyplot: safe in any process): one panel per magnet, a line per coil."""
+    from matplotlib.figure import Figure
+
+    magnets = list(dict.fromkeys((s["grade"], s["magnet"]) for s in series))
+    cols = min(3, len(magnets))
+    rows = -(-len(magnets) // cols)
+    fig = Figure(figsize=(4.2 * cols, 3.2 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True)
+    panel = {m: ax for m, ax in zip(magnets, axes.flat)}
+    for s in series:
+        ax = panel[(s["grade"], s["magnet"])]
+        ax.plot([p[0] for p in s["points"]], [p[1] for p in s["points"]], marker="o",
+                label=f"N={s['turns']:g}, i={s['current']:g} A ({s['moment_em']:.3g} A·m²)")
+    for (grade, size), ax in panel.items():
         ax.set_title(f"{grade}, {size} mm", fontsize=9)
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
@@ -64,8 +81,21 @@ def plot_chart(trials: Any, run_id: str, out: str | Path) -> Path:
     axes.flat[0].legend(fontsize=6, loc="lower left")
     fig.suptitle(f"Magnetic guidance design chart — {run_id}", fontsize=10)
     fig.tight_layout()
+    return fig
+
+
+def plot_chart(trials: Any, run_id: str, out: str | Path) -> Path:
+    """Write the chart (PNG, PDF or SVG by the suffix); returns the path."""
+    out = Path(out)
+    if out.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise SoftlabError(f"--out {out}: the chart must be .png, .pdf or .svg")
+    if not out.parent.exists():
+        raise SoftlabError(f"--out {out}: the folder {out.parent} does not exist")
+    fig = chart_figure(chart_series(chart_table(trials, run_id)), run_id)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
     fig.savefig(out, dpi=120)
-    plt.close(fig)
     return out
 
 

@@ -65,3 +65,13 @@ def thesis_results():
     from pathlib import Path
 
     return [Path(__file__).with_name("thesis_ch2.yaml")]
+
+
+@hookimpl
+def report_sections(run):
+    """The design chart of a ``magnetic_design_sweep`` run (the other ch. 2 runs keep the core's tables)."""
+    if run.method != "magnetic_design_sweep":
+        return []
+    from softlab_plugins.methods.magnetic_actuation.report import design_chart_section
+
+    return [design_chart_section(run)]
