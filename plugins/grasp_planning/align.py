@@ -2,14 +2,14 @@
 the closure selection, and the CS-alignment (or the S-alignment baseline).
 
 **Actual width** (§1.2.1): the object's pixels V (the connected object region under the grasp, from
-the planner's height mask) that lie on the grasp line through o_NN along v_NN (within half a pixel)
+the planner's height mask) that lie on the grasp line through o_NN along v_NN (walked in half-pixel steps)
 and satisfy |z − z_G| < ε (camera depth z, z_G the grasp's) form C; of the points of C on both sides
 of the centre, the two farthest apart give the width. ε is "the largest projection on the vertical
 direction of the distance between the fingers and the palm during the closing motion": softlab takes
 the largest |z| of any reference point over the closure's simulated motion in the wrist frame (the palm
 approximated by the wrist frame's xy plane; z out of the back of the hand, vertical when the hand is
-palm down). One pixel is added to the extent of the pixel centres (each pixel covers half a pixel on
-either side of its centre).
+palm down). Half a pixel is added to the extent of the samples (a half-pixel step that reads its nearest pixel
+falls short of the object's pixel edges by half a pixel on average).
 
 **Closure selection** (§1.2.2): with ``closure=None`` the closure comes from the hand's simulated
 library (``closure_signature.library.select_closure``, rule ``size`` by default), the object's size being
@@ -36,40 +36,41 @@ ALIGNMENTS = ("cs", "s")
 
 
 def object_line(scene, u: float, v: float, angle: float, z_g: float, *, axis_world: np.ndarray,
-                centre_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                centre_world: np.ndarray, step: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """The object points on the grasp line: positions along the world axis from the centre (m) and
-    their camera depths (m), for the object region under the grasp."""
+    their camera depths (m), for the object region under the grasp. The line is walked across the whole
+    image in ``step``-pixel steps (a thin wall crossed at a slant still shows on it); each step reads its
+    nearest pixel."""
     from scipy import ndimage
 
     labels, _ = ndimage.label(scene.objects, structure=np.ones((3, 3), bool))
     h, w = labels.shape
-    vs, us = np.nonzero(labels > 0)
-    ca, sa = math.cos(angle), math.sin(angle)
-    across = np.abs(-(us - u) * sa + (vs - v) * ca)
-    along = (us - u) * ca + (vs - v) * sa
-    on = across <= 0.5
-    label = labels[min(max(int(round(v)), 0), h - 1), min(max(int(round(u)), 0), w - 1)]
-    if label == 0:  # centre between two parts (a rim): the region nearest to the centre on the line
-        cand = np.nonzero(on)[0]
-        if len(cand) == 0:
-            return np.zeros(0), np.zeros(0)
-        k = cand[np.argmin(np.abs(along[cand]))]
-        label = labels[vs[k], us[k]]
-    sel = on & (labels[vs, us] == label)
-    vs, us = vs[sel], us[sel]
-    p = scene.K.deproject(us, vs, scene.depth[vs, us])
+    reach = math.hypot(h, w)
+    s = np.arange(-reach, reach + step, step)
+    uu, vv = u + s * math.cos(angle), v + s * math.sin(angle)
+    iu, iv = np.rint(uu).astype(int), np.rint(vv).astype(int)
+    inside = (iu >= 0) & (iu < w) & (iv >= 0) & (iv < h)
+    s, uu, vv, iu, iv = s[inside], uu[inside], vv[inside], iu[inside], iv[inside]
+    lab = labels[iv, iu]
+    on = np.nonzero(lab > 0)[0]
+    if len(on) == 0:
+        return np.zeros(0), np.zeros(0)
+    label = lab[on[np.argmin(np.abs(s[on]))]]  # the region at (or nearest to) the centre along the line
+    sel = lab == label
+    z = scene.depth[iv[sel], iu[sel]]
+    p = scene.K.deproject(uu[sel], vv[sel], z)
     t = (scene.to_world(p) - np.asarray(centre_world, float)) @ np.asarray(axis_world, float)
     return t, p[:, 2]
 
 
-def actual_width(t: np.ndarray, z: np.ndarray, z_g: float, eps: float, pixel_m: float) -> float | None:
+def actual_width(t: np.ndarray, z: np.ndarray, z_g: float, eps: float, pad: float) -> float | None:
     """The §1.2.1 estimate from the line's points (see the module docstring); None without points on both
     sides of the centre."""
     t, z = np.asarray(t, float), np.asarray(z, float)
     c = t[np.abs(z - z_g) < eps]
     if not (np.any(c > 0) and np.any(c < 0)):
         return None
-    return float(c.max() - c.min() + pixel_m)
+    return float(c.max() - c.min() + pad)
 
 
 def planned_actual_width(planned: PlannedGrasp, eps: float) -> float:
@@ -77,7 +78,7 @@ def planned_actual_width(planned: PlannedGrasp, eps: float) -> float:
     info = planned.info
     if "line_t" not in info:
         return planned.width
-    w = actual_width(info["line_t"], info["line_z"], planned.grasp.depth, eps, info.get("pixel_m", 0.0))
+    w = actual_width(info["line_t"], info["line_z"], planned.grasp.depth, eps, info.get("line_pad_m", 0.0))
     return planned.width if w is None else w
 
 

@@ -220,13 +220,13 @@ def _planned(scene: DepthScene, sc: _Scored, i: int, width: float, cfg: PlannerC
         raise SoftlabError("the camera looks along the table: a top-down grasp axis is undefined")
     axis = horiz / np.linalg.norm(horiz)
     t, zl = object_line(scene, u, v, ang, z, axis_world=axis, centre_world=centre)
-    px_m = z / (0.5 * (K.fx + K.fy))
-    w_actual = actual_width(t, zl, z, cfg.actual_width_eps, px_m)
+    pad = 0.5 * z / (0.5 * (K.fx + K.fy))  # half a pixel: see align.actual_width
+    w_actual = actual_width(t, zl, z, cfg.actual_width_eps, pad)
     info = {
         "contacts_px": [[u + s * math.cos(ang), v + s * math.sin(ang)] for s in sc.s[i]],
         "contact_width": float(sc.contact_width[i]),
         "jaw_width": width,
-        "line_t": t, "line_z": zl, "pixel_m": px_m,
+        "line_t": t, "line_z": zl, "line_pad_m": pad,
         "actual_width_eps": cfg.actual_width_eps,
     }
     if w_actual is None:

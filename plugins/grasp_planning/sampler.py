@@ -119,8 +119,8 @@ def antipodal_pairs(scene: DepthScene, *, width: float, friction: float = 0.8, g
     i, j = np.nonzero(opposed)
     d = pts[i] - pts[j]
     dist = np.hypot(d[:, 0], d[:, 1])
-    z = np.minimum(scene.smooth[pts[i, 1].astype(int), pts[i, 0].astype(int)],
-                   scene.smooth[pts[j, 1].astype(int), pts[j, 0].astype(int)])
+    z_edge = scene.smooth[pts[:, 1].astype(int), pts[:, 0].astype(int)]
+    z = np.minimum(z_edge[i], z_edge[j])
     metric = np.hypot(d[:, 0] / scene.K.fx, d[:, 1] / scene.K.fy) * z
     ok = (dist > 0) & (metric < width)
     i, j, d, dist = i[ok], j[ok], d[ok], dist[ok]
