@@ -103,8 +103,13 @@ def build_spec(o: Any, obj: ObjectSpec):
         if obj.soft:
             g.solref = list(SOFT_SOLREF)
             g.solimp = list(SOFT_SOLIMP)
-    spec.add_equality(type=mj.mjtEq.mjEQ_WELD, name="wrist_weld", name1="wrist_target", name2="wrist",
-                      objtype=mj.mjtObj.mjOBJ_BODY, solref=[WELD_TC, 1.0])
+    weld = spec.add_equality(type=mj.mjtEq.mjEQ_WELD, name="wrist_weld", name1="wrist_target", name2="wrist",
+                             objtype=mj.mjtObj.mjOBJ_BODY, solref=[WELD_TC, 1.0])
+    # anchor 0, the wrist exactly at the target (relative pose identity), torque scale 1: MjSpec's default
+    # data is not "the pose at compile time" as the XML's is
+    data = list(weld.data)
+    data[0:11] = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
+    weld.data = data
     spec.add_sensor(name="ft_force", type=mj.mjtSensor.mjSENS_FORCE, objtype=mj.mjtObj.mjOBJ_SITE, objname=HAND_PREFIX + "ft")
     spec.add_sensor(name="ft_torque", type=mj.mjtSensor.mjSENS_TORQUE, objtype=mj.mjtObj.mjOBJ_SITE, objname=HAND_PREFIX + "ft")
     return spec
@@ -201,6 +206,7 @@ class TabletopSim:
             elif in_hand[gb[g]]:
                 self.kind[g] = 1
         self._object_geoms = np.flatnonzero(self.kind == 4)
+        self._hand_geoms = np.flatnonzero((self.kind >= 1) & (self.kind <= 3))
         self._on_hand = in_hand[gb]  # distal to the F/T: what its reading includes (the RBO's wrist plate too)
         strip = lambda n: n[len(HAND_PREFIX):] if n.startswith(HAND_PREFIX) else n  # noqa: E731
         self.sites = {strip(mj.mj_id2name(m, mj.mjtObj.mjOBJ_SITE, i)): i for i in range(m.nsite)}
@@ -447,6 +453,18 @@ class TabletopSim:
         out["hand_object"] = out["fingers_object"] or out["palm_object"] or out["wrist_object"]
         out["object_on_table_surface"] = self.object_on_table_surface()
         return out
+
+    def hand_lowest_point(self, part: str = "all") -> float:
+        """z (m) of the lowest point of the hand's geoms: ``all`` (hand and wrist base), ``fingers``, ``palm``
+        or ``wrist`` (the wrist base: F/T cylinder, RBO wrist plate)."""
+        m, d = self.model, self.data
+        geoms = {"all": self._hand_geoms, "fingers": np.flatnonzero(self.kind == 1),
+                 "palm": np.flatnonzero(self.kind == 2), "wrist": np.flatnonzero(self.kind == 3)}.get(part)
+        if geoms is None or not len(geoms):
+            raise SoftlabError(f"the hand has no part '{part}' (all, fingers, palm, wrist)")
+        down = np.array([0.0, 0.0, -1.0])
+        return -max(_support(m.geom_type[g], m.geom_size[g], d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], down)
+                    for g in geoms)
 
     def hand_mass(self) -> float:
         """kg of the hand model (the palm's subtree)."""

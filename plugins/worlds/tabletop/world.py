@@ -24,7 +24,7 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from softlab.api import World
 from softlab.errors import SoftlabError, did_you_mean
@@ -63,8 +63,7 @@ class TabletopOptions(BaseModel):
     @classmethod
     def _known_object(cls, v: str) -> str:
         if v not in OBJECTS:
-            hint = did_you_mean(v, OBJECTS)
-            raise ValueError(f"unknown object {v!r}; " + (f"{hint}; " if hint else "") + f"one of {', '.join(OBJECTS)}")
+            raise ValueError(f"unknown object {v!r}; " + (did_you_mean(v, OBJECTS) or f"one of {', '.join(OBJECTS)}"))
         return v
 
     @field_validator("table_size")
@@ -141,8 +140,9 @@ class TabletopWorld(World):
         if over:
             try:
                 o = TabletopOptions(**{**self.o.model_dump(), **over})
-            except Exception as exc:
-                raise SoftlabError(f"trial levels {over} are not valid tabletop options: {exc}") from None
+            except ValidationError as exc:
+                why = "; ".join(f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors())
+                raise SoftlabError(f"trial levels {over} are not valid tabletop options: {why}") from None
             if o != self.o:
                 self.o = o
                 self.sim.configure(o, self.sim.delays)

@@ -1,0 +1,147 @@
+"""The tabletop's wrist F/T (the sum of mj_contactForce over the hand's contacts, wrist frame).
+
+Checked against physics it does not compute: an object of mass m held still on the palm gives m·g; the
+open hand pressing a box onto the table gives an upward force equal to the box's extra table reaction
+(Newton's third law through other contacts) and to MuJoCo's own force/torque sensor at the wrist once
+the hand's weight is tared. The simulated Net F/T reads it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from softlab_plugins.worlds.tabletop.objects import OBJECTS, axis_angle_quat, quat_to_mat
+from softlab_plugins.worlds.tabletop.scene import TabletopSim
+from softlab_plugins.worlds.tabletop.world import TabletopOptions, TabletopWorld
+
+G = 9.81
+
+
+def glide(sim, a, b, q, speed):
+    """Move the wrist target from a to b at ``speed`` (m/s), as an arm does (2 ms steps)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = max(1, int(np.linalg.norm(b - a) / speed / 0.002))
+    for k in range(1, n + 1):
+        sim.set_wrist_target(a + (b - a) * k / n, q)
+        sim.step(0.002)
+
+
+def mean_over(sim, seconds, fn):
+    out = []
+    for _ in range(int(round(seconds / 0.001))):
+        sim.step(0.001)
+        out.append(fn())
+    return np.mean(out, axis=0)
+
+
+def table_reaction(sim) -> float:
+    """Normal force (N) of the table on the object, summed over their contacts."""
+    import mujoco
+
+    m, d = sim.model, sim.data
+    f6, total = np.zeros(6), 0.0
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if sim._table in (c.geom1, c.geom2) and 4 in (sim.kind[c.geom1], sim.kind[c.geom2]):
+            mujoco.mj_contactForce(m, d, i, f6)
+            total += f6[0]
+    return total
+
+
+def palm_face(sim) -> tuple[np.ndarray, float]:
+    """(x, y, z) of the palm geom's centre and the height of its highest point, with the palm turned up."""
+    import mujoco
+
+    from softlab_plugins.worlds.tabletop.scene import _support
+
+    m, d = sim.model, sim.data
+    g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "hand/palm")
+    top = _support(m.geom_type[g], m.geom_size[g], d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], np.array([0, 0, 1.0]))
+    return d.geom_xpos[g].copy(), top
+
+
+def test_no_contact_reads_zero():
+    sim = TabletopSim(TabletopOptions(settle_s=0.0))
+    sim.reset("small_cube", np.random.default_rng(0))
+    sim.step(0.1)
+    assert not sim.contacts()["hand_object"] and not sim.contacts()["hand_table"]
+    np.testing.assert_array_equal(sim.wrist_wrench(), np.zeros(6))
+
+
+@pytest.mark.parametrize("hand", ["pisa_iit_softhand", "rbo_hand2"])
+def test_an_object_held_still_on_the_palm_weighs_m_g(hand):
+    sim = TabletopSim(TabletopOptions(hand=hand, object="pudding_box", settle_s=0.0))
+    sim.reset("pudding_box", np.random.default_rng(1))
+    palm_up = np.array([0.0, 1.0, 0.0, 0.0])  # 180° about x: the back of the hand down
+    sim.teleport_wrist([0.0, -0.2, 0.3], palm_up)
+    sim.step(0.3)
+    centre, top = palm_face(sim)
+    half = OBJECTS["pudding_box"].extent[2] / 2
+    sim.set_object_pose([centre[0], centre[1], top + half + 0.001], [1.0, 0.0, 0.0, 0.0])
+    sim.step(1.0)
+    assert sim.contacts()["hand_object"] and not sim.contacts()["object_table"]
+    W = mean_over(sim, 0.2, sim.wrist_wrench)
+    F_world = quat_to_mat(sim.wrist_pose()[1]) @ W[:3]
+    m = OBJECTS["pudding_box"].mass
+    np.testing.assert_allclose(F_world, [0.0, 0.0, -m * G], atol=0.01 * m * G)
+    # the torque about the wrist origin is the weight's moment at the object's centre
+    r = sim.object_pose()[0] - sim.wrist_pose()[0]
+    T_world = quat_to_mat(sim.wrist_pose()[1]) @ W[3:]
+    np.testing.assert_allclose(T_world, np.cross(r, [0.0, 0.0, -m * G]), atol=0.02 * m * G * np.linalg.norm(r))
+
+
+def test_pressing_the_open_hand_on_a_box_reads_the_push_upwards():
+    """Palm down on the pudding box, lowered 0.5 then 1 mm more: the F/T's upward force is what the box passes
+    on to the table beyond its weight, and what MuJoCo's force sensor at the wrist reads after the tare."""
+    sim = TabletopSim(TabletopOptions(object="pudding_box", settle_s=0.0))
+    sim.reset("pudding_box", np.random.default_rng(2))
+    box = OBJECTS["pudding_box"]
+    sim.set_object_pose([0.05, 0.0, box.extent[2] / 2], axis_angle_quat([0, 0, 1], math.pi / 2))  # 89 mm along x
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    sim.teleport_wrist([0.0, 0.0, 0.3], level)
+    sim.step(0.3)
+    tare = mean_over(sim, 0.2, sim.ft_sensor)  # the hand's weight (and the sensor's frame)
+    gap = sim.hand_lowest_point("palm") - box.extent[2]
+    z = 0.3 - gap + 0.002  # 2 mm above the box
+    glide(sim, [0.0, 0.0, 0.3], [0.0, 0.0, z], level, 0.1)
+    pushes = []
+    for extra in (0.0025, 0.001):  # 0.5 mm into the box, then 1 mm more
+        glide(sim, [0.0, 0.0, z], [0.0, 0.0, z - extra], level, 0.01)
+        z -= extra
+        sim.step(0.5)
+        c = sim.contacts()
+        assert c["palm_object"] and not c["wrist_object"] and not c["wrist_table"]
+        R = quat_to_mat(sim.wrist_pose()[1])
+        both = mean_over(sim, 0.2, lambda: np.append(sim.wrist_wrench(), table_reaction(sim)))
+        W, push = both[:6], both[6] - box.mass * G
+        F = R @ W[:3]
+        assert F[2] > 1.0  # upwards, newtons
+        assert F[2] == pytest.approx(push, rel=0.02)
+        assert np.hypot(F[0], F[1]) < 0.05 * F[2]
+        S = mean_over(sim, 0.2, sim.ft_sensor) - tare  # parent on hand: minus the contacts' load
+        np.testing.assert_allclose(-S[:3], W[:3], atol=0.02 * F[2])
+        np.testing.assert_allclose(-S[3:], W[3:], atol=0.02 * F[2] * 0.1)
+        pushes.append(F[2])
+    assert pushes[1] > pushes[0]  # further down, harder
+
+
+def test_the_simulated_net_ft_reads_the_wrist_wrench():
+    from softlab_plugins.sensors.netft import NetFT
+
+    world = TabletopWorld(TabletopOptions(object="pudding_box", settle_s=0.0))
+    ft = NetFT.build({"sim": {"noise_force": 0.0, "noise_torque": 0.0}}, "sim", world, "ft")
+    world.reset(None)
+    ft.tare()  # no contact: the bias only
+    sim = world.sim
+    sim.teleport_wrist([0.0, -0.2, 0.3], [0.0, 1.0, 0.0, 0.0])
+    sim.step(0.3)
+    centre, top = palm_face(sim)
+    sim.set_object_pose([centre[0], centre[1], top + OBJECTS["pudding_box"].extent[2] / 2 + 0.001], [1, 0, 0, 0])
+    sim.step(1.0)
+    w, t = ft.read()
+    np.testing.assert_allclose(w, sim.wrist_wrench(), atol=1e-9)
+    assert t == pytest.approx(sim.time)
+    assert abs(w[2]) == pytest.approx(OBJECTS["pudding_box"].mass * G, rel=0.05)
