@@ -93,8 +93,12 @@ class Page:
 
     def stroke(self, points: Iterable[tuple[float, float]], *, force: float = 0.5, radius: float = 6.0,
                pause_s: float = 0.0) -> int:
-        """A finger down at the first point, through the others, up at the last: the number of events sent."""
-        pts = list(points)
+        """A finger down at the first point, through the others, up at the last: the number of events sent.
+
+        A move to where the finger already is is left out: it is no pointer event (Chromium fires none).
+        """
+        pts = [tuple(map(float, p)) for p in points]
+        pts = [p for i, p in enumerate(pts) if i == 0 or p != pts[i - 1]]
         self.touch("touchStart", *pts[0], force=force, radius=radius)
         for p in pts[1:]:
             if pause_s:

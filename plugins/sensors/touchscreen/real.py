@@ -138,6 +138,11 @@ class RealTouchscreen:
                  "pointer": r["pointer"], "pressure": r["pressure"], "width": r["width"], "height": r["height"]}
                 for r in rows]
 
+    @property
+    def shown(self) -> str | None:
+        """The opaque id of the trial the page shows (the page's ``data-trial``), None between trials."""
+        return self._trial
+
     def done(self) -> bool:
         return self._trial is not None and self.server.finished
 

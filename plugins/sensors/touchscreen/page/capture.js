@@ -157,6 +157,7 @@
         for (var i = 0; i < unacked.length; i++) send(unacked[i]);
       }
       task = m;
+      document.body.setAttribute("data-trial", m.trial);  // an opaque id: lets a script see a new trial
       say("");
       doneBtn.hidden = false;
       doneBtn.disabled = strokes === 0;
@@ -167,6 +168,7 @@
       maybeDone();
     } else if (m.type === "wait") {
       task = null; trace = []; pending = []; unacked = []; wantDone = false; active = {};
+      document.body.setAttribute("data-trial", "");
       doneBtn.hidden = true;
       say("Please wait…");
       draw();

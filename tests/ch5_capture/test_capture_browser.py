@@ -1,0 +1,153 @@
+"""The capture page end to end in headless Chromium (Debian's package, driven over CDP with trusted touch
+events): a scripted finger traces a figure and the recorded samples are what was sent, in order, none
+lost, on a phone and on a tablet; a real session of Experiment 1 runs through the engine and the
+existing metrics, `softlab show`, `softlab compare` and `softlab report` read it unchanged."""
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from cli_run import cli
+from softlab.engine.runner import start_run
+from softlab.hardware.clock import WallClock
+from softlab.protocol.loader import load_protocol
+from softlab.store.read import read_store
+from softlab_plugins.methods.fingerpen.figures import figure
+from softlab_plugins.sensors.touchscreen.browser import canvas_geometry, to_client
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def new_trial(page, previous: str, timeout: float = 20.0) -> str:
+    """Wait until the page shows a trial other than ``previous``; its (opaque) id."""
+    return page.wait(f"(function(){{var t=document.body.getAttribute('data-trial'); "
+                     f"return t && t !== {json.dumps(previous)} && t;}})()", timeout)
+
+
+def press_done(page) -> None:
+    page.wait("!document.getElementById('done').disabled")
+    page.eval("document.getElementById('done').click(), 1")
+
+
+def collect(device, until, timeout=20.0) -> list[dict]:
+    got, end = [], time.monotonic() + timeout
+    while not until() and time.monotonic() < end:
+        got += device.poll()
+        time.sleep(0.01)
+    return got + device.poll()
+
+
+@pytest.mark.parametrize("size", ["phone", "tablet"])
+def test_a_traced_figure_is_recorded_as_sent_in_order_none_lost(browser, device, size):
+    page = browser.new_page(size)
+    try:
+        page.goto(device.url)
+        device.present({"figure": "triangle", "offset": (0.0, 380.0)}, WallClock())
+        new_trial(page, "")
+        geom = canvas_geometry(page)
+        path = figure("triangle").strokes[0][::7] + (0.0, 380.0)  # the displaced copy: in the lower area
+        rng = np.random.default_rng(15)
+        path = np.round(path + rng.normal(0.0, 2.0, path.shape))  # a finger is not on the line
+        path = path[np.r_[True, np.any(np.diff(path, axis=0) != 0, axis=1)]]  # a finger that stays fires no move
+        sent = [to_client(geom, x, y) for x, y in path]
+        n = page.stroke(sent, force=0.6, radius=5.0)
+        press_done(page)
+        got = collect(device, device.done)
+        assert device.done() and device.server.refused == 0
+        assert len(got) == n  # touch-down, every move, the lift
+        xy = np.array([[s["x"], s["y"]] for s in got])
+        np.testing.assert_allclose(xy[:-1], path, atol=1e-3)  # in figure px, in the order sent
+        np.testing.assert_allclose(xy[-1], path[-1], atol=1e-3)
+        assert {s["stroke"] for s in got} == {0}
+        t = np.array([s["t"] for s in got])
+        assert np.all(np.diff(t) >= 0)
+        assert all(s["pressure"] == pytest.approx(0.6, abs=1e-6) for s in got[:-1])
+        assert all(s["width"] == pytest.approx(10.0 / geom["scale"], abs=1e-3) for s in got[:-1])
+        scr = device.screen
+        w, h = page.viewport
+        assert (scr["width_px"], scr["height_px"], scr["canvas_scale"]) == (w, h, pytest.approx(geom["scale"]))
+        assert scr["canvas_left_px"] == pytest.approx(geom["left"])
+    finally:
+        page.close()
+
+
+def write_word(page, geom, sx: float, sy: float) -> int:
+    """CIAO as its five strokes, scaled about the box's centre: the number of touch events sent."""
+    fig = figure("ciao")
+    bx, by, bw, bh = fig.box
+    c = np.array([bx + bw / 2, by + bh / 2])
+    n = 0
+    for s in fig.strokes:
+        pts = np.round((s[::16] - c) * (sx, sy) + c, 1)
+        n += page.stroke([to_client(geom, x, y) for x, y in pts])
+    return n
+
+
+def real_protocol(tmp_path: Path) -> Path:
+    data = yaml.safe_load((ROOT / "protocols" / "ch5_exp1_workspace.yaml").read_text())
+    data["participants"] = {"kind": "human", "ids": ["P01", "P02", "P03"]}
+    data["rig"] = {"format": 1, "name": "phone_page", "backend": "real", "devices": {"screen": {
+        "plugin": "touchscreen", "options": {"port": 0, "announce": False, "url_file": str(tmp_path / "url"),
+                                             "screen_width_mm": 71.5}}}}
+    path = tmp_path / "exp1_real.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_a_real_session_runs_and_compare_and_report_read_it(browser, tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    loaded = load_protocol(real_protocol(tmp_path))
+    handle = start_run(loaded, store=store, headless=True)
+    page = browser.new_page("phone")
+    sent: list[int] = []
+    try:
+        url = None
+        end = time.monotonic() + 20
+        while url is None and time.monotonic() < end:
+            url = (tmp_path / "url").read_text().strip() if (tmp_path / "url").is_file() else None
+            time.sleep(0.02)
+        page.goto(url)
+        rng = np.random.default_rng(55)
+        trial = ""
+        geom = None
+        for i in range(len(handle.schedule.trials)):
+            trial = new_trial(page, trial)
+            geom = geom or canvas_geometry(page)
+            spec = handle.schedule.trials[i]
+            smaller = 0.85 if spec.levels["posture"] == "fingerpen" else 1.0
+            sent.append(write_word(page, geom, smaller * rng.uniform(0.8, 1.1), smaller * rng.uniform(0.8, 1.1)))
+            press_done(page)
+        assert handle.wait(timeout=60) == "done"
+    finally:
+        if handle.state.value not in ("done", "stopped", "aborted", "failed"):
+            handle.stop("test over")
+            handle.wait(timeout=30)
+        page.close()
+    rid = handle.run_id
+    rs = read_store(store)
+    df = rs.trials(rid)
+    assert len(df) == 6 and (df["status"] == "done").all() and df["success"].all()
+    assert df["m.width"].notna().all() and df["m.height"].notna().all()
+    for i in range(6):
+        touch = rs.stream(rid, "touch", index=i)
+        assert {"t", "x", "y", "stroke", "pointer", "pressure", "width", "height"} <= set(touch.columns)
+        assert len(touch) == sent[i] and touch["stroke"].max() == 4  # five strokes, none lost
+    fp = df[df["level.posture"] == "fingerpen"]["m.width"].to_numpy()
+    ff = df[df["level.posture"] == "freefinger"]["m.width"].to_numpy()
+    assert fp.mean() < ff.mean()  # the scripted FingerPen writes smaller
+    code, out, err = cli(capsys, "compare", rid, "--metric", "width", "--within", "posture", "--paired-by",
+                         "participant", "--levels", "fingerpen,freefinger", "--store", str(store), "--json")
+    assert code == 0, err
+    (row,) = json.loads(out)
+    assert row["n"] == 3 and row["mean_diff"] < 0
+    code, out, err = cli(capsys, "show", rid, "--store", str(store))
+    assert code == 0 and "posture comparison" in out.lower(), err
+    code, out, err = cli(capsys, "report", rid, "--store", str(store), "--out", str(tmp_path / "rep"),
+                         "--format", "md")
+    assert code == 0, err
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "Fig. 5.4" in md and list((tmp_path / "rep").rglob("*.png"))
