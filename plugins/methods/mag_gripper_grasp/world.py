@@ -74,10 +74,12 @@ MOUNT_START_Z = 0.25      # m, the mount's height at reset
 FLOOR_Z = 0.0             # the table's top
 TIP_SIZE = (0.006, 0.015, 0.010)  # half sizes (m): the grooved TPU tip pads
 PINCH_OPENING = 0.03      # m, the jaws' opening under which touching pads hold the plate
+PINCH_STICK = 0.005       # m/s, the sliding speed under which a slipping pinch sticks again
 FACE_RADIUS, FACE_HALF = 0.010, 0.0075  # m, the magnet's cylinder (a KS0320: 20 mm × 15 mm)
 FSR_RADIUS = 0.003        # m, the FSR's active area (facts: "FSR radius ~3 mm"; §3.3.4 "about 3 mm")
 FSR_HALF = 0.0002         # m, half the FSR's thickness (a thin-film FSR is 0.3-0.5 mm): it stands off the face
 TIP_FRICTION = 1.2        # the grooved TPU tips' friction coefficient (the pinch's μ)
+TIP_SINK = 0.001          # m, the most the tips' vertical servo aims below the table's top (a light press on it)
 TIP_PRESS = 4.0           # N, the most each tip's vertical spring presses on the table (the hollow TPU tip and the
 #                           arm's compliance; at 4 N the tips' friction, 1.2 x 4 N, is below the jaws' 18 N: they slide)
 
@@ -173,6 +175,13 @@ def _mjcf(o: WorldOptions, extra_bodies: str = "") -> str:
       </body>
     </body>{bodies}{extra_bodies}
   </worldbody>
+  <contact>
+    <!-- the pads on the plate (or object): frictionless, their friction is the pinch's (bounded, _update_pinch) -->
+    <exclude body1="jaw_l" body2="plate"/>
+    <exclude body1="jaw_r" body2="plate"/>
+    <pair geom1="tip_l" geom2="plate" condim="1" {tip_contact}/>
+    <pair geom1="tip_r" geom2="plate" condim="1" {tip_contact}/>
+  </contact>
   <equality>
     {connect}
     <weld name="pinch" body1="jaw_l" body2="plate" active="false" solref="0.004 1"/>
@@ -247,7 +256,9 @@ class MagGripperTableWorld(World):
         self._jaw_l = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "jaw_l")
         self._jaw_act = [mj.mj_name2id(m, mj.mjtObj.mjOBJ_ACTUATOR, a) for a in ("jaw_l_xa", "jaw_r_xa")]
         self.pinched = False
-        self.slipped = False  # the pinch let go under a load above μ·F_grip (until the jaws open again)
+        self.slipped = False  # the pinch let go under a load above 2 μ F_grip and the plate slides along the pads
+        self.slips = 0        # how often it slipped since the jaws last opened
+        self._opening = 1.0   # the gripper's jaw opening at the last step (m)
         if o.object == "garment":
             mass, self.fabric = GARMENTS[o.garment]
             self.plate_half = o.plate_thickness_mm * 5e-4 + self.fabric  # the collision box's half height
@@ -334,26 +345,52 @@ class MagGripperTableWorld(World):
             d.ctrl[1], d.ctrl[2] = -(half + TIP_SIZE[0]), half + TIP_SIZE[0]
             # tip geoms' centres: their bottoms at tip_z below the retracted face
             z_tip = -MOUNT_TO_FACE + tip_z + TIP_SIZE[2]
-            d.ctrl[3] = d.ctrl[4] = z_tip
+            # ... but never aimed more than TIP_SINK into the table: the tips ride on it, pressing lightly, and
+            # do not push down on what they hold once the mount lifts
+            z_floor = FLOOR_Z - TIP_SINK + TIP_SIZE[2] - d.mocap_pos[0][2]
+            d.ctrl[3] = d.ctrl[4] = max(z_tip, z_floor)
             if g.magnet_on:
                 self.last_force = self.magnet_pull()
             else:
                 self.last_force = np.zeros(3)
-        d.xfrc_applied[self._plate, :3] = self.last_force
+        slide = self._kinetic_friction()
+        d.xfrc_applied[self._plate, :3] = self.last_force + slide
+        d.xfrc_applied[self._jaw_l, :3] = -slide
         mj.mj_step(m, d)
         if g is not None:
-            self._update_pinch(g.opening())
+            self._opening = g.opening()
+            self._update_pinch(self._opening)
             g.set_contact_force(min(1000.0, max(0.0, float(d.sensordata[self._fsr]))))
             g.step(TIMESTEP)
 
     def grip_force(self) -> float:
-        """F_grip (N): the squeeze on each face of what the jaws hold, while they are closed on it.
+        """F_grip (N): the squeeze on each face of what the jaws hold: closed under PINCH_OPENING, both pads on it.
 
         The jaws' drive stalls on what it holds and pushes with its force, ``grip_force_n`` (the PQ12's
         18 N by default). It is an input, not the pads' contact normals: those do not measure a pinch here
         (the tips ride onto a 1-2 mm plate as they close, and its edges are not squeezed; docs/ch3_mag_gripper.md).
         """
-        return self.o.grip_force_n if self.pinched else 0.0
+        if self.pinched:
+            return self.o.grip_force_n
+        if self._opening > PINCH_OPENING:
+            return 0.0
+        touching = self._touching()
+        return self.o.grip_force_n if all(t in touching for t in self._tips) else 0.0
+
+    def _kinetic_friction(self) -> np.ndarray:
+        """While the pinch slips: the pads' sliding friction on the plate (N, world), 2 μ F_grip against the
+        sliding, never more than stops the plate's own mass within the step against its weight (no chatter)."""
+        if not self.slipped:
+            return np.zeros(3)
+        f = self.friction_limit()
+        if f <= 0.0:
+            return np.zeros(3)
+        v = self._relative_velocity() * (0.0, 1.0, 1.0)  # in the pads' faces (y, z): x is their normal
+        speed = float(np.linalg.norm(v))
+        if speed < 1e-9:
+            return np.zeros(3)
+        f = min(f, float(self.model.body_mass[self._plate]) * (speed / TIMESTEP + 9.81))
+        return -f * v / speed
 
     def _touching(self) -> set:
         d, out = self.data, set()
@@ -381,23 +418,24 @@ class MagGripperTableWorld(World):
 
         A weld while it holds (MuJoCo's implicit constraint: stable at a 2 ms step, where soft contacts let
         a 1-2 mm plate creep out), bounded by Coulomb's law rather than a weld's unlimited force. After a
-        slip the pads' ordinary contacts are all that is left, and the pinch does not stick again until the
-        jaws open past PINCH_OPENING (a new grasp).
+        slip the plate slides along the pads against their kinetic friction (``_kinetic_friction``); it sticks again
+        (static friction) once both pads touch it and it slides slower than PINCH_STICK relative to them.
         """
         m, d = self.model, self.data
         if opening > PINCH_OPENING:
             if self.pinched:
                 self._set_pinch(False)
-            self.slipped = False
+            self.slipped, self.slips = False, 0
             return
         if self.pinched:
             if self.pinch_force() > self.friction_limit():
                 self._set_pinch(False)
                 self.slipped = True
-            return
-        if self.slipped:
+                self.slips += 1
             return
         touching = self._touching()
+        if self.slipped and float(np.linalg.norm(self._relative_velocity())) > PINCH_STICK:
+            return  # kinetic: sliding along the pads
         if all(t in touching for t in self._tips):
             mj = self._mj
             b1, b2 = self._jaw_l, self._plate
@@ -412,6 +450,15 @@ class MagGripperTableWorld(World):
             m.eq_data[self._pinch, 6:10] = q
             m.eq_data[self._pinch, 10] = 1.0
             self._set_pinch(True)
+            self.slipped = False
+
+    def _relative_velocity(self) -> np.ndarray:
+        """Velocity (m/s, world) of the plate (or object) relative to the left jaw."""
+        mj, m, d = self._mj, self.model, self.data
+        v1, v2 = np.zeros(6), np.zeros(6)
+        mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, self._jaw_l, v1, 0)
+        mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, self._plate, v2, 0)
+        return v2[3:] - v1[3:] - self.sim.vel  # the mount is a mocap body: MuJoCo gives it no velocity
 
     def _set_pinch(self, on: bool) -> None:
         self.data.eq_active[self._pinch] = 1 if on else 0
