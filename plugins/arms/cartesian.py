@@ -66,12 +66,37 @@ def quat_angle(q0: np.ndarray, q1: np.ndarray) -> float:
     return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(float(w)))
 
 
+def _plan_rest_to_rest(limits: tuple[float, float, float]):
+    """ruckig's time-optimal law for u: 0 -> 1 from rest to rest under (v, a, j) limits.
+
+    ruckig 0.19 fails ("error in step 1") on inputs within rounding of a
+    profile's boundary, where the cruise and the constant-acceleration phases
+    both vanish (e.g. v, a, j = 5, 50, 500 computed as 4.999...6, 49.999...6,
+    499.999...5); the jerk limit is then lowered by 0.1 % and 1 % (a law a
+    little slower, never faster than the limits allow).
+    """
+    from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
+
+    v, a, j = limits
+    for scale in (1.0, 0.999, 0.99):
+        inp = InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j * scale]
+        traj = Trajectory(1)
+        try:
+            res = Ruckig(1).calculate(inp, traj)
+        except RuckigError:
+            continue
+        if res in (Result.Working, Result.Finished):
+            return traj
+    raise ValueError(f"ruckig could not plan a move under the limits {limits}")
+
+
 class CartesianMove:
     """A straight wrist move from (p0, q0) to (p1, q1) on one ruckig time law; ``at(t)`` samples it."""
 
     def __init__(self, p0: Any, q0: Any, p1: Any, q1: Any, limits: CartesianLimits, speed: float | None = None):
-        from ruckig import InputParameter, Result, Ruckig, Trajectory
-
         self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
         self.q0, self.q1 = np.asarray(q0, float), np.asarray(q1, float)
         self.length = float(np.linalg.norm(self.p1 - self.p0))
@@ -89,16 +114,8 @@ class CartesianMove:
         self.duration = 0.0
         if self.length < 1e-9 and self.angle < 1e-9:
             return
-        inp = InputParameter(1)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
-        inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
-        inp.max_velocity, inp.max_acceleration, inp.max_jerk = ([x] for x in self._u_limits)
-        traj = Trajectory(1)
-        res = Ruckig(1).calculate(inp, traj)
-        if res not in (Result.Working, Result.Finished):
-            raise ValueError(f"ruckig could not plan the move ({res})")
-        self._traj = traj
-        self.duration = float(traj.duration)
+        self._traj = _plan_rest_to_rest(self._u_limits)
+        self.duration = float(self._traj.duration)
 
     def phase(self, t: float) -> tuple[float, float, float]:
         """(u, du/dt, d²u/dt²) at time t (s) from the move's start; u stays in [0, 1]."""
@@ -139,20 +156,44 @@ class CartesianMove:
         return float(t) if t is not None else self.duration
 
     def brake(self, t: float) -> None:
-        """From time t on, stop as soon as the limits allow, on the path (idempotent once braking)."""
+        """From time t on, stop as soon as the limits allow, on the path (idempotent once braking).
+
+        Should ruckig fail on the brake (see :func:`_plan_rest_to_rest`), the
+        move halts at once where it is: a stop must never fail.
+        """
         if self._brake is not None or self._traj is None or t >= self.duration:
             return  # already braking, or nothing left to stop
-        from ruckig import ControlInterface, InputParameter, Ruckig, Trajectory
+        from ruckig import ControlInterface, InputParameter, Result, Ruckig, RuckigError, Trajectory
 
         u, du, ddu = self.phase(t)
-        inp = InputParameter(1)
-        inp.control_interface = ControlInterface.Velocity
-        inp.current_position, inp.current_velocity, inp.current_acceleration = [u], [du], [ddu]
-        inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
-        inp.max_velocity, inp.max_acceleration, inp.max_jerk = ([x] for x in self._u_limits)
-        traj = Trajectory(1)
-        Ruckig(1).calculate(inp, traj)
-        self._brake, self._brake_at = traj, t
+        v, a, j = self._u_limits
+        brake = None
+        for scale in (1.0, 0.999, 0.99):
+            inp = InputParameter(1)
+            inp.control_interface = ControlInterface.Velocity
+            inp.current_position, inp.current_velocity, inp.current_acceleration = [u], [du], [ddu]
+            inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+            inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j * scale]
+            traj = Trajectory(1)
+            try:
+                if Ruckig(1).calculate(inp, traj) in (Result.Working, Result.Finished):
+                    brake = traj
+                    break
+            except RuckigError:
+                continue
+        self._brake, self._brake_at = brake if brake is not None else _Halt(u), t
+
+
+class _Halt:
+    """A brake that holds the phase where it is (ruckig's fallback)."""
+
+    duration = 0.0
+
+    def __init__(self, u: float):
+        self.u = u
+
+    def at_time(self, t: float):
+        return [self.u], [0.0], [0.0]
 
 
 def check_path(chain: Chain, move: CartesianMove, q_start: np.ndarray, *, step_m: float = 0.01,
