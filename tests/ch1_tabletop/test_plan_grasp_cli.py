@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cli_run import cli
-from .synth_depth import camera, render
+from softlab_plugins.grasp_planning.synthetic import camera, render
 
 BOX = [{"kind": "box", "size": (0.2, 0.1, 0.04), "centre": (0.02, -0.01), "yaw": 0.5}]
 

@@ -14,7 +14,7 @@ from softlab.errors import SoftlabError
 from softlab_plugins.grasp_planning.planner import PlannerConfig, plan, plan_grasp, why_no_grasp
 from softlab_plugins.grasp_planning.sampler import antipodal_pairs, antipodal_pairs_reference, prepare
 
-from .synth_depth import camera, render, world_to_pixel
+from softlab_plugins.grasp_planning.synthetic import camera, render, world_to_pixel
 
 PX_TOL = 2.0
 

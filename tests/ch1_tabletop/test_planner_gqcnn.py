@@ -9,7 +9,7 @@ from softlab_plugins.grasp_planning.planner import plan
 from softlab_plugins.grasp_planning.quality import Batch
 from softlab_plugins.grasp_planning.sampler import prepare
 
-from .synth_depth import camera, render
+from softlab_plugins.grasp_planning.synthetic import camera, render
 
 torch = pytest.importorskip("torch")
 

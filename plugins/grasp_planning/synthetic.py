@@ -1,18 +1,22 @@
-"""Synthetic overhead depth images for the planner's tests: a box or a lying cylinder on the table.
+"""Synthetic overhead depth images of boxes and lying cylinders on the table, for the planner's tests and
+benchmark (and to try ``softlab cs plan-grasp`` without a camera).
 
-Each pixel's ray (the pinhole model, ``Intrinsics.deproject``) is intersected with the table plane
-(z = 0) and the object, exactly; no MuJoCo, so the planner's tests stand on their own.
+Each pixel's ray (the pinhole model, ``Intrinsics.deproject``) is intersected exactly with the table
+plane (z = 0) and the shapes; no MuJoCo, so the planner's checks stand on their own.
 """
+
+from __future__ import annotations
 
 import numpy as np
 
-from softlab_plugins.grasp_planning.camera import Intrinsics
-from softlab_plugins.grasp_planning.planner import top_down_pose
+from .camera import Intrinsics
+from .planner import top_down_pose
 
 HEIGHT = 0.6  # camera above the table (m), inside the thesis's 55-70 cm
 
 
 def camera(width=160, height=120, fovy=45.0, cam_height=HEIGHT):
+    """(Intrinsics, world-from-camera pose) of a camera looking straight down at the table's centre."""
     return Intrinsics.from_fov(width, height, fovy), top_down_pose(cam_height)
 
 
@@ -62,5 +66,6 @@ def render(K, pose, shapes):
 
 
 def world_to_pixel(K, pose, p_world):
+    """Pixels (u, v) of world points (the pinhole model, ``Intrinsics.project``)."""
     p = (np.asarray(p_world, float) - pose[:3, 3]) @ pose[:3, :3]
     return K.project(p)
