@@ -46,6 +46,8 @@ MAX_PIXELS = 8192
 class SimDepthCamera:
     """The world's ray-cast camera (looked up at each call: the world rebuilds its scene per object)."""
 
+    QUERIES = ("capture",)  # a read: the limit guard passes it (softlab.hardware.limits)
+
     def __init__(self, sim: Any):
         if getattr(sim, "depth_camera", None) is None:
             raise SoftlabError("the sim backend of 'depth_camera' needs a world with a depth camera",
@@ -200,6 +202,8 @@ class RosbridgeDepthOptions(BaseModel):
 
 class RosbridgeDepthCamera:
     """The latest depth image and camera info on two rosbridge topics; every message checked before it counts."""
+
+    QUERIES = ("capture",)  # a read: the limit guard passes it (softlab.hardware.limits)
 
     def __init__(self, options: RosbridgeDepthOptions, role: str = "camera"):
         self.o = options
