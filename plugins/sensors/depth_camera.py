@@ -215,7 +215,7 @@ class RosbridgeDepthCamera:
         self._depth: np.ndarray | None = None
         self._K = None
         self._stamp: float | None = None
-        self._bad: str | None = None
+        self._bad_topic: dict[str, str] = {}  # topic -> why its latest message was refused
         self._stop = threading.Event()
         self.received = 0
         self.malformed = 0
@@ -244,18 +244,32 @@ class RosbridgeDepthCamera:
             if msg["op"] != "publish":
                 return
             topic = msg.get("topic")
+        except MalformedMessage as exc:
+            self.malformed += 1
+            with self._lock:
+                self._bad_topic["link"] = str(exc)
+            return
+        try:
             if topic == self.o.image_topic:
                 depth = depth_from_image(msg.get("msg"), max_depth=self.o.max_depth_m, nonfinite=self.o.nonfinite)
                 with self._lock:
-                    self._depth, self._stamp, self._bad = depth, time.monotonic(), None
+                    self._depth, self._stamp = depth, time.monotonic()
+                    self._bad_topic.pop(topic, None)
+                    self._bad_topic.pop("link", None)
             elif topic == self.o.info_topic:
                 K = intrinsics_from_info(msg.get("msg"))
                 with self._lock:
                     self._K = K
+                    self._bad_topic.pop(topic, None)
         except MalformedMessage as exc:
             self.malformed += 1
             with self._lock:
-                self._bad = str(exc)
+                self._bad_topic[topic] = str(exc)
+
+    @property
+    def _bad(self) -> str | None:
+        """Why the latest message on a topic was refused (None when every topic's latest was valid)."""
+        return "; ".join(self._bad_topic.values()) or None
 
     def _check_link(self) -> None:
         if self.error:
