@@ -109,11 +109,13 @@ def test_questionnaire_answers_are_valid_and_seeded():
     assert 2.0 < np.mean(c1) < 4.0
 
 
-def test_unknown_backend_is_a_clear_error():
-    from softlab.errors import SoftlabError
-
-    with pytest.raises(SoftlabError, match="no 'real' backend"):
-        Touchscreen.build(Touchscreen.Options(), "real", None, "screen")
+def test_the_real_backend_is_the_capture_page():
+    # the browser capture page (tests/ch5_capture/); before it, --backend real was refused here
+    dev = Touchscreen.build(Touchscreen.Options(port=0, announce=False), "real", None, "screen")
+    try:
+        assert dev.url.startswith("http://127.0.0.1:") and dev.operator_paced and dev.poll() == []
+    finally:
+        dev.close()
 
 
 def test_trial_without_final_lift_is_reported_not_hidden(screen):
