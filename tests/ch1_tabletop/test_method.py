@@ -237,7 +237,7 @@ def test_scripted_success_is_held_during_lift():
 def test_empty_depth_image_is_no_grasp_found():
     result, ctx = run(Scene(), camera=Camera(empty=True))
     assert (result.success, result.outcome) == (False, "no_grasp_found")
-    assert result.metrics["planned"] == 0.0 and "grasp" not in ctx.streams
+    assert result.metrics["planned"] == 0.0 and len(ctx.streams["grasp"][1]) == 1  # one settling cycle, no move
 
 
 def test_empty_depth_image_through_the_real_planner_is_no_grasp_found():

@@ -9,9 +9,10 @@ the values stated in docs/ch1_tabletop.md, chosen before any run.
 Success, ``held_during_lift`` (§1.3.2: "the hand could stably hold the
 object while the arm was lifting for 6 seconds"): at the end of the lift the
 object is off the table (its lowest point ``clear_m`` above the top, no
-object-table contact) and, over the whole lift, its position in the wrist
-frame moved less than ``hold_tolerance_m`` from where it was when the lift
-began.
+object-table contact) and, from the moment it left the table to the end of
+the lift, its position in the wrist frame moved less than
+``hold_tolerance_m`` (before it leaves, a soft hand's fingers stretch while
+the object still rests on the table: that is not slip).
 
 Failure labels, the first rule that applies wins:
 
@@ -20,9 +21,11 @@ Failure labels, the first rule that applies wins:
 ``unreachable``             the arm cannot reach the pre-grasp, grasp or lift pose
 ``hand_cannot_close``       after the close command the hand's measured closure stayed
                             below ``closed_fraction`` of the command
-``knocked_off_table``       the object left the table's surface (fell off its edge)
 ``too_heavy``               the object was lifted off the table, then slid out of the
-                            hand (moved more than the tolerance relative to the wrist)
+                            hand (moved more than the tolerance relative to the wrist),
+                            whatever became of it afterwards
+``knocked_off_table``       the object left the table's surface (fell off its edge)
+                            without having been lifted
 ``wrist_collision``         the wrist (not the fingers) touched the object on the way
                             down (the hollow box's failure, §1.4.1)
 ``stuck_on_higher_part``    the force threshold was crossed with the closure's centre
@@ -59,7 +62,7 @@ class Evidence:
     lifted_m: float | None = None  # the object's lowest point above the table, highest during the lift
     final_clearance_m: float | None = None  # ... at the end of the lift
     object_table_contact_end: bool | None = None
-    slip_m: float | None = None  # largest displacement of the object in the wrist frame during the lift
+    slip_m: float | None = None  # largest displacement of the object in the wrist frame once off the table
 
     def to_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
@@ -96,12 +99,12 @@ def judge(e: Evidence, tol: Tolerances) -> tuple[bool, str, str]:
     if e.closed_fraction is not None and e.closed_fraction < tol.closed_fraction:
         return False, "hand_cannot_close", (f"the hand reached {e.closed_fraction:.0%} of the commanded closure "
                                             f"(below {tol.closed_fraction:.0%})")
-    if e.fell_off:
-        return False, "knocked_off_table", "the object fell off the table"
     if e.lifted_m is not None and e.lifted_m > tol.clear_m:
         slip = f"{e.slip_m * 1e3:.0f} mm" if e.slip_m is not None else "out"
         return False, "too_heavy", (f"lifted {e.lifted_m * 1e3:.0f} mm off the table, then slid {slip} "
-                                    "in the hand")
+                                    "in the hand" + (" and fell off the table" if e.fell_off else ""))
+    if e.fell_off:
+        return False, "knocked_off_table", "the object fell off the table before it was lifted"
     if e.wrist_collision:
         return False, "wrist_collision", "the wrist touched the object on the way down"
     if e.trigger_above_center_m is not None and e.trigger_above_center_m > tol.stuck_m:

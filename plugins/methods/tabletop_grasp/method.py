@@ -155,6 +155,25 @@ def choose_closure(o: GraspOptions):
     return library_closure(o.hand, o.closure, o.side), specs[o.closure], []
 
 
+def contact_height(sim: Any) -> float | None:
+    """Height (m) of the highest contact between the hand and the object in a MuJoCo tabletop scene, or None.
+
+    Reads the scene's contact list (``sim.data``) with its geom classes (``sim.kind``: 1 finger, 2 palm,
+    3 wrist, 4 object); a scene without them (another simulator, a script) gives None.
+    """
+    data, kind = getattr(sim, "data", None), getattr(sim, "kind", None)
+    if data is None or kind is None or not hasattr(data, "ncon"):
+        return None
+    best = None
+    for i in range(int(data.ncon)):
+        c = data.contact[i]
+        k1, k2 = int(kind[c.geom1]), int(kind[c.geom2])
+        if {k1, k2} & {1, 2, 3} and 4 in (k1, k2):
+            z = float(c.pos[2])
+            best = z if best is None else max(best, z)
+    return best
+
+
 def quat_matrix(q) -> Any:
     """Rotation matrix of a unit quaternion w x y z (MuJoCo's order)."""
     import numpy as np
@@ -246,8 +265,6 @@ class _Trial:
             p, _ = self.sim.object_pose()
             row += [*np.asarray(p, float)[:3], float(self.sim.object_height_above_table())]
             c = self.sim.contacts()
-            if not c.get("object_on_table_surface", True):
-                self.e.fell_off = True
             if self.phase == "descend" and c.get("wrist_object"):
                 self.e.wrist_collision = True
         self.rows.append(row)
@@ -365,6 +382,37 @@ class _Trial:
             self.arm.stop()
         return None, hit[0]
 
+    def approach(self, pre, quat) -> str | None:
+        """To the pre-grasp: a straight move, else turn then go, else go then turn (None, or the last refusal).
+
+        The thesis reached the pre-grasp with MoveIt's planning (§1.3.2); the arms offer straight Cartesian
+        moves only, so a move the arm refuses (a branch change of its IK on the way) is split in two.
+        """
+        np, o = self.np, self.o
+        here, _ = self.wrist()
+        _, q_here = self.arm.pose()
+        if here[2] < pre[2] - 1e-3:  # first straight up: turning low would sweep the fingers through the object
+            up = np.array([here[0], here[1], pre[2]])
+            why, _ = self.move(up, q_here, o.move_speed, extra_s=1.0)
+            if why:
+                return why
+            here = up
+        why, _ = self.move(pre, quat, o.move_speed, extra_s=2.0)
+        if not why:
+            return None
+        for first, second in (((here, quat), (pre, quat)), ((pre, q_here), (pre, quat))):
+            w1, _ = self.move(*first, o.move_speed, extra_s=2.0)
+            if w1:
+                why = w1
+                continue
+            w2, _ = self.move(*second, o.move_speed, extra_s=2.0)
+            if not w2:
+                self.data["approach"] = "turn, then go" if first[0] is here else "go, then turn"
+                return None
+            why = w2
+            return why  # half-way: the arm stands where the first move left it
+        return why
+
     def force_last(self) -> float:
         return float(self.np.linalg.norm(self.last_wrench[:3]))
 
@@ -397,6 +445,7 @@ class _Trial:
         self.phase, self.active, self.last_wrench = "start", None, np.zeros(6)
         self.p_capture = None
         self.place_object()
+        self._loop(0.0)  # one control cycle: every device takes up the placed scene (the arm its parked wrist)
         depth, K, pose = self.capture()
         planned = self.plan(depth, K, pose)
         self.metrics["planned"] = 0.0 if planned is None else 1.0
@@ -434,7 +483,7 @@ class _Trial:
                 return self.finish(t0)
         ctx.state("approach")
         self.phase = "approach"
-        why, _ = self.move(pre, quat, o.move_speed, extra_s=2.0)
+        why = self.approach(pre, quat)
         if why:
             self.e.unreachable = f"the move to the pre-grasp was refused: {why}"
             return self.finish(t0)
@@ -451,11 +500,10 @@ class _Trial:
             return self.finish(t0)
         here, Rw = self.wrist()
         self.metrics["trigger_force_n"] = self.force_last() if hit else 0.0
-        if hit:  # where the hand's lowest reference point was when the force crossed, against the planned centre
-            pts = np.asarray(simulated_closure(o.hand, self.closure.name, o.side).trajectories[0], float)
-            above = float(np.min((pts @ Rw.T)[:, 2]) + here[2] - center[2])
-            self.e.trigger_above_center_m = above
-            self.metrics["trigger_above_center_mm"] = above * 1e3
+        above = contact_height(self.sim) if hit and self.sim is not None else None
+        if above is not None:  # the hand met the object this high above the planned centre (§1.4.1's neck)
+            self.e.trigger_above_center_m = above - float(center[2])
+            self.metrics["trigger_above_center_mm"] = self.e.trigger_above_center_m * 1e3
         if self.sim is not None:
             p = np.asarray(self.sim.object_pose()[0], float)[:3]
             self.e.pushed_m = float(np.hypot(*(p[:2] - self.p_capture[:2])))
@@ -485,13 +533,18 @@ class _Trial:
         if sim is None:
             self._loop(o.lift_s + 0.5)
             return
-        q0 = np.asarray(sim.object_in_hand_pose()[0], float)[:3]
-        best = {"slip": 0.0, "lifted": float(sim.object_height_above_table())}
+        # the slip counts from the moment the object leaves the table (before it, the soft fingers stretch
+        # while the object still rests on the table): from there on it must stay where it is in the hand
+        best: dict[str, Any] = {"q0": None, "slip": None, "lifted": float(sim.object_height_above_table())}
 
         def watch(f):
-            q = np.asarray(sim.object_in_hand_pose()[0], float)[:3]
-            best["slip"] = max(best["slip"], float(np.linalg.norm(q - q0)))
-            best["lifted"] = max(best["lifted"], float(sim.object_height_above_table()))
+            h = float(sim.object_height_above_table())
+            best["lifted"] = max(best["lifted"], h)
+            if best["q0"] is None and h > o.clear_m:
+                best["q0"], best["slip"] = np.asarray(sim.object_in_hand_pose()[0], float)[:3], 0.0
+            elif best["q0"] is not None:
+                q = np.asarray(sim.object_in_hand_pose()[0], float)[:3]
+                best["slip"] = max(best["slip"], float(np.linalg.norm(q - best["q0"])))
             return False
 
         self._loop(o.lift_s + 0.5, watch)
@@ -500,9 +553,11 @@ class _Trial:
         self.e.final_clearance_m = float(sim.object_height_above_table())
         c = sim.contacts()
         self.e.object_table_contact_end = bool(c.get("object_table", False))
-        if not c.get("object_on_table_surface", True) and self.e.final_clearance_m <= o.clear_m:
-            self.e.fell_off = True
-        self.metrics.update(slip_mm=best["slip"] * 1e3, lift_mm=self.e.final_clearance_m * 1e3)
+        # at the end, not on the way: a squeezed object dips into the table for a moment without falling off
+        self.e.fell_off = not c.get("object_on_table_surface", True) and self.e.final_clearance_m <= o.clear_m
+        self.metrics["lift_mm"] = self.e.final_clearance_m * 1e3
+        if best["slip"] is not None:
+            self.metrics["slip_mm"] = best["slip"] * 1e3
 
     def precision_preshape(self, planned):
         """(pre-shape input, the closure's reference points at it in the wrist frame (n, 3)) for the object.
