@@ -205,9 +205,10 @@ def test_random_wrenches_give_the_reference_twists_bit_for_bit(monkeypatch, meth
     assert hit == {"p_min<=0", "p_min>0", "band", "in band"}, hit
 
 
-@pytest.mark.parametrize("bad", ["wrench", "normal"])
+@pytest.mark.parametrize("bad", ["wrench", "normal", "stale"])
 def test_the_fast_controller_faults_as_the_reference(monkeypatch, bad):
-    """A non-finite sample or a zero normal: the same DeviceFault (kind, message), then zero twists until reset."""
+    """A non-finite sample, a zero normal or a stamp that stops advancing: the same DeviceFault (kind, message),
+    then zero twists until reset."""
     from softlab.errors import DeviceFault
 
     ref, fast = _controllers(monkeypatch, "ep")
@@ -218,12 +219,15 @@ def test_the_fast_controller_faults_as_the_reference(monkeypatch, bad):
     normal = (0.0, 0.0, 1.0)
     if bad == "wrench":
         raw[4] = math.nan
-    else:
+    elif bad == "normal":
         normal = (0.0, 0.0, 0.0)
     errors = []
     for c in (ref, fast):
+        if bad == "stale":  # the same stamp again and again: the stale_cycles-th repeat faults
+            for _ in range(c.options.stale_cycles - 1):
+                assert c.step_floats(raw, normal, 19) == c.last._twist
         with pytest.raises(DeviceFault) as exc:
-            c.step_floats(raw, normal, 20)
+            c.step_floats(raw, normal, 19 if bad == "stale" else 20)
         errors.append((exc.value.kind, exc.value.device, str(exc.value), c.last.fault))
         assert c.step_floats(w, (0.0, 0.0, 1.0), 21) == (0.0,) * 6
     assert errors[0] == errors[1]

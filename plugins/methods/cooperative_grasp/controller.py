@@ -260,6 +260,8 @@ class ForceController:
         lib = kernel()
         self._sstale = 2  # the compiled smoother's copy of ruckig's input: 2 all of it, 1 v and a, 0 none
         self._ck, self.kernel = (None, "reference") if lib is None else (ControlKernel(self, lib, smoother()), "fast")
+        if self._ck is not None and self._ck.sm is not None:
+            self.step_floats = self._ck.step_floats  # the same checks, then one C call: no extra call a cycle
         self.reset()
 
     # -- state ---------------------------------------------------------------

@@ -365,6 +365,9 @@ class Compiled:
             op.after_step(sim, dt)
 
 
+_ZERO6 = (0.0,) * 6
+_ndarray = None  # numpy's ndarray, bound when the first ControlKernel is made (no numpy import at module load)
+
 # the controller's vector K (offsets: the K_* #defines of ch4_kernel.c)
 K_IN, K_OUT, K_BIAS, K_N, K_CONST, K_VERTS = 0, 18, 58, 78, 81, 111
 K_V = 6  # the smoother's velocity (the twist) and acceleration, K[6:18]
@@ -389,8 +392,12 @@ class ControlKernel:
         import struct
         import weakref
 
+        import numpy as np
+
         from .algorithms import TANGENTIAL_EPS
 
+        global _ndarray
+        _ndarray = np.ndarray
         if lib.softlab_ch4_control_layout() != K_VERTS:
             raise SoftlabError("the ch. 4 kernel's controller layout does not match fast_kernel.py",
                                hint=f"set {ENV}=reference, and report it")
@@ -452,6 +459,31 @@ class ControlKernel:
         out = [(ctypes.c_double * 6)() for _ in range(3)]
         self._sm_lib.softlab_ch4_smoother_get(self.sm, *out)
         return tuple(list(a) for a in out)
+
+    def step_floats(self, raw_wrench, normal, stamp: float | None = None) -> tuple:
+        """``ForceController.step_floats`` with the compiled smoother: the reference's stamp check and wrench
+        conversion, then :meth:`step` (the controller binds it in place of its own, one call less a cycle)."""
+        c = self.c
+        if c._faulted:
+            return _ZERO6
+        if stamp is not None:
+            last = c._last_stamp
+            if last is not None and stamp <= last:
+                c._same += 1
+                if c._same >= c._stale_cycles:
+                    c._faulted = True
+                    c._halt()
+                    c.last.fault = "stale"
+                    raise DeviceFault(
+                        f"F/T data stale: timestamp {stamp!r} has not advanced for {c._same} cycles",
+                        device="ft",
+                        kind="stale",
+                    )
+            else:
+                c._same = 0
+                c._last_stamp = stamp
+        w = raw_wrench.tolist() if type(raw_wrench) is _ndarray and raw_wrench.ndim == 1 else raw_wrench
+        return self.step(float(w[0]), float(w[1]), float(w[2]), float(w[3]), float(w[4]), float(w[5]), normal)
 
     def step(self, w0: float, w1: float, w2: float, w3: float, w4: float, w5: float, normal) -> tuple:
         """``ForceController.step_floats`` after the stamp check and the wrench's conversion to floats."""
