@@ -16,6 +16,9 @@ opening in pixels, since a jaw angle is defined modulo π; the best grasp over a
 returned (Dex-Net returns the best of the last); equal qualities (the analytic quality is a fraction of
 noisy copies, so ties are common) are ordered by how well the contact normals line up with the jaw axis.
 
+A candidate whose jaws find no object between them, or whose tip starts on it, scores 0 whatever the
+quality function says (:func:`.sampler.close_jaws` decides, before the quality is asked).
+
 ``plan`` returns a :class:`PlanResult` (the grasp or the reason there is none); ``plan_grasp`` the grasp
 or ``None``, ``why_no_grasp`` the reason.
 """
