@@ -42,8 +42,6 @@ grasp, the alignment, the closure, the evidence and the label's reason.
 
 from __future__ import annotations
 
-import functools
-import math
 from typing import Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -52,6 +50,7 @@ from softlab.api import Method, TrialResult
 from softlab.errors import DeviceFault, SoftlabError, did_you_mean
 
 from .judge import FAILURES, LABELS, Evidence, Tolerances, judge
+from .support import _plain, choose_closure, contact_height, library_closure, quat_matrix, simulated_closure
 
 METRICS = ("planned", "quality", "grasp_width_mm", "aperture_mm", "trigger_force_n", "trigger_above_center_mm",
            "pushed_mm", "slip_mm", "lift_mm", "closed_fraction", "sim_seconds")
@@ -119,69 +118,6 @@ class GraspOptions(BaseModel):
 
     def tolerances(self) -> Tolerances:
         return Tolerances(self.hold_tolerance_m, self.clear_m, self.closed_fraction, self.stuck_m, self.pushed_m)
-
-
-@functools.lru_cache(maxsize=16)
-def simulated_closure(hand: str, name: str, side: str):
-    """The hand model's free-space closure (CS, trajectories), computed once per process."""
-    from softlab_plugins.methods.closure_signature.simulate import simulate_closure
-
-    return simulate_closure(hand, name, side)
-
-
-@functools.lru_cache(maxsize=16)
-def library_closure(hand: str, name: str, side: str):
-    """The :class:`Closure` (CS, aperture) of the library for one hand, closure and side."""
-    from softlab_plugins.methods.closure_signature.library import Closure
-    from softlab_plugins.methods.closure_signature.simulate import closures
-
-    spec = closures(hand)[name]
-    r = simulated_closure(hand, name, side)
-    return Closure.from_trajectories(hand, name, spec["kind"], r.cs, r.trajectories)
-
-
-def choose_closure(o: GraspOptions):
-    """(closure, its spec, warnings) for the trial: the named one, or 'auto' by the object's size (§1.2.2)."""
-    from softlab_plugins.methods.closure_signature.library import object_size, select_closure
-    from softlab_plugins.methods.closure_signature.simulate import closures
-
-    specs = closures(o.hand)
-    if o.closure == "auto":
-        lib = [library_closure(o.hand, n, o.side) for n in specs]
-        c, warnings = select_closure(lib, object_size(o.object), rule=o.selection)
-        return c, specs[c.name], warnings
-    if o.closure not in specs:
-        raise SoftlabError(f"{o.hand} has no closure '{o.closure}'", hint=did_you_mean(o.closure, specs))
-    return library_closure(o.hand, o.closure, o.side), specs[o.closure], []
-
-
-def contact_height(sim: Any) -> float | None:
-    """Height (m) of the highest contact between the hand and the object in a MuJoCo tabletop scene, or None.
-
-    Reads the scene's contact list (``sim.data``) with its geom classes (``sim.kind``: 1 finger, 2 palm,
-    3 wrist, 4 object); a scene without them (another simulator, a script) gives None.
-    """
-    data, kind = getattr(sim, "data", None), getattr(sim, "kind", None)
-    if data is None or kind is None or not hasattr(data, "ncon"):
-        return None
-    best = None
-    for i in range(int(data.ncon)):
-        c = data.contact[i]
-        k1, k2 = int(kind[c.geom1]), int(kind[c.geom2])
-        if {k1, k2} & {1, 2, 3} and 4 in (k1, k2):
-            z = float(c.pos[2])
-            best = z if best is None else max(best, z)
-    return best
-
-
-def quat_matrix(q) -> Any:
-    """Rotation matrix of a unit quaternion w x y z (MuJoCo's order)."""
-    import numpy as np
-
-    w, x, y, z = (float(a) for a in np.asarray(q, float) / np.linalg.norm(q))
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 class TabletopGrasp(Method):
@@ -607,23 +543,4 @@ class _Trial:
         return TrialResult(success=success, outcome=label, metrics=self.metrics, notes=reason, data=self.data)
 
 
-def _plain(x: Any) -> Any:
-    """JSON-able copy of a planner's or aligner's info (arrays to lists, non-finite floats to None)."""
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(float(x)) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (str, int, bool)) or x is None:
-        return x
-    return str(x)
-
-
-__all__ = ["TabletopGrasp", "GraspOptions", "LABELS", "FAILURES", "METRICS"]
+__all__ = ["TabletopGrasp", "GraspOptions", "LABELS", "FAILURES", "METRICS", "library_closure", "simulated_closure"]
