@@ -177,7 +177,9 @@ def plan(depth, K: Intrinsics, camera_pose, *, width: float, rng: np.random.Gene
     if not scene.valid.any():
         return none("the depth image has no returns (every pixel is 0)")
     if not scene.objects.any():
-        return none(f"nothing stands more than {cfg.min_object_height * 1000:.0f} mm above the table")
+        top = float(scene.height[scene.valid].max())
+        return none(f"nothing stands more than {cfg.min_object_height * 1000:.0f} mm above the table (the highest "
+                    f"point is {top * 1000:.0f} mm; is the camera pose right?)")
     p1, p2 = antipodal_pairs(scene, width=width, friction=cfg.friction, grad_thresh=cfg.depth_grad_thresh,
                              max_edge_pixels=cfg.max_edge_pixels, rng=rng)
     if len(p1) == 0:

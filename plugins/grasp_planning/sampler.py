@@ -69,6 +69,8 @@ def prepare(depth, K: Intrinsics, camera_pose, *, sigma: float = 1.0, min_height
     world heights and the object mask."""
     from scipy import ndimage
 
+    if not isinstance(K, Intrinsics):
+        raise SoftlabError(f"camera intrinsics must be an Intrinsics, got {type(K).__name__}")
     d = check_depth(depth, K)
     T = check_pose(camera_pose)
     valid = d > 0

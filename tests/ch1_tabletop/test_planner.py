@@ -168,12 +168,22 @@ def test_bad_depth_images_are_refused(bad, what):
     ({"width": float("nan")}, "jaw width"), ({"width": 2.0}, "jaw width"),
     ({"config": {"n_seed": 0}}, "n_seed"), ({"config": {"bogus": 1}}, "unknown key"),
     ({"config": {"friction": float("inf")}}, "friction"), ({"pose": np.full((4, 4), np.nan)}, "camera_pose"),
-    ({"pose": np.diag([2.0, 1, 1, 1])}, "rigid"), ({"rng": 3}, "Generator"),
+    ({"pose": np.diag([2.0, 1, 1, 1])}, "rigid"), ({"rng": 3}, "Generator"), ({"K": {"fx": 1}}, "Intrinsics"),
 ])
 def test_bad_arguments_are_refused(kwargs, what):
     K, pose = camera()
     d = render(K, pose, [{"kind": "box", "size": (0.2, 0.1, 0.04), "centre": (0.0, 0.0)}])
     args = {"width": 0.1, "rng": np.random.default_rng(0), "config": None}
-    args.update({k: v for k, v in kwargs.items() if k != "pose"})
+    args.update({k: v for k, v in kwargs.items() if k not in ("pose", "K")})
     with pytest.raises(SoftlabError, match=what):
-        plan_grasp(d, K, kwargs.get("pose", pose), **args)
+        plan_grasp(d, kwargs.get("K", K), kwargs.get("pose", pose), **args)
+
+
+def test_a_camera_pose_below_the_objects_says_so():
+    """A camera given 0.5 m above the table that is really 0.6 m up sees everything 10 cm below the table."""
+    from softlab_plugins.grasp_planning.planner import top_down_pose
+
+    K, pose = camera()
+    d = render(K, pose, [{"kind": "box", "size": (0.2, 0.1, 0.04), "centre": (0.0, 0.0)}])
+    why = why_no_grasp(d, K, top_down_pose(0.5), width=0.1, rng=np.random.default_rng(0))
+    assert "highest point is -60 mm" in why and "camera pose" in why
