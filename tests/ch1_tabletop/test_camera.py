@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from softlab.errors import SoftlabError
-from softlab_plugins.worlds.tabletop import load_depth_npy, load_depth_png, save_depth_npy, save_depth_png
+from softlab_plugins.worlds.tabletop import (depth_from_rows, load_depth_npy, load_depth_png, save_depth_npy,
+                                             save_depth_png)
 from softlab_plugins.worlds.tabletop.scene import TabletopSim
 from softlab_plugins.worlds.tabletop.world import TabletopOptions, TabletopWorld
 
@@ -147,6 +148,20 @@ def test_depth_files_round_trip_as_png_mm_and_npy(tmp_path):
     (tmp_path / "x.png").write_bytes(b"not a png")
     with pytest.raises(SoftlabError, match="not a PNG"):
         load_depth_png(tmp_path / "x.png")
+
+
+def test_a_recorded_depth_stream_becomes_the_image_again():
+    rng = np.random.default_rng(10)
+    depth = rng.uniform(0.4, 0.7, (6, 8)).astype(np.float32)
+    order = rng.permutation(6)  # rows in any order
+    rows = {"v": order.astype(float), **{f"u{u}": depth[order, u] for u in range(8)}}
+    np.testing.assert_array_equal(depth_from_rows(rows), depth)
+    with pytest.raises(SoftlabError, match="once each"):
+        depth_from_rows({**rows, "v": np.zeros(6)})
+    with pytest.raises(SoftlabError, match="u0"):
+        depth_from_rows({"v": rows["v"], "u1": rows["u1"]})
+    with pytest.raises(SoftlabError, match="NaN"):
+        depth_from_rows({**rows, "u3": np.full(6, np.nan)})
 
 
 def test_the_depth_camera_device_reads_the_worlds_camera():

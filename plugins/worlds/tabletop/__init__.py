@@ -8,4 +8,4 @@ the wrist F/T from the contact forces and an overhead depth camera by ray castin
 - :mod:`.plugin`: its registration.
 """
 
-from .depth import load_depth_npy, load_depth_png, save_depth_npy, save_depth_png  # noqa: F401
+from .depth import depth_from_rows, load_depth_npy, load_depth_png, save_depth_npy, save_depth_png  # noqa: F401

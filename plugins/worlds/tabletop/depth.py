@@ -11,6 +11,8 @@ from the generator the world seeds per trial (a depth sensor's noise; clipped at
 Depth files: ``save_depth_npy`` (float32 metres) and ``save_depth_png`` (16-bit grey, millimetres,
 the ROS ``16UC1`` convention; 0 stays 0; a depth beyond 65.535 m is refused), and their readers.
 The PNG is written with zlib alone, so no imaging library is needed to export a trial's images.
+A trial records its image as the stream ``depth``, one row per image row (``v``, then ``u0`` … ``u<w-1>``,
+the tabletop_grasp method's layout); :func:`depth_from_rows` puts it back together for these writers.
 """
 
 from __future__ import annotations
@@ -95,6 +97,20 @@ def save_depth_npy(path: str | Path, depth) -> Path:
     path = Path(path)
     np.save(path, d.astype(np.float32), allow_pickle=False)
     return path
+
+
+def depth_from_rows(rows) -> np.ndarray:
+    """The depth image (float32, metres) of a recorded ``depth`` stream: a mapping or DataFrame with the
+    columns ``v`` (the image row) and ``u0`` … ``u<w-1>``, one row per image row (one capture)."""
+    cols = {str(k): np.asarray(rows[k], float) for k in (rows.columns if hasattr(rows, "columns") else rows)}
+    us = sorted((int(k[1:]), k) for k in cols if k[:1] == "u" and k[1:].isdigit())
+    if "v" not in cols or not us or [i for i, _ in us] != list(range(len(us))):
+        raise SoftlabError("a depth stream has the columns v, u0 … u<w-1> (one row per image row)")
+    v = cols["v"]
+    if v.size == 0 or not np.all(np.isfinite(v)) or not np.array_equal(np.sort(v), np.arange(v.size)):
+        raise SoftlabError(f"the depth stream's rows v are not 0 … {v.size - 1} once each (one capture)")
+    img = np.column_stack([cols[k] for _, k in us])[np.argsort(v)]
+    return check_depth(img, what="the recorded depth stream")
 
 
 def load_depth_npy(path: str | Path) -> np.ndarray:
