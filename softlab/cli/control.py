@@ -27,6 +27,7 @@ ACTIONS: dict[str, tuple[str, str]] = {
     "ready": ("ready", "ready"),
     "note": ("note", "note TEXT..."),
     "verdict": ("verdict", "verdict INDEX success|failure"),
+    "answer": ("answer", "answer PROMPT-ID VALUE..."),
 }
 
 
@@ -45,6 +46,10 @@ def _args(action: str, words: list[str]) -> dict:
         if len(words) != 2 or words[1] not in ("success", "failure") or not words[0].isdigit():
             raise SoftlabError(f"verdict: expected a trial index and success or failure, got '{text}'", hint=usage)
         return {"index": int(words[0]), "success": words[1] == "success"}
+    if action == "answer":  # a pending prompt's id (softlab control RUN status lists them) and the answer
+        if len(words) < 2:
+            raise SoftlabError(f"answer: expected a prompt id and a value, got '{text}'", hint=usage)
+        return {"id": words[0], "value": " ".join(words[1:])}
     if words:
         raise SoftlabError(f"{action} takes no arguments (got '{text}')", hint=usage)
     return {}
@@ -55,7 +60,7 @@ def control(
     run: str = typer.Argument(..., metavar="RUN", help="Run id or a unique prefix (see `softlab runs`)."),
     action: str = typer.Argument(..., metavar="ACTION",
                                  help="status, pause, resume, stop, abort, estop, ready, note TEXT, "
-                                      "verdict INDEX success|failure"),
+                                      "verdict INDEX success|failure, answer PROMPT-ID VALUE"),
     words: Optional[List[str]] = typer.Argument(None, metavar="ARGS", help="the action's arguments"),
     store: Optional[Path] = typer.Option(
         None, "--store", help="Store file (SQLite); default $SOFTLAB_STORE or ./softlab-store.sqlite."
