@@ -1,9 +1,9 @@
 # Mag-Gripper with and without the electromagnet (thesis §3.3.3): the same grasp of the T-shirt by the
 # 1.8 cm plate, 10 times with the magnet on during pre-grasping and 10 times with it off (the face then
-# has to touch the plate for the FSR to sense it). The thesis also measured the distance between the
-# jaw marks (~5 cm with, ~10 cm without), the fabric caught between the jaws and a wrinkle measure: the
-# simulation does not model them (docs/ch3_mag_gripper.md). MuJoCo (mag_gripper_table), untuned.
-# The suite runs 1 repetition. Run: softlab run protocols/ch3_magnet_on_off.yaml --headless
+# has to touch the plate for the FSR to sense it). Measured as the thesis did with paint on the tips: the
+# distance between the jaw marks (thesis ~5 cm with, ~10 cm without), the fabric caught between the jaws
+# and a wrinkle measure, from the cloth's mesh (measures.py; docs/ch3_mag_gripper.md). MuJoCo
+# (mag_gripper_table), untuned. The suite runs 1 repetition. Run: softlab run protocols/ch3_magnet_on_off.yaml --headless
 format: 1
 name: ch3_magnet_on_off
 description: Mag-Gripper grasps with and without the electromagnet (MuJoCo, untuned).
@@ -22,6 +22,8 @@ rig:
     garment:
       plugin: mocap_pose
       options: {body: garment_lowest}  # sim only: the garment's lowest point (success)
+    cloth:
+      plugin: cloth_view               # sim only: the cloth's mesh and the tips (the jaw marks, fabric caught, wrinkles)
 world:
   plugin: mag_gripper_table
   options:

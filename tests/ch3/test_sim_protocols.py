@@ -15,7 +15,8 @@ from softlab.protocol.loader import load_protocol  # noqa: E402
 from softlab.store.read import read_store  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml", "ch3_uncertainty.yaml", "ch3_magnet_on_off.yaml")
+SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml", "ch3_uncertainty.yaml", "ch3_magnet_on_off.yaml",
+                 "ch3_small_objects.yaml")
 
 
 def _run(tmp_path, name, overrides):
@@ -54,9 +55,14 @@ def test_plate_size_runs_senses_contact_and_lifts(tmp_path):
     assert {"face_z", "plate_z", "fsr", "opening"} <= set(s.columns)
     from softlab_plugins.methods.mag_gripper_grasp.method import MagGripperGrasp
 
-    (rows,) = MagGripperGrasp.__new__(MagGripperGrasp).summarize(trials, None).values()
+    ((title, rows),) = MagGripperGrasp.__new__(MagGripperGrasp).summarize(trials, None).items()
+    assert title.startswith("Table 3.1")
     assert [row["plate_side_mm"] for row in rows] == [10, 18, 25]
     assert [row["successes"] for row in rows] == [f"{int(bool(x))}/1" for x in trials["success"]]
+    assert [row["thesis successes"] for row in rows] == ["8/10", "9/10", "9/10"]  # beside the thesis's
+    # one print per plate: at least the face's own print cut to the plate, at most the face's diameter
+    for row, side in zip(rows, (10, 18, 25)):
+        assert min(side * 2 ** 0.5, 20) - 0.5 < row["mark spread (mm)"] <= 20.01
 
 
 def test_garments_run(tmp_path):
@@ -105,3 +111,25 @@ def test_magnet_on_off_attracts_only_with_the_magnet(tmp_path):
     assert on["m.attraction_distance_mm"] > 1 and np.isnan(off["m.attraction_distance_mm"])
     s = r.stream(run_id, "grasp", index=int(off["index"]))
     assert (s["magnet"] == 0).all()  # the magnet never came on
+    # §3.3.3's measures: both tips marked the fabric inside the open jaws' 13 cm; with the magnet the plate
+    # tents the cloth and the face stops higher, so the closing tips meet the fabric nearer the plate
+    for t in (on, off):
+        assert 20 < t["m.jaw_mark_distance_mm"] < 130
+        assert t["m.fabric_caught_cm2"] == pytest.approx(t["m.jaw_mark_distance_mm"] * 0.3, rel=0.02)  # 3 cm tips
+        assert 0 < t["m.wrinkle_deg"] < 180
+    assert on["m.jaw_mark_distance_mm"] < off["m.jaw_mark_distance_mm"]
+
+
+def test_small_objects_run_and_show_success_per_object(tmp_path):
+    _, _, trials = _run(tmp_path, "ch3_small_objects.yaml", {"phases.0.repetitions": 1})
+    assert list(trials["level.object"]) == ["box", "comb", "barrette", "paper_clip"]
+    assert (trials["m.contact"] == 1).all()
+    lifted = trials["m.lift_mm"] > 100
+    assert (trials["success"] == lifted).all()  # success: the object's lowest point left the table
+    from softlab_plugins.methods.mag_gripper_grasp.method import MagGripperGrasp
+
+    ((title, rows),) = MagGripperGrasp.__new__(MagGripperGrasp).summarize(trials, None).items()
+    assert title.startswith("§3.3.5")
+    assert [row["object"] for row in rows] == ["box", "comb", "barrette", "paper_clip"]
+    assert [row["successes"] for row in rows] == [f"{int(x)}/1" for x in lifted]
+    assert all("mark spread (mm)" not in row for row in rows)  # no plate of known side on these

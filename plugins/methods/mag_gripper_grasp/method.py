@@ -6,8 +6,9 @@ end-effector carrying it: the ``velocity_arm`` device, in simulation the
 simulation a sim-only ``mocap_pose`` of the world's ``plate``, the fabric's
 surface over it; on a real rig a vision or motion-capture estimate) and,
 optional, ``garment`` (a sim-only ``mocap_pose`` of ``garment_lowest``, the
-cloth's lowest point, which decides success; without it success is left to
-the operator).
+cloth's lowest point, or a small object's, which decides success; without it
+success is left to the operator) and ``cloth`` (the sim-only ``cloth_view``:
+the garment's mesh and the tips, for §3.3.3's measures).
 
 The trajectory (§3.3): pre-grasp (jaws open 13 cm, magnet on unless the
 trial's ``magnet`` level is off), the magnet's face ``approach_m`` (4 cm)
@@ -25,8 +26,11 @@ blind grasp ran), ``attraction_distance_mm`` (the face's height above the
 target when the plate began to rise, > 1 mm, before contact: the magnet's
 reach; absent when it never rose before the face met it),
 ``grasp_offset_mm`` (horizontal distance from the jaws' axis to the plate at
-the grasp: where the jaw marks fall about the plate), ``lift_mm`` (the
-plate's rise), ``garment_clearance_mm`` and ``sim_seconds``. Stream ``grasp``:
+the grasp), ``mark_x_mm``/``mark_y_mm`` (the face's centre in the plate's
+frame at the grasp: where its print falls on the plate, Table 3.1's marks),
+``lift_mm`` (the plate's rise), ``garment_clearance_mm``, with ``cloth``
+``jaw_mark_distance_mm``, ``fabric_caught_cm2`` and ``wrinkle_deg``
+(measures.py, at the end of the lift) and ``sim_seconds``. Stream ``grasp``:
 mount x/y/z, face z (m), plate x/y/z (m), fsr (counts), opening (m), magnet (0/1).
 """
 
@@ -39,8 +43,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from softlab.api import Method, TrialResult
 from softlab.errors import SoftlabError
 
-METRICS = ("contact", "blind", "attraction_distance_mm", "grasp_offset_mm", "lift_mm", "garment_clearance_mm",
-           "sim_seconds")
+METRICS = ("contact", "blind", "attraction_distance_mm", "grasp_offset_mm", "mark_x_mm", "mark_y_mm", "lift_mm",
+           "garment_clearance_mm", "jaw_mark_distance_mm", "fabric_caught_cm2", "wrinkle_deg", "sim_seconds")
 MOUNT_TO_FACE = 0.060  # m, the gripper's mount to the magnet's face, actuator retracted (the device's geometry)
 
 
@@ -76,27 +80,10 @@ class MagGripperGrasp(Method):
         return METRICS
 
     def summarize(self, trials: Any, protocol: Any) -> dict:
-        """Tables 3.1/3.2 as the simulation gives them: per level of each variable, successes and the metrics."""
-        if trials is None or len(trials) == 0:
-            return {}
-        levels = [c for c in trials.columns if c.startswith("level.")]
-        rows = []
-        groups = trials.groupby(levels, sort=False) if levels else [((), trials)]
-        for key, t in groups:
-            key = key if isinstance(key, tuple) else (key,)
-            row: dict[str, Any] = {c[len("level."):]: v for c, v in zip(levels, key)}
-            ok = t["success"].dropna() if "success" in t else []
-            row["successes"] = f"{int(sum(bool(x) for x in ok))}/{len(t)}"
-            for m, label in (("m.contact", "contact sensed"), ("m.blind", "blind grasps")):
-                if m in t:
-                    row[label] = int(t[m].fillna(0).sum())
-            for m, label in (("m.attraction_distance_mm", "attraction distance (mm, mean)"),
-                             ("m.grasp_offset_mm", "grasp offset (mm, max)")):
-                if m in t and t[m].notna().any():
-                    v = t[m].dropna()
-                    row[label] = round(float(v.mean() if "mean" in label else v.max()), 1)
-            rows.append(row)
-        return {"grasps (thesis Tables 3.1-3.2; simulation, untuned)": rows}
+        """Tables 3.1/3.2 and §3.3.3-3.3.5 as the simulation gives them, beside the thesis's (tables.py)."""
+        from .tables import summarize
+
+        return summarize(trials, protocol)
 
     def _options(self, ctx: Any) -> GraspOptions:
         levels = {k: v for k, v in ctx.trial.levels.items() if k in GraspOptions.model_fields}
@@ -127,6 +114,8 @@ class _Grasp:
         if missing:
             raise SoftlabError(f"mag_gripper_grasp needs the roles {missing}", hint="see protocols/ch3_plate_size.yaml")
         self.g, self.arm, self.plate, self.garment = d["gripper"], d["arm"], d["plate"], d.get("garment")
+        self.cloth = d.get("cloth")
+        self.marks: list = [None, None]  # the jaw tips' marks on the fabric (rest coordinates), left and right
         self.rows: list[list[float]] = []
         self.rest_z: float | None = None
         self.rise_face: float | None = None
@@ -153,7 +142,34 @@ class _Grasp:
             self.rise_face = self.face_z() - self.rest_z  # the plate leaves the table: the magnet's reach
         self.rows.append([self.ctx.clock.now(), *m, self.face_z(), *p, float(s["fsr"]), float(s["opening"]),
                           1.0 if s["magnet"] else 0.0])
+        if self.cloth is not None and s["state"] == "GRASP" and any(k is None for k in self.marks):
+            self._mark()
         return s
+
+    def _mark(self):
+        """The jaw marks (measures.touch_mark): the fabric each tip first touches while the jaws close."""
+        from .measures import touch_mark
+
+        c = self.cloth.read()
+        if len(c["faces"]) == 0:
+            return
+        for i in (0, 1):
+            if self.marks[i] is None:
+                self.marks[i] = touch_mark(c["vertices"], c["faces"], c["rest"], c["tip_edges"][i],
+                                           c["half_thickness"])
+
+    def _fabric_metrics(self) -> dict:
+        """§3.3.3's measures at the end of the lift (measures.py): jaw-mark distance, fabric caught, wrinkle."""
+        from .measures import fabric_caught, jaw_mark_distance, wrinkle
+
+        c = self.cloth.read()
+        if len(c["faces"]) == 0:
+            return {}
+        out = {"wrinkle_deg": wrinkle(c["vertices"], c["faces"], c["rest"])}
+        if all(k is not None for k in self.marks):
+            out["jaw_mark_distance_mm"] = jaw_mark_distance(*self.marks) * 1e3
+            out["fabric_caught_cm2"] = fabric_caught(*self.marks, c["tip_depth"], c["rest"]) * 1e4
+        return out
 
     # -- moves -----------------------------------------------------------------------------------
     def _move_face_to(self, goal, until=None, timeout=8.0) -> bool:
@@ -248,6 +264,8 @@ class _Grasp:
                 g.grasp()  # close blind where the last descent ended
         ctx.state("grasp")
         m = self.mount()
+        T = np.asarray(self.plate.pose(), dtype=float)
+        mark = T[:3, :3].T @ (m - T[:3, 3])  # the face's centre (on the mount's axis) in the plate's frame
         grasp_offset = float(np.hypot(*(m[:2] - self.target()[:2])))
         self._wait(2.5, until=lambda s: s["opening"] < 0.005)
         ctx.state("lift")
@@ -256,7 +274,10 @@ class _Grasp:
         self._wait(0.5)
         lift = float(self.target()[2] - self.rest_z)
         metrics = {"contact": float(contact), "blind": float(blind), "grasp_offset_mm": grasp_offset * 1e3,
+                   "mark_x_mm": float(mark[0]) * 1e3, "mark_y_mm": float(mark[1]) * 1e3,
                    "lift_mm": lift * 1e3, "sim_seconds": float(ctx.clock.now() - t0)}
+        if self.cloth is not None:
+            metrics.update(self._fabric_metrics())
         if self.rise_face is not None:
             metrics["attraction_distance_mm"] = self.rise_face * 1e3
         a = np.asarray(self.rows)

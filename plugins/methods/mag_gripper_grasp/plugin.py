@@ -1,4 +1,4 @@
-"""Plugin module of the ch. 3 garment grasp: registers the ``mag_gripper_table`` world (and the method).
+"""Plugin module of the ch. 3 garment grasp: registers the ``mag_gripper_table`` world, the method and ``cloth_view``.
 
 Light on purpose (imported whenever the registries load): mujoco loads with the world.
 """
@@ -13,6 +13,13 @@ def register_worlds(register):
     from softlab_plugins.methods.mag_gripper_grasp.world import MagGripperTableWorld
 
     register(MagGripperTableWorld)
+
+
+@hookimpl
+def register_sensors(register):
+    from softlab_plugins.methods.mag_gripper_grasp.cloth_view import ClothView
+
+    register(ClothView)
 
 
 @hookimpl

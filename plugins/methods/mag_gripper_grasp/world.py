@@ -275,6 +275,12 @@ class MagGripperTableWorld(World):
         self.sim.vel[:] = 0.0
         mj.mj_forward(self.model, self.data)
         self.rest_plate_z = float(self.data.xpos[self._plate][2])
+        self.rest = self.garment_vertices()  # the cloth laid flat: its material coordinates
+        if m.nflex:
+            adr, num = m.flex_elemdataadr[0], m.flex_elemnum[0]
+            self.faces = m.flex_elem[adr:adr + 3 * num].reshape(num, 3).copy()
+        else:
+            self.faces = np.zeros((0, 3), dtype=int)
 
     def attach(self, gripper: Any) -> None:
         """Called by the mag_gripper device's sim backend: the world steps it and feeds its FSR."""
@@ -485,6 +491,18 @@ class MagGripperTableWorld(World):
             corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
             v = d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T
         return v[int(np.argmin(v[:, 2]))]
+
+    def cloth_state(self) -> dict:
+        """What the sim-only ``cloth_view`` device reports: the cloth's mesh now and laid flat, and the tips.
+
+        ``vertices`` and ``rest`` (N x 3, m), ``faces`` (F x 3), ``half_thickness`` (m, the fabric's),
+        ``tip_edges`` (2 x 3: the middle of each tip's inner bottom edge, left then right), ``tip_depth`` (m,
+        the tips' extent along y). No cloth (a small object): no vertices, no faces.
+        """
+        d, (tx, ty, tz) = self.data, TIP_SIZE
+        edges = [d.geom_xpos[t] + (sx * tx, 0.0, -tz) for t, sx in zip(self._tips, (1.0, -1.0))]
+        return {"vertices": self.garment_vertices(), "rest": self.rest.copy(), "faces": self.faces.copy(),
+                "half_thickness": self.fabric / 2, "tip_edges": np.array(edges), "tip_depth": 2 * ty}
 
     def plate_position(self) -> np.ndarray:
         return self.data.xpos[self._plate].copy()
