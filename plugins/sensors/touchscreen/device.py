@@ -1,8 +1,8 @@
 """The touchscreen device: presents a stimulus, then yields touch samples until the participant is done.
 
 Interface (shared by every backend, so a protocol runs unchanged on the
-virtual writer and, in a later release, on the capture page in a
-participant's browser):
+virtual writer and on the capture page in a participant's browser,
+``real.py``):
 
 - ``screen``: what converts the samples: ``width_px``/``height_px`` (CSS px),
   ``device_pixel_ratio`` (device px per CSS px) and the pointer type.
