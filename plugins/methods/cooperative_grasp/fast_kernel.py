@@ -251,13 +251,72 @@ def smoother_why_not() -> str:
     return _smoother_why_not
 
 
-class Compiled:
-    """A :class:`~.world.TransportSim`'s step through the C substep: its state copied in, stepped, copied out.
+# the state a step leaves that is read every cycle (the plate's pose, the wrench, the time, the normal force)
+# is written back as attributes; the rest is read on demand from the vector (:func:`_lazy_class`)
+_COLD = {"_xb": (S_XB, 3), "_vb": (S_VB, 3), "_wb": (S_WB, 3), "_qb": (S_QB, 4), "_Rb": (S_RB, 9),
+         "_vp": (S_VP, 3), "_wp": (S_WP, 3), "_qp": (S_QP, 4), "_z": (S_Z, 3), "contact_area": (S_CA, 1),
+         "slipping": (S_SLIP, 1), "_corner_fields": (S_CF, 12), "hand_wrench": (S_CMD + 6, 6)}
+_LAZY: dict[type, type] = {}
 
-    The simulator's tuples stay the state everyone reads; the C kernel keeps
-    its own copy in a vector and writes the tuples back after each substep.
-    Python code that changes the state (``reset``, the reference contact)
-    sets ``sim._stale`` and the next step copies it in again.
+
+def _cold_property(name: str, at: int, n: int) -> property:
+    if name == "slipping":
+        def get(s):
+            return s._T[at] != 0.0
+
+        def put(s, v):
+            s._fast.write(at, (1.0 if v else 0.0,))
+    elif name == "_corner_fields":
+        def get(s):  # None until a contact evaluation after the reset, as the reference keeps it
+            return s._T[at:at + n] if s._fast.have_fields else None
+
+        def put(s, v):
+            s._fast.have_fields = v is not None
+            s._fast.write(at, (0.0,) * n if v is None else v)
+    elif name == "hand_wrench":
+        def get(s):
+            T = s._T
+            return T[at:at + 3], T[at + 3:at + 6]
+
+        def put(s, v):
+            import numpy as np
+
+            s._fast.write(at, tuple(np.asarray(v, float).reshape(-1).tolist()))
+    elif n == 1:
+        def get(s):
+            return s._T[at]
+
+        def put(s, v):
+            s._fast.write(at, (float(v),))
+    else:
+        def get(s):
+            return s._T[at:at + n]
+
+        def put(s, v):
+            s._fast.write(at, tuple(v))
+    return property(get, put, doc=f"{name}: read from the compiled kernel's state vector")
+
+
+def _lazy_class(base: type) -> type:
+    """``base`` (a TransportSim class) with the cold part of the state read from the kernel's vector."""
+    cls = _LAZY.get(base)
+    if cls is None:
+        ns = {name: _cold_property(name, at, n) for name, (at, n) in _COLD.items()}
+        ns["__doc__"] = base.__doc__
+        cls = _LAZY[base] = type(base.__name__, (base,), ns)
+    return cls
+
+
+class Compiled:
+    """A :class:`~.world.TransportSim`'s step through the C substep: its state in a vector, stepped there.
+
+    After a step, the state read every cycle (the plate's pose, the wrench,
+    the time, the normal force) is written back as the simulator's
+    attributes; the rest (box, velocities, bristle, corners) is read on
+    demand from the vector through properties of the simulator's class
+    (:func:`_lazy_class`), whose setters write into the vector. Python code
+    that changes the hot attributes (``reset``, the reference contact) sets
+    ``sim._stale`` and the next step copies the state in again.
     """
 
     def __init__(self, sim, lib):
@@ -277,6 +336,7 @@ class Compiled:
         self._state_out = struct.Struct(f"{S_CMD}d").unpack_from
         self._state_hand_out = struct.Struct(f"{S_CMD + 12}d").unpack_from  # and the hand's wrench
         self._inputs = struct.Struct("14d").pack_into  # the commanded twist, the hand, the hand flag, h
+        self._packers: dict = {}
         self._substep = lib.softlab_ch4_substep
         # the virtual operator's hand in C (softlab_ch4_step): its parameters O, copied after each plan
         if lib.softlab_ch4_operator_layout() != N_OP:
@@ -295,6 +355,19 @@ class Compiled:
         from .operator import Operator
 
         self._Operator = Operator
+        self.have_fields = False  # the contact's corner fields exist (a contact was evaluated since the reset)
+        sim._T = self._state_hand_out(self.S)
+        sim.__class__ = _lazy_class(type(sim))
+
+    def write(self, at: int, values: tuple) -> None:
+        """Set part of the state vector (a cold attribute's setter) and re-read it."""
+        struct_pack = self._packers.get(len(values))
+        if struct_pack is None:
+            import struct
+
+            struct_pack = self._packers[len(values)] = struct.Struct(f"{len(values)}d").pack_into
+        struct_pack(self.S, at * 8, *values)
+        self.sim._T = self._state_hand_out(self.S)
 
     def push(self) -> None:
         """Copy the simulator's state into the kernel's vector (after a reset or a reference contact)."""
@@ -302,6 +375,7 @@ class Compiled:
         self._state_in(self.S, 0, *s._xb, *s._vb, *s._wb, *s._qb, *s._Rb, *s._xp, *s._vp, *s._wp, *s._qp, *s._Rp,
                        *s._z, 1.0 if s.slipping else 0.0, s.t, s.normal_force, s.contact_area, *s._wrench,
                        *(s._corner_fields or (0.0,) * 12))
+        s._T = self._state_hand_out(self.S)
         s._stale = False
 
     def push_operator(self, op) -> None:
@@ -336,17 +410,13 @@ class Compiled:
             self._cmd_in(S, S_CMD * 8, *sim._cmd)
             self._hh_in(S, (S_CMD + 13) * 8, h)
             self._step(*self._args, n)
-            T = out(S)
-            sim._xb, sim._vb, sim._wb, sim._qb, sim._Rb = T[0:3], T[3:6], T[6:9], T[9:13], T[13:22]
-            sim._xp, sim._vp, sim._wp, sim._qp, sim._Rp = T[22:25], T[25:28], T[28:31], T[31:35], T[35:44]
-            sim._z, sim.slipping, sim.t, sim.normal_force, sim.contact_area = \
-                T[44:47], T[47] != 0.0, T[48], T[49], T[50]
-            sim._wrench, sim._corner_fields = T[51:57], T[57:69]
-            sim.hand_wrench = (T[69 + 6:69 + 9], T[69 + 9:69 + 12])
+            sim._T = T = out(S)
+            sim._xp, sim._Rp, sim._wrench, sim.t, sim.normal_force = T[22:25], T[35:44], T[51:57], T[48], T[49]
+            self.have_fields = True
             sim._pose_cache = None
             op.after_step(sim, dt)
             return
-        P, inputs, at, substep, out = self.P, self._inputs, S_CMD * 8, self._substep, self._state_out
+        P, inputs, at, substep = self.P, self._inputs, S_CMD * 8, self._substep
         for _ in range(n):
             if op is not None:
                 (f0, f1, f2), (m0, m1, m2) = op.impedance(sim)
@@ -354,12 +424,9 @@ class Compiled:
             else:
                 inputs(S, at, *sim._cmd, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, h)
             substep(S, P)
-            T = out(S)
-            sim._xb, sim._vb, sim._wb, sim._qb, sim._Rb = T[0:3], T[3:6], T[6:9], T[9:13], T[13:22]
-            sim._xp, sim._vp, sim._wp, sim._qp, sim._Rp = T[22:25], T[25:28], T[28:31], T[31:35], T[35:44]
-            sim._z, sim.slipping, sim.t, sim.normal_force, sim.contact_area = \
-                T[44:47], T[47] != 0.0, T[48], T[49], T[50]
-            sim._wrench, sim._corner_fields = T[51:57], T[57:69]
+            sim._T = T = out(S)
+            sim._xp, sim._Rp, sim._wrench, sim.t, sim.normal_force = T[22:25], T[35:44], T[51:57], T[48], T[49]
+            self.have_fields = True
         sim._pose_cache = None
         if op is not None:
             op.after_step(sim, dt)
