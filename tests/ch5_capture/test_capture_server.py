@@ -6,6 +6,7 @@ import http.client
 import json
 import ssl
 import time
+from pathlib import Path
 
 import pytest
 from websockets.exceptions import ConnectionClosed, InvalidStatus
@@ -16,7 +17,11 @@ from softlab_plugins.sensors.touchscreen import messages as M
 from softlab_plugins.sensors.touchscreen.plugin import TouchscreenOptions
 from softlab_plugins.sensors.touchscreen.real import RealTouchscreen
 
+from cli_run import cli
+
 from .pageclient import FakePage, rows
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def wait_for(cond, timeout=10.0):
@@ -214,3 +219,15 @@ def test_given_certificate_files_must_load(tmp_path):
     with pytest.raises(SoftlabError, match="go together"):
         RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
                                            cert_file=str(bad)))
+
+
+def test_run_lan_sets_the_option_of_the_devices_that_have_it(capsys):
+    from softlab.cli.run import _serve_on_lan
+    from softlab.protocol.loader import load_protocol
+
+    loaded = load_protocol(ROOT / "protocols" / "ch5_exp1_workspace.yaml", backend="real")
+    assert loaded.device_options["screen"].lan is False
+    _serve_on_lan(loaded)
+    assert loaded.device_options["screen"].lan is True
+    code, out, err = cli(capsys, "run", ROOT / "protocols" / "ch2_guidance.yaml", "--lan", "--headless")
+    assert code == 2 and "--lan: no device of this rig serves a page" in err and out == ""

@@ -1,1 +1,4 @@
-"""Touchscreen sensor: touch samples {t, x, y, stroke, pointer} in CSS px; `sim`: a virtual writer, `real`: a capture page in the participant's browser."""
+"""Touchscreen sensor: touch samples {t, x, y, stroke, pointer} in CSS px.
+
+`sim`: a virtual writer; `real`: a capture page in the participant's browser.
+"""

@@ -33,7 +33,8 @@ class TouchscreenOptions(BaseModel):
     host: str = Field("127.0.0.1", description="real: address the page is served on (a loopback one; "
                                                "lan: true for the LAN)")
     port: int = Field(8765, ge=0, le=65535, description="real: TCP port of the page (0: any free port)")
-    lan: bool = Field(False, description="real: serve on the LAN (softlab run --lan): HTTPS, a per-run token in the URL")
+    lan: bool = Field(False, description="real: serve on the LAN (softlab run --lan): HTTPS, a per-run token "
+                                         "in the URL")
     lan_host: Optional[str] = Field(None, description="real, lan: the LAN address to bind (default: this machine's)")
     cert_file: Optional[str] = Field(None, description="real, lan: PEM certificate (default: self-signed, made once)")
     key_file: Optional[str] = Field(None, description="real, lan: the certificate's PEM key")
