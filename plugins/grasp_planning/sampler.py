@@ -31,6 +31,12 @@ from softlab.errors import SoftlabError
 from .camera import Intrinsics, check_depth
 
 
+#: the jaw opening in pixels is followed no nearer than this depth (m), and a speck (fewer than this
+#: fraction of the pixels) nearer than the rest does not set it: both bound the profiles' length
+NEAR_DEPTH = 0.1
+NEAR_QUANTILE = 0.001
+
+
 @dataclass(frozen=True)
 class DepthScene:
     """A depth image prepared for planning (arrays (h, w); depths in m along the camera's z)."""
@@ -44,6 +50,7 @@ class DepthScene:
     objects: np.ndarray  # bool: higher than min_height above the table
     K: Intrinsics
     pose: np.ndarray  # 4×4 world-from-camera
+    near: float = NEAR_DEPTH  # the nearest depth that counts (m): see :func:`near_depth`
 
     def to_world(self, p_cam: np.ndarray) -> np.ndarray:
         p = np.asarray(p_cam, float)
@@ -85,8 +92,9 @@ def prepare(depth, K: Intrinsics, camera_pose, *, sigma: float = 1.0, min_height
     p = K.deproject(uu, vv, filled)
     height = np.where(valid, p @ T[2, :3] + T[2, 3], 0.0)
     objects = valid & (height > min_height)
+    near = float(np.quantile(filled, NEAR_QUANTILE))
     return DepthScene(filled.astype(np.float32), smooth.astype(np.float32), gu.astype(np.float32),
-                      gv.astype(np.float32), valid, height, objects, K, T)
+                      gv.astype(np.float32), valid, height, objects, K, T, max(near, NEAR_DEPTH))
 
 
 def edge_pixels(scene: DepthScene, *, grad_thresh: float = 0.0025) -> tuple[np.ndarray, np.ndarray]:
@@ -198,7 +206,7 @@ def close_jaws(scene: DepthScene, u, v, angle, *, width: float, depth_offset: fl
         prof = prof + noise
     # first pass: the jaw opening in pixels at the highest point between the tips seen from the nearest
     # depth in the image (an upper bound), then the jaw plane and the opening at the jaw plane
-    half0 = 0.5 * width * f_axis[:, None] / float(max(scene.depth.min(), 1e-3))
+    half0 = 0.5 * width * f_axis[:, None] / near_depth(scene)
     inside0 = np.abs(s)[None, :] <= half0
     z_top = np.where(inside0, prof, np.inf).min(axis=1)
     half = 0.5 * width * f_axis / np.maximum(z_top, 1e-3)
@@ -238,10 +246,15 @@ def close_jaws(scene: DepthScene, u, v, angle, *, width: float, depth_offset: fl
     return Jaws(ok, z, s1, s2, half, w, cos1, cos2)
 
 
+def near_depth(scene: DepthScene) -> float:
+    """The depth that sets the widest jaw opening in pixels (the length of the sampled profiles)."""
+    return scene.near
+
+
 def profile_offsets(scene: DepthScene, width: float, step: float = 0.5) -> np.ndarray:
     """The sample positions (px) along a jaw line: enough for the widest opening in this image."""
     f = max(scene.K.fx, scene.K.fy)
-    half = 0.5 * width * f / float(max(scene.depth.min(), 1e-3)) + 2 * step
+    half = 0.5 * width * f / near_depth(scene) + 2 * step
     k = int(math.ceil(half / step))
     return np.arange(-k, k + 1) * step
 

@@ -187,3 +187,13 @@ def test_a_camera_pose_below_the_objects_says_so():
     d = render(K, pose, [{"kind": "box", "size": (0.2, 0.1, 0.04), "centre": (0.0, 0.0)}])
     why = why_no_grasp(d, K, top_down_pose(0.5), width=0.1, rng=np.random.default_rng(0))
     assert "highest point is -60 mm" in why and "camera pose" in why
+
+
+def test_a_speck_near_the_lens_does_not_set_the_jaw_opening():
+    """One pixel reading 1 mm (dust on the lens) would make the opening in pixels 500× too long."""
+    K, pose = camera()
+    d = render(K, pose, [{"kind": "box", "size": (0.2, 0.1, 0.04), "centre": (0.0, 0.0)}])
+    d[5, 5] = 0.001
+    res = plan(d, K, pose, width=0.13, rng=np.random.default_rng(0))
+    assert res.scene.near == pytest.approx(0.56, abs=1e-6)
+    assert abs(res.grasp.width - 0.1) < PX_TOL * _pixel_m(K, 0.56)
