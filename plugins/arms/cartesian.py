@@ -129,6 +129,8 @@ class CartesianMove:
         return min(max(u, 0.0), 1.0), du, ddu
 
     def at_phase(self, u: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.angle < 1e-12:  # a pure translation (the usual move): no slerp to pay for
+            return self.p0 + u * (self.p1 - self.p0), self.q1.copy()
         return self.p0 + u * (self.p1 - self.p0), slerp(self.q0, self.q1, u)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:

@@ -298,12 +298,23 @@ class Chain:
 
     def __init__(self, spec: ArmSpec, base: np.ndarray | None = None, tool: np.ndarray | None = None):
         self.spec = spec
-        self.base = np.eye(4) if base is None else np.asarray(base, float)
-        self.tool = np.eye(4) if tool is None else np.asarray(tool, float)
+        self._base = np.eye(4) if base is None else np.array(base, float)
+        self._base_rows = [tuple(float(x) for x in row) for row in self._base[:3]]
+        self._tool = np.eye(4) if tool is None else np.array(tool, float)
         self.n = len(spec.joints)
         self.lower, self.upper, self.home = spec.lower, spec.upper, spec.home.copy()
-        self._offsets = [j.offset for j in spec.joints]
-        self._end = spec.flange @ self.tool
+        self._rows = [tuple(float(x) for x in j.offset[:3].ravel()) for j in spec.joints]
+        self._end = spec.flange @ self._tool
+
+    @property
+    def base(self) -> np.ndarray:
+        """World-from-base (4x4); fixed at construction (the FK holds it as floats)."""
+        return self._base.copy()
+
+    @property
+    def tool(self) -> np.ndarray:
+        """Flange-from-wrist (4x4); fixed at construction."""
+        return self._tool.copy()
 
     def check_q(self, q: Any) -> np.ndarray:
         a = np.asarray(q, dtype=float)
@@ -316,19 +327,29 @@ class Chain:
         return bool(((q >= self.lower - margin) & (q <= self.upper + margin)).all())
 
     def _frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(joint axes (n, 3), joint origins (n, 3), world-from-wrist 4x4) for one configuration."""
-        T = self.base.copy()
-        axes = np.empty((self.n, 3))
-        origins = np.empty((self.n, 3))
-        for i, F in enumerate(self._offsets):
-            T = T @ F
-            axes[i] = T[:3, 2]
-            origins[i] = T[:3, 3]
-            c, s = math.cos(q[i]), math.sin(q[i])
-            x = T[:3, 0].copy()
-            T[:3, 0] = c * x + s * T[:3, 1]  # right-multiplying by Rz(q): only x and y columns change
-            T[:3, 1] = -s * x + c * T[:3, 1]
-        return axes, origins, T @ self._end
+        """(joint axes (n, 3), joint origins (n, 3), world-from-wrist 4x4) for one configuration.
+
+        Plain float arithmetic on the rows of R and p: for 3x3 blocks numpy's per-call overhead costs more
+        than the arithmetic (a 7-joint Jacobian in ~20 µs instead of ~70 µs with 4x4 matmuls).
+        """
+        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = self._base_rows
+        axes, origins = [], []
+        for (o00, o01, o02, ox, o10, o11, o12, oy, o20, o21, o22, oz), qi in zip(self._rows, q):
+            px, py, pz = (px + r00 * ox + r01 * oy + r02 * oz, py + r10 * ox + r11 * oy + r12 * oz,
+                          pz + r20 * ox + r21 * oy + r22 * oz)
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+                r00 * o00 + r01 * o10 + r02 * o20, r00 * o01 + r01 * o11 + r02 * o21, r00 * o02 + r01 * o12 + r02 * o22,
+                r10 * o00 + r11 * o10 + r12 * o20, r10 * o01 + r11 * o11 + r12 * o21, r10 * o02 + r11 * o12 + r12 * o22,
+                r20 * o00 + r21 * o10 + r22 * o20, r20 * o01 + r21 * o11 + r22 * o21, r20 * o02 + r21 * o12 + r22 * o22)
+            axes.append((r02, r12, r22))
+            origins.append((px, py, pz))
+            c, s = math.cos(qi), math.sin(qi)
+            # right-multiplying by Rz(q): only the x and y columns change
+            r00, r01 = c * r00 + s * r01, c * r01 - s * r00
+            r10, r11 = c * r10 + s * r11, c * r11 - s * r10
+            r20, r21 = c * r20 + s * r21, c * r21 - s * r20
+        T = np.array([[r00, r01, r02, px], [r10, r11, r12, py], [r20, r21, r22, pz], [0.0, 0.0, 0.0, 1.0]])
+        return np.array(axes), np.array(origins), T @ self._end
 
     def fk(self, q: Any) -> np.ndarray:
         """World-from-wrist (4x4) of one configuration (rad)."""
@@ -341,9 +362,12 @@ class Chain:
     def jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
         """(geometric Jacobian 6 x n [v; ω] of the wrist origin in the world frame, world-from-wrist 4x4)."""
         axes, origins, T = self._frames(np.asarray(q, float))
+        a, d = axes.T, (T[:3, 3] - origins).T
         J = np.empty((6, self.n))
-        J[:3] = np.cross(axes, T[:3, 3] - origins).T
-        J[3:] = axes.T
+        J[0] = a[1] * d[2] - a[2] * d[1]  # z_i x (p_wrist - p_i), written out (np.cross is slow on small arrays)
+        J[1] = a[2] * d[0] - a[0] * d[2]
+        J[2] = a[0] * d[1] - a[1] * d[0]
+        J[3:] = a
         return J, T
 
     def fk_batch(self, q: Any) -> np.ndarray:
@@ -352,7 +376,7 @@ class Chain:
 
         qa = np.asarray(q, dtype=float).reshape(-1, self.n)
         M = _torch_chain(urdf_text(self.spec), self.spec.flange_link).forward_kinematics(torch.as_tensor(qa)).get_matrix().numpy()
-        return self.base @ M @ self.tool
+        return self._base @ M @ self._tool
 
     @staticmethod
     def error(T: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -390,7 +414,7 @@ class Chain:
         same target gives the same answer on every call and machine).
         """
         target = np.asarray(target, float)
-        reach = np.linalg.norm(target[:3, 3] - self.base[:3, 3])
+        reach = np.linalg.norm(target[:3, 3] - self._base[:3, 3])
         if reach > MAX_REACH_M:
             return None, f"the pose is {reach:.2f} m from the arm's base (over {MAX_REACH_M:g} m)"
         seeds = [self.home] if seed is None else [np.clip(np.asarray(seed, float), self.lower, self.upper), self.home]
