@@ -152,6 +152,24 @@ class TabletopGrasp(Method):
         return _Trial(ctx, self.trial_options(ctx)).run()
 
 
+def _turn_steps(q0, q1, max_deg: float = 30.0) -> list:
+    """Unit quaternions (w x y z) from q0 (excluded) to q1 (included) by slerp, at most ``max_deg`` apart."""
+    import numpy as np
+
+    a, b = np.asarray(q0, float) / np.linalg.norm(q0), np.asarray(q1, float) / np.linalg.norm(q1)
+    if a @ b < 0:
+        b = -b
+    angle = 2 * float(np.arccos(min(1.0, abs(float(a @ b)))))
+    n = max(1, int(np.ceil(np.degrees(angle) / max_deg)))
+    omega = angle / 2
+    out = []
+    for k in range(1, n + 1):
+        t = k / n
+        q = b if omega < 1e-9 else (np.sin((1 - t) * omega) * a + np.sin(t * omega) * b) / np.sin(omega)
+        out.append(q / np.linalg.norm(q))
+    return out
+
+
 class _Trial:
     """One grasp: the stages of the module docstring, with what the judge needs gathered on the way."""
 
@@ -319,14 +337,17 @@ class _Trial:
         return None, hit[0]
 
     def approach(self, pre, quat) -> str | None:
-        """To the pre-grasp: a straight move, else turn then go, else go then turn (None, or the last refusal).
+        """To the pre-grasp (None, or the arm's last refusal): straight up to its height, then one straight move;
+        when the arm refuses that, go then turn, or turn then go, turning in steps of at most 30° and a
+        refused straight way tried again in two halves.
 
         The thesis reached the pre-grasp with MoveIt's planning (§1.3.2); the arms offer straight Cartesian
-        moves only, so a move the arm refuses (a branch change of its IK on the way) is split in two.
+        moves only, and one that mixes a long way with a large turn may ask the IK for a change of branch.
         """
         np, o = self.np, self.o
         here, _ = self.wrist()
         _, q_here = self.arm.pose()
+        q_here = np.asarray(q_here, float)
         if here[2] < pre[2] - 1e-3:  # first straight up: turning low would sweep the fingers through the object
             up = np.array([here[0], here[1], pre[2]])
             why, _ = self.move(up, q_here, o.move_speed, extra_s=1.0)
@@ -336,17 +357,31 @@ class _Trial:
         why, _ = self.move(pre, quat, o.move_speed, extra_s=2.0)
         if not why:
             return None
-        for first, second in (((here, quat), (pre, quat)), ((pre, q_here), (pre, quat))):
-            w1, _ = self.move(*first, o.move_speed, extra_s=2.0)
-            if w1:
-                why = w1
-                continue
-            w2, _ = self.move(*second, o.move_speed, extra_s=2.0)
-            if not w2:
-                self.data["approach"] = "turn, then go" if first[0] is here else "go, then turn"
+        for order in ("go, then turn", "turn, then go"):
+            at, q_at = self.wrist()[0], np.asarray(self.arm.pose()[1], float)
+            if order == "go, then turn":
+                steps = [(pre, q_at)] + [(pre, q) for q in _turn_steps(q_at, quat)]
+            else:
+                steps = [(at, q) for q in _turn_steps(q_at, quat)] + [(pre, quat)]
+            for p, q in steps:
+                why = self._go(p, q)
+                if why:
+                    break
+            else:
+                self.data["approach"] = order
                 return None
-            why = w2
-            return why  # half-way: the arm stands where the first move left it
+        return why
+
+    def _go(self, p, q) -> str | None:
+        """One straight move of the approach; refused, it is tried once more as two halves."""
+        np, o = self.np, self.o
+        here, _ = self.wrist()
+        why, _ = self.move(p, q, o.move_speed, extra_s=2.0)
+        if why and np.linalg.norm(np.asarray(p) - here) > 0.05:
+            mid = (here + np.asarray(p, float)) / 2
+            why, _ = self.move(mid, q, o.move_speed, extra_s=2.0)
+            if not why:
+                why, _ = self.move(p, q, o.move_speed, extra_s=2.0)
         return why
 
     def force_last(self) -> float:
@@ -412,6 +447,7 @@ class _Trial:
         else:
             goal = pos - up * o.descend_below_m
         lift = goal + up * (o.lift_speed * o.lift_s)
+        self.data["poses"] = {"quat": quat.tolist(), "pre_grasp_m": pre.tolist(), "grasp_m": goal.tolist()}
         for name, p in (("pre-grasp", pre), ("grasp", goal), ("lift", lift)):
             why = self.arm.reachable(p, quat)
             if why:
