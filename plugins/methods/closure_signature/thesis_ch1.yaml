@@ -2,7 +2,7 @@
 # Format: softlab.reproduce's docstring and docs/reproduce.md. The CSs are compared component by
 # component in the wrist frame of each hand (facts.md: the raw trajectories are not published, so
 # the bands are wide: they say "same direction", not "same number"). The tabletop experiments of
-# §1.4 (Exps. 1-3) are listed here and picked up when their protocols exist.
+# §1.3 (Exps. 1-3) are listed here and picked up when their protocols exist.
 format: 1
 chapter: 1
 title: Closure Signature grasping with soft hands
@@ -20,6 +20,9 @@ protocols:
     quick: {phases.0.repetitions: 1}
   exp3_pinch_precision:
     file: ch1_exp3_pinch_precision.yaml
+    quick: {phases.0.repetitions: 1}
+  exp3_precision_iiwa:
+    file: ch1_exp3_precision_iiwa.yaml
     quick: {phases.0.repetitions: 1}
 results:
   - quantity: "RBO Hand 2 heavy wrap: v_CS x"
@@ -119,7 +122,7 @@ results:
     source: §1.3.4.2
     thesis: 0.7
     thesis_text: 7/10
-    protocol: exp3_pinch_precision
+    protocol: exp3_precision_iiwa
     value: {path: [success, {cell~: "closure=precision,object=small_cube"}, successes],
             over: [success, {cell~: "closure=precision,object=small_cube"}, judged]}
     band: {abs: 0.2}
@@ -128,7 +131,7 @@ results:
     source: §1.3.4.2
     thesis: 0.8
     thesis_text: 8/10
-    protocol: exp3_pinch_precision
+    protocol: exp3_precision_iiwa
     value: {path: [success, {cell~: "closure=precision,object=small_vial"}, successes],
             over: [success, {cell~: "closure=precision,object=small_vial"}, judged]}
     band: {abs: 0.2}
