@@ -6,38 +6,47 @@ MuJoCo scene, everything in metres, z up, the table's top at z = 0:
   ``velocity_arm`` device's sim backend drives: ``sim.command_twist`` and
   ``sim.plate_pose``; translations only, first-order lag ``TAU_ARM``);
 - the electromagnet: a body on a slide joint under the mount, pushed out by
-  the actuator's stroke (``linkage.magnet_extension``, 0-2 cm); its face
-  carries the FSR as a MuJoCo touch sensor (the site spans the face and 3 mm
-  beyond its rim, where a flat contact's points fall, so the
-  plate's pull and a touch anywhere on the face register; the real FSR has a
-  ~3 mm radius beside the magnet);
+  the actuator's stroke (``linkage.magnet_extension``, 0-2 cm). The FSR is a
+  0.4 mm thin disc of 3 mm radius (facts: "FSR radius ~3 mm") at the centre
+  of its face, with a MuJoCo touch sensor on a site of the same size: only
+  a contact on those 28 mm² is felt, a plate pressed on the face's rim
+  beside it is not (§3.3.4: "the sensor radius was about 3 mm");
 - two jaws on slide joints (x: half the linkage's opening each side, 13 cm
-  open; z: the tips sink below the face as the jaws close, so that closed the
-  tips are the most prominent part). Their grooved TPU tips are soft
-  contacts: ``solref = (0.01, 1)`` (a 10 ms time constant, critically damped)
-  and ``solimp = (0.7, 0.95, 0.004)`` (the tip gives up to ~4 mm), friction
-  1.2 (grooves); the z joint is a spring (the tips ride up on the table);
+  open, a stiff position servo capped at the PQ12's 18 N; z: the tips sink
+  below the face as the jaws close, so that closed the tips are the most
+  prominent part, but are never aimed more than ``TIP_SINK`` into the table,
+  on which they ride pressing at most ``TIP_PRESS``). Their grooved TPU tips
+  are soft contacts: ``solref = (0.01, 1)`` (a 10 ms time constant,
+  critically damped) and ``solimp = (0.7, 0.95, 0.004)`` (the tip gives up to
+  ~4 mm), friction ``TIP_FRICTION`` = 1.2 (grooves) with torsional friction;
+- what lies on the table (``object``): the garment, or one of §3.3.5's small
+  objects (``objects.py``: a rigid box the magnet pulls by its iron);
 - the garment: a 2-D flexcomp grid (``cloth_n`` × ``cloth_n`` vertices over
   ``cloth_size``) with the garment's whole mass (Table 3.2's weights) and a
   vertex radius of half its thickness; it collides with the table only;
 - the plate: a square steel plate (``plate_side_mm``, §3.3.1's 1.0, 1.8, 2.5 cm; 7850 kg/m³) at the cloth's
   centre, tied to the centre vertex by a connect constraint; its collision
-  box includes the fabric layer over it (the fabric's thickness).
-  The tips' contacts have torsional friction (condim 4).
-- the pinch: the real jaws close on the fabric tented around the plate. The
-  coarse cloth cannot be pinched between two pads (its vertices are 6 cm
-  apart) and soft contacts do not hold a 1-2 mm plate between two pads at a
-  2 ms step, so the grasp is a weld between the left jaw and the plate that
-  engages when both pads touch the plate (or the fabric over it) with the
-  jaws closed below ``PINCH_OPENING``, and lets go when the jaws open past it.
-  Whether the plate is between the pads when they close is physics: a
-  lateral error or a plate that fell away makes the grasp miss.
+  box includes the fabric layer over it (the fabric's thickness);
+- the pinch (``_update_pinch``): Coulomb friction between the tips and what
+  they close on, bounded by 2 μ F_grip (two faces, μ the tips' 1.2, F_grip
+  the jaws' squeeze ``grip_force_n``, the PQ12's 18 N). It sticks as a weld
+  that engages when both pads touch the plate with the jaws closed below
+  ``PINCH_OPENING``, slips when the force it carries exceeds the limit (the
+  plate then slides along the pads against kinetic friction of the same
+  bound), sticks again when the sliding stops, and lets go when the jaws
+  open. The pads' own contacts with the plate are frictionless, so that the
+  friction is counted once. A contact-only pinch was tried and does not
+  hold (docs/ch3_mag_gripper.md): the 5 × 5 cloth's vertices are 5 cm apart,
+  so the pads cannot squeeze fabric, and on the plate the tips' 4 mm soft
+  contact lets the 1-2 mm plate slide under a pad as the jaws close (the
+  pads ended fully closed over it, their normals pointing down, squeezing
+  nothing) or squirt out from between them.
 
 The electromagnet's pull (thesis §2.2.2, the U-core formula of
 ``softlab_plugins.magnetics.physics.ucore_force``): ``F = mu0 N² i² A_g /
 (4 l_g²)`` with N = 1200, i = 0.41 A (the §2.2.2 example's coil: the thesis
 gives no KS0320 winding data), ``A_g`` = the smaller of the pole face
-(1 cm²) and the plate's area, and ``l_g`` the distance from the magnet's
+(1 cm²) and the plate's area (a small object's iron area), and ``l_g`` the distance from the magnet's
 face centre to the plate's top, never less than the fabric's thickness (the
 cloth over the plate keeps them apart). It acts along the line from the
 plate to the face centre, on the plate only (the magnet hangs on a stiff
