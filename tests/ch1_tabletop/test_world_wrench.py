@@ -52,14 +52,17 @@ def table_reaction(sim) -> float:
 
 
 def palm_face(sim) -> tuple[np.ndarray, float]:
-    """(x, y, z) of the palm geom's centre and the height of its highest point, with the palm turned up."""
+    """(x, y, z) of the palm geom's centre and the height of the hand's highest point, with the palm turned up
+    (the RBO Hand 2's thumb mount stands out of its palm)."""
     import mujoco
 
     from softlab_plugins.worlds.tabletop.scene import _support
 
     m, d = sim.model, sim.data
     g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "hand/palm")
-    top = _support(m.geom_type[g], m.geom_size[g], d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], np.array([0, 0, 1.0]))
+    up = np.array([0.0, 0.0, 1.0])
+    top = max(_support(m.geom_type[h], m.geom_size[h], d.geom_xmat[h].reshape(3, 3), d.geom_xpos[h], up)
+              for h in np.flatnonzero((sim.kind >= 1) & (sim.kind <= 2)))
     return d.geom_xpos[g].copy(), top
 
 
@@ -71,21 +74,24 @@ def test_no_contact_reads_zero():
     np.testing.assert_array_equal(sim.wrist_wrench(), np.zeros(6))
 
 
-@pytest.mark.parametrize("hand", ["pisa_iit_softhand", "rbo_hand2"])
-def test_an_object_held_still_on_the_palm_weighs_m_g(hand):
-    sim = TabletopSim(TabletopOptions(hand=hand, object="pudding_box", settle_s=0.0))
-    sim.reset("pudding_box", np.random.default_rng(1))
+@pytest.mark.parametrize("obj", ["pudding_box", "lego_duplo"])
+def test_an_object_held_still_on_the_palm_weighs_m_g(obj):
+    """The SoftHand turned palm up with a box resting on it (the RBO Hand 2's upturned palm, with its thumb
+    mount standing out, is no platform: a box slides off it)."""
+    sim = TabletopSim(TabletopOptions(object=obj, settle_s=0.0))
+    sim.reset(obj, np.random.default_rng(1))
     palm_up = np.array([0.0, 1.0, 0.0, 0.0])  # 180° about x: the back of the hand down
     sim.teleport_wrist([0.0, -0.2, 0.3], palm_up)
     sim.step(0.3)
     centre, top = palm_face(sim)
-    half = OBJECTS["pudding_box"].extent[2] / 2
+    half = OBJECTS[obj].extent[2] / 2
     sim.set_object_pose([centre[0], centre[1], top + half + 0.001], [1.0, 0.0, 0.0, 0.0])
     sim.step(1.0)
     assert sim.contacts()["hand_object"] and not sim.contacts()["object_table"]
+    assert np.linalg.norm(sim.data.qvel[sim._obj_v:sim._obj_v + 3]) < 1e-3  # at rest
     W = mean_over(sim, 0.2, sim.wrist_wrench)
     F_world = quat_to_mat(sim.wrist_pose()[1]) @ W[:3]
-    m = OBJECTS["pudding_box"].mass
+    m = OBJECTS[obj].mass
     np.testing.assert_allclose(F_world, [0.0, 0.0, -m * G], atol=0.01 * m * G)
     # the torque about the wrist origin is the weight's moment at the object's centre
     r = sim.object_pose()[0] - sim.wrist_pose()[0]
@@ -145,3 +151,32 @@ def test_the_simulated_net_ft_reads_the_wrist_wrench():
     np.testing.assert_allclose(w, sim.wrist_wrench(), atol=1e-9)
     assert t == pytest.approx(sim.time)
     assert abs(w[2]) == pytest.approx(OBJECTS["pudding_box"].mass * G, rel=0.05)
+
+
+@pytest.mark.parametrize("mu", [0.25, 0.5])
+def test_fingers_sliding_on_the_table_feel_the_finger_table_friction(mu):
+    """Fingertips pressed on the table and dragged sideways (the lateral pinch's slide, §1.3.4.1): the F/T's
+    tangential over normal force is the option's friction coefficient (the table's contact priority)."""
+    sim = TabletopSim(TabletopOptions(hand="rbo_hand2", finger_table_friction=mu, settle_s=0.0))
+    sim.reset("small_cube", np.random.default_rng(6))
+    sim.set_object_pose([0.4, 0.3, 0.0126], [1.0, 0.0, 0.0, 0.0])  # out of the way
+    q = axis_angle_quat([0.0, 1.0, 0.0], math.radians(60))  # fingers pointing down at the table
+    sim.teleport_wrist([0.0, 0.0, 0.3], q)
+    sim.step(0.3)
+    z = 0.3 - sim.hand_lowest_point("fingers") + 0.002
+    glide(sim, [0.0, 0.0, 0.3], [0.0, 0.0, z], q, 0.1)
+    glide(sim, [0.0, 0.0, z], [0.0, 0.0, z - 0.006], q, 0.01)  # 4 mm into the table: the fingers bend
+    z -= 0.006
+    sim.step(0.3)
+    acc = []
+    for k in range(500):  # 3 cm sideways at 3 cm/s
+        sim.set_wrist_target([0.0, 0.03 * k / 500, z], q)
+        sim.step(0.002)
+        if k > 200:
+            acc.append(sim.wrist_wrench())
+    c = sim.contacts()
+    assert c["fingers_table"] and not c["palm_table"] and not c["wrist_table"]
+    F = quat_to_mat(sim.wrist_pose()[1]) @ np.mean(acc, axis=0)[:3]
+    assert F[2] > 0.05
+    assert np.hypot(F[0], F[1]) / F[2] == pytest.approx(mu, rel=0.03)
+    assert F[1] < 0  # the table holds the fingers back against the motion (+y)

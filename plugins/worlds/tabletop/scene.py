@@ -3,10 +3,12 @@
 Frames: world origin at the centre of the table top, z up; quaternions w x y z. Everything in metres.
 
 - The table is a box whose top is z = 0 (``table_size``), on a floor ``TABLE_HEIGHT`` below: an
-  object knocked off falls to the floor. Finger–table friction is a parameter: the table geom has
-  contact priority 1 and that friction, so every hand–table contact uses it (the lateral pinch of
-  §1.3.4.1 slides the fingers on the table); objects have priority 2 and ``object_friction``, so
-  object–table and object–hand contacts use theirs.
+  object knocked off falls to the floor. Three frictions, each a parameter: the table geom has
+  contact priority 1 and ``finger_table_friction``, so every hand–table contact uses it (the
+  lateral pinch of §1.3.4.1 slides the fingers on the table); the objects have priority 2 and
+  ``hand_object_friction`` (the hands' silicone and rubber skin, with torsional friction), which
+  their contacts with the hand use; object–table and object–floor contacts are explicit pairs
+  with ``object_friction``.
 - The wrist: a mocap body ``wrist_target`` (what the arm commands: ``set_wrist_target``) and a
   dynamic body ``wrist`` that follows it through a stiff weld (time constant ``WELD_TC``): the
   arm's position control with a little compliance. A mocap body itself cannot push: MuJoCo gives no
@@ -45,6 +47,7 @@ WELD_TC = 0.005  # s, the wrist weld's time constant (critically damped)
 FT_RADIUS, FT_HALF, FT_MASS = 0.0377, 0.01665, 0.255  # ATI Gamma
 ENV_BIT, WRIST_BIT = 1 << 10, 1 << 11  # collision bits above the hands' own (they use the low 8)
 ALL_BITS = 0xFFFF
+TORSION = 0.005  # m, torsional friction (a contact patch's radius)
 SOFT_SOLREF, SOFT_SOLIMP = (0.02, 1.0), (0.5, 0.95, 0.008, 0.5, 2.0)  # the teddy bear's give
 HAND_PREFIX = "hand/"  # the hand model's names in the scene (its sites, actuators: the prefix is stripped in the API)
 
@@ -97,12 +100,23 @@ def build_spec(o: Any, obj: ObjectSpec):
     body = wb.add_body(name="object", pos=[0, 0, obj.extent[2] / 2 + 0.001])
     body.add_freejoint(name="object_free")
     for i, (p, mass) in enumerate(zip(obj.prims, obj.densities())):
+        # the object's own friction and condim are what its contacts with the hand use (priority 2 over the
+        # hand's 0); torsional friction (condim 4) lets two fingertips hold it against turning
         g = body.add_geom(name=f"object_{i}", type=_geom_type(mj, p.kind), size=_size3(p.size), pos=list(p.pos),
                           quat=list(p.quat()), mass=mass, contype=ENV_BIT, conaffinity=ALL_BITS, priority=2,
-                          friction=[o.object_friction, 0.005, 0.0001], rgba=[0.2, 0.5, 0.8, 1])
+                          condim=4, friction=[o.hand_object_friction, TORSION, 0.0001], rgba=[0.2, 0.5, 0.8, 1])
         if obj.soft:
             g.solref = list(SOFT_SOLREF)
             g.solimp = list(SOFT_SOLIMP)
+        # object-table and object-floor: explicit pairs with the object's friction on the table (the dynamic
+        # contacts between the world body and the object are excluded below, so there is one of each)
+        for ground in ("table", "floor"):
+            pair = spec.add_pair(geomname1=ground, geomname2=f"object_{i}", condim=3,
+                                 friction=[o.object_friction, o.object_friction, TORSION, 0.0001, 0.0001])
+            if obj.soft:
+                pair.solref = list(SOFT_SOLREF)
+                pair.solimp = list(SOFT_SOLIMP)
+    spec.add_exclude(bodyname1="world", bodyname2="object")
     weld = spec.add_equality(type=mj.mjtEq.mjEQ_WELD, name="wrist_weld", name1="wrist_target", name2="wrist",
                              objtype=mj.mjtObj.mjOBJ_BODY, solref=[WELD_TC, 1.0])
     # anchor 0, the wrist exactly at the target (relative pose identity), torque scale 1: MjSpec's default

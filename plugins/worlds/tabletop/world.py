@@ -41,7 +41,9 @@ class TabletopOptions(BaseModel):
     side: Literal["right", "left"] = Field("right", description="right or left hand (the RBO Hand 2 is right only)")
     object: str = Field("chips_can", description="Table 1.1 object (snake_case) when the trial has no `object` level")
     finger_table_friction: float = Field(0.5, ge=0.05, le=2.0, description="sliding friction of the hand on the table")
-    object_friction: float = Field(0.6, ge=0.05, le=2.0, description="sliding friction of the object (table, hand)")
+    object_friction: float = Field(0.5, ge=0.05, le=2.0, description="sliding friction of the object on the table")
+    hand_object_friction: float = Field(1.0, ge=0.05, le=2.0, description="sliding friction of the hand's skin on "
+                                        "the object")
     table_size: tuple[float, float] = Field((1.0, 0.8), description="m, the table top's length (x) and width (y)")
     object_region: float = Field(0.08, ge=0.0, le=0.3, description="m, half side of the square of object centres")
     object_center: tuple[float, float] = Field((0.0, 0.0), description="m, centre of that square on the table")
