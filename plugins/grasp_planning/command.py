@@ -19,6 +19,29 @@ from softlab.errors import Location, SoftlabError
 from .camera import Intrinsics, check_depth
 
 MAX_DEPTH = 20.0  # m: larger values are millimetres or a wrong file, not a tabletop
+MAX_SIDE = 8192  # pixels, as Intrinsics
+
+
+def _npy_header(f, path: Path):
+    """(shape, dtype) from a .npy header, read before any data (a header may claim any size)."""
+    from numpy.lib import format as npy
+
+    try:
+        f.seek(0)
+        version = npy.read_magic(f)
+        if version == (1, 0):
+            shape, _, dtype = npy.read_array_header_1_0(f)
+        elif version == (2, 0):
+            shape, _, dtype = npy.read_array_header_2_0(f)
+        else:
+            raise SoftlabError(f"{path}: .npy format version {version} is not read here (1.0 or 2.0)",
+                               hint="save the depth image with numpy.save")
+    except SoftlabError:
+        raise
+    except Exception as exc:  # a damaged header: numpy raises ValueError, tokenize errors, SyntaxError...
+        raise SoftlabError(f"{path}: not a .npy array file (damaged header: {type(exc).__name__})",
+                           hint="save the depth image with numpy.save, in metres") from None
+    return tuple(shape), np.dtype(dtype)
 
 
 def load_depth(path: Path) -> np.ndarray:
@@ -28,16 +51,21 @@ def load_depth(path: Path) -> np.ndarray:
         raise SoftlabError(f"{path}: no such depth file")
     with open(path, "rb") as f:
         magic = f.read(6)
-    if magic[:2] == b"PK":
-        raise SoftlabError(f"{path}: an .npz archive, not a .npy array", hint="save one array with numpy.save")
-    if magic != b"\x93NUMPY":
-        raise SoftlabError(f"{path}: not a .npy array file (no NumPy header)",
-                           hint="save the depth image with numpy.save, in metres")
+        if magic[:2] == b"PK":
+            raise SoftlabError(f"{path}: an .npz archive, not a .npy array", hint="save one array with numpy.save")
+        if magic != b"\x93NUMPY":
+            raise SoftlabError(f"{path}: not a .npy array file (no NumPy header)",
+                               hint="save the depth image with numpy.save, in metres")
+        shape, dtype = _npy_header(f, path)
+    if dtype.kind not in "fiu":
+        raise SoftlabError(f"{path}: expected numbers, the header says dtype {dtype}")
+    if len(shape) != 2 or not all(2 <= n <= MAX_SIDE for n in shape):
+        raise SoftlabError(f"{path}: expected a 2-D array of 2…{MAX_SIDE} pixels a side, the header says shape {shape}")
     try:
         arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        raise SoftlabError(f"{path}: not a .npy array file ({str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__})",
-                           hint="save the depth image with numpy.save, in metres") from None
+    except Exception as exc:  # a damaged body: numpy raises ValueError, EOFError, OSError...
+        raise SoftlabError(f"{path}: a damaged .npy file ({type(exc).__name__}: {str(exc)[:100]})",
+                           hint="save the depth image again with numpy.save") from None
     d = check_depth(arr, what=str(path))
     if d.max() > MAX_DEPTH:
         raise SoftlabError(f"{path}: depths up to {float(d.max()):g}: expected metres (at most {MAX_DEPTH:g})",

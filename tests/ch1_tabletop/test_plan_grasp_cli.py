@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from cli_run import cli
 from softlab_plugins.grasp_planning.synthetic import camera, render
@@ -79,7 +81,7 @@ def _bad_files(tmp_path):
     cases["mm"] = (p, "expected metres")
     p = tmp_path / "obj.npy"
     np.save(p, np.array([{"a": 1}], dtype=object), allow_pickle=True)
-    cases["pickle"] = (p, "not a .npy array file")
+    cases["pickle"] = (p, "expected numbers, the header says dtype object")
     p = tmp_path / "two.npz"
     np.savez(p, a=ok)
     cases["npz"] = (p, "an .npz archive")
@@ -119,3 +121,50 @@ def test_bad_intrinsics_files_name_the_file_and_key(capsys, box_npy, tmp_path, c
 def test_bad_options_are_refused(capsys, box_npy, args, what):
     code, out, err = cli(capsys, "cs", "plan-grasp", box_npy, "--hand", "rbo_hand2", *args)
     assert code == 2 and what in err, err
+
+
+def _good_npy() -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    np.save(buf, np.full((6, 8), 0.6, np.float32))
+    return buf.getvalue()
+
+
+GOOD = _good_npy()
+
+
+@pytest.mark.fuzz
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(edits=st.lists(st.tuples(st.integers(0, len(GOOD) - 1), st.integers(0, 255)), min_size=1, max_size=6),
+       cut=st.one_of(st.none(), st.integers(0, len(GOOD))))
+def test_damaged_npy_files_are_a_softlab_error_or_a_checked_image(tmp_path, edits, cut):
+    """Whatever the bytes (a damaged header, a header that claims any shape, a short body), the depth reader
+    returns a finite, non-negative 2-D image or refuses the file by name; never another exception."""
+    from softlab.errors import SoftlabError
+    from softlab_plugins.grasp_planning.command import load_depth
+
+    b = bytearray(GOOD)
+    for i, x in edits:
+        b[i] = x
+    p = tmp_path / "fuzz.npy"
+    p.write_bytes(bytes(b[:cut]) if cut is not None else bytes(b))
+    try:
+        d = load_depth(p)
+    except SoftlabError as exc:
+        assert str(p) in str(exc)
+        return
+    assert d.ndim == 2 and np.all(np.isfinite(d)) and np.all(d >= 0)
+
+
+def test_a_header_that_claims_a_huge_image_is_refused_before_reading(tmp_path):
+    """10^10 pixels claimed by a 300-byte file: refused from the header, nothing allocated."""
+    from softlab.errors import SoftlabError
+    from softlab_plugins.grasp_planning.command import load_depth
+
+    header = b"{'descr': '<f4', 'fortran_order': False, 'shape': (100000, 100000), }"
+    header += b" " * (117 - len(header)) + b"\n"
+    p = tmp_path / "huge.npy"
+    p.write_bytes(b"\x93NUMPY\x01\x00" + len(header).to_bytes(2, "little") + header + GOOD[128:])
+    with pytest.raises(SoftlabError, match=r"header says shape \(100000, 100000\)"):
+        load_depth(p)
