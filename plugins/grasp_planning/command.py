@@ -75,10 +75,14 @@ def load_depth(path: Path) -> np.ndarray:
 
 def _number(obj: dict, key: str, path: Path, *, positive: bool = False) -> float:
     x = obj.get(key)
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or (positive and x <= 0):
+    try:
+        v = float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else math.nan
+    except OverflowError:  # an integer beyond a float
+        v = math.nan
+    if not math.isfinite(v) or (positive and v <= 0):
         raise SoftlabError(f"'{key}' must be a finite{' positive' if positive else ''} number, got {x!r}",
                            where=Location(str(path), path=(key,)))
-    return float(x)
+    return v
 
 
 def load_intrinsics(path: Path, shape: tuple[int, int]) -> tuple[Intrinsics, np.ndarray | None]:
@@ -88,7 +92,7 @@ def load_intrinsics(path: Path, shape: tuple[int, int]) -> tuple[Intrinsics, np.
         raise SoftlabError(f"{path}: no such intrinsics file")
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         line = getattr(exc, "lineno", None)
         raise SoftlabError(f"not JSON ({getattr(exc, 'msg', type(exc).__name__)})", where=Location(str(path), line),
                            hint='e.g. {"fx": 145, "fy": 145, "cx": 79.5, "cy": 59.5}') from None
@@ -115,7 +119,7 @@ def load_intrinsics(path: Path, shape: tuple[int, int]) -> tuple[Intrinsics, np.
 
         try:
             pose = check_pose(np.asarray(obj["camera_pose"], dtype=float))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise SoftlabError("'camera_pose' must be a 4×4 list of numbers",
                                where=Location(str(path), path=("camera_pose",))) from None
         except SoftlabError as exc:

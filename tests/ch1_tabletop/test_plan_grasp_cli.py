@@ -105,6 +105,9 @@ def test_bad_depth_files_are_one_error_line_naming_the_file(capsys, tmp_path, ca
     ('{"fx": 145, "fy": 145, "cx": 79.5, "cy": 59.5, "camera_pose": [[1, 0], [0, 1]]}', "(camera_pose)"),
     ('{"fx": 145, "fy": 145, "cx": 79.5, "cy": 59.5, "skew": 0}', "unknown key 'skew'"),
     ('{"fx": 145,\n "fy": }', ":2"),
+    ('{"fx": 1' + '0' * 400 + ', "fy": 145, "cx": 79.5, "cy": 59.5}', "(fx)"),
+    ('[' * 100000, "not JSON"),
+    ('{"fx": 145, "fy": 145, "cx": 79.5, "cy": 59.5, "camera_pose": [[1e999, 0, 0, 0]]}', "(camera_pose)"),
 ])
 def test_bad_intrinsics_files_name_the_file_and_key(capsys, box_npy, tmp_path, content, what):
     f = tmp_path / "cam.json"
