@@ -305,6 +305,11 @@ class Chain:
         self.lower, self.upper, self.home = spec.lower, spec.upper, spec.home.copy()
         self._rows = [tuple(float(x) for x in j.offset[:3].ravel()) for j in spec.joints]
         self._end = spec.flange @ self._tool
+        # an upper bound of the reach: no wrist is further from the first joint's origin (on the first axis,
+        # fixed in the base) than the sum of the offsets that follow it, the flange and the hand mount
+        self._shoulder = (self._base @ spec.joints[0].offset)[:3, 3]
+        self.reach = (sum(float(np.linalg.norm(j.offset[:3, 3])) for j in spec.joints[1:])
+                      + float(np.linalg.norm(spec.flange[:3, 3])) + float(np.linalg.norm(self._tool[:3, 3])))
 
     @property
     def base(self) -> np.ndarray:
@@ -417,6 +422,10 @@ class Chain:
         reach = np.linalg.norm(target[:3, 3] - self._base[:3, 3])
         if reach > MAX_REACH_M:
             return None, f"the pose is {reach:.2f} m from the arm's base (over {MAX_REACH_M:g} m)"
+        far = float(np.linalg.norm(target[:3, 3] - self._shoulder))
+        if far > self.reach:
+            return None, (f"the wrist would be {far:.3f} m from the first joint, beyond the arm's "
+                          f"{self.reach:.3f} m reach")
         seeds = [self.home] if seed is None else [np.clip(np.asarray(seed, float), self.lower, self.upper), self.home]
         rng = np.random.default_rng(rng_seed)
         best = (math.inf, math.inf)

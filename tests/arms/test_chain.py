@@ -124,7 +124,8 @@ def test_unreachable_poses_give_reasons_and_nan_is_refused():
     chain = Chain(load_spec("sawyer"), base_transform([-0.6, 0, 0], 0.0))
     down = [0, 0, 1, 0]
     assert chain.reachable([0.0, 0.0, 0.3], down) is None
-    assert "found no joint configuration" in chain.reachable([1.5, 0.0, 0.3], down)
+    assert "found no joint configuration" in chain.reachable([0.45, 0.0, 0.0], down)  # inside the bound, too far down
+    assert "beyond the arm" in chain.reachable([1.5, 0.0, 0.3], down)
     assert "5 m" in chain.reachable([9.0, 0.0, 0.3], down)
     with pytest.raises(DeviceFault, match="not finite"):
         chain.reachable([float("nan"), 0, 0.3], down)
@@ -157,3 +158,16 @@ def test_a_bad_data_file_is_one_error_with_file_line_and_key(old, new, message, 
 def test_unknown_arm_is_a_clear_error():
     with pytest.raises(SoftlabError, match="no arm data for 'sawyr'"):
         load_spec("sawyr")
+
+
+@pytest.mark.parametrize("arm", ARM_NAMES)
+def test_the_reach_bound_holds_for_every_configuration_and_answers_far_poses_at_once(arm):
+    chain = Chain(load_spec(arm), base_transform([-0.6, 0.2, 0.1], 1.0), transform([0.0, 0.05, 0.1]))
+    from softlab_plugins.arms.chain import MAX_REACH_M
+
+    shoulder = (chain.base @ chain.spec.joints[0].offset)[:3, 3]
+    P = chain.fk_batch(random_q(chain, 2000, seed=4))[:, :3, 3]
+    assert np.linalg.norm(P - shoulder, axis=1).max() <= chain.reach
+    assert chain.reach < MAX_REACH_M
+    far = shoulder + [chain.reach + 0.01, 0.0, 0.0]
+    assert "beyond the arm's" in chain.reachable(far, [1, 0, 0, 0])

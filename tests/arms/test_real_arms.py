@@ -265,3 +265,71 @@ def test_retime_follows_the_phase_of_each_waypoint():
     for ti, u in zip(t, us):
         assert abs(move.phase(ti)[0] - u) < 1e-4
     assert (v[0] == 0).all() and (v[-1] == 0).all()
+
+
+# -- the link's own faults ----------------------------------------------------------------------------
+def test_a_closed_websocket_is_a_connection_fault(sawyer):
+    srv, arm = sawyer
+    arm.joints()
+    srv.drop_clients()
+    assert wait_for(lambda: arm.error is not None or not arm._thread.is_alive())
+    with pytest.raises(DeviceFault) as err:
+        arm.move_to(arm.chain.pose(arm.chain.home)[0], DOWN)
+    assert err.value.kind == "connection"
+    arm.safe_state()  # never raises, link or no link
+
+
+def test_malformed_messages_in_a_row_are_a_fault(iiwa):
+    srv, arm = iiwa
+    arm.joints()
+    for _ in range(arm.link.max_malformed):
+        srv.send_raw("{not json")
+    assert wait_for(lambda: arm.error is not None)
+    with pytest.raises(DeviceFault, match="malformed") as err:
+        arm.pose()
+    assert err.value.kind == "connection"
+
+
+def test_a_dead_link_thread_is_a_fault(sawyer, monkeypatch):
+    srv, arm = sawyer
+
+    def boom(raw):
+        raise RuntimeError("bug in a handler")
+
+    monkeypatch.setattr(arm, "on_message", boom)
+    assert wait_for(lambda: not arm._thread.is_alive())
+    with pytest.raises(DeviceFault, match="thread died") as err:
+        arm.joints()
+    assert err.value.kind == "connection"
+
+
+def test_a_result_for_another_goal_is_ignored_and_a_malformed_one_counted(iiwa):
+    srv, arm = iiwa
+    arm.joints()
+    srv.send_to("/execute_trajectory/result", {"status": {"goal_id": {"id": "someone-else"}, "status": 3}})
+    srv.send_to("/execute_trajectory/result", {"status": {"status": "done"}})
+    assert wait_for(lambda: arm.malformed == 1)
+    assert arm.last_result is None
+
+
+@pytest.mark.parametrize("opts", [{"url": "http://robot:9090"}, {"joint_timeout_s": float("nan")},
+                                  {"command_topic": "not a topic"}, {"publish_rate_hz": 1e6}])
+def test_sawyer_real_options_are_checked(opts):
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError):
+        Sawyer.options_from({"real": opts})
+
+
+@pytest.mark.parametrize("opts", [{"joint_names": ["a"] * 7}, {"joint_names": ["a", "b"]}, {"link_name": "x y"},
+                                  {"service_timeout_s": 0}])
+def test_iiwa_real_options_are_checked(opts):
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError):
+        LbrIiwa.options_from({"real": opts})
+
+
+def test_endpoints_name_the_rosbridge_socket():
+    (ep,) = Sawyer.endpoints(Sawyer.options_from({"real": {"url": "ws://robot-pc:9191"}}))
+    assert (ep.kind, ep.address, ep.port) == ("tcp", "robot-pc", 9191)
