@@ -90,7 +90,7 @@ def sections(chapters: list[Chapter], order: list[Outcome], rows: list[dict], el
             "documentation section that explains the difference. softlab's numbers are those of "
             "`softlab show --json` of the run named in the runs table.")
     if elapsed_s is not None:
-        text += f"\nThis invocation took {elapsed_s:.1f} s (reused runs cost nothing)."
+        text += f"\nRunning the protocols took {elapsed_s:.1f} s this time (a reused run costs nothing)."
     runs = Table(["chapter", "protocol", "file", "how", "run", "status", "note"],
                  [[o.chapter, o.key, o.file, o.how, o.run_id or "-", o.status or "-", o.message or ""] for o in order],
                  "runs")

@@ -263,7 +263,7 @@ def run_jobs(jobs: list[Job], known: dict[tuple, Outcome], executor: str = "proc
                     status = next((d.get("status") for d in reversed(docs) if d["type"] == "run-stop"), "done")
                 else:
                     run_id, status = fut.result()
-                out.how = "resumed" if job.resume else "ran"
+                out.how = "resumed" if job.resume and not on_client else "ran"
                 out.run_id, out.status = run_id, status
             except Exception as exc:
                 out.how, out.message = "failed", f"{type(exc).__name__}: {exc}"
