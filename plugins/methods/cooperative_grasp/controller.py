@@ -255,7 +255,8 @@ class ForceController:
         self.last = Diagnostics()
         # the compiled arithmetic (ch4_kernel.c) and ruckig's step (ch4_smoother.cpp) unless
         # SOFTLAB_CH4_KERNEL asks for this reference
-        from .fast_kernel import ControlKernel, kernel, smoother
+        from .fast_control import ControlKernel
+        from .fast_kernel import kernel, smoother
 
         lib = kernel()
         self._sstale = 2  # the compiled smoother's copy of ruckig's input: 2 all of it, 1 v and a, 0 none

@@ -223,7 +223,6 @@ class TransportSim:
         self._wrench = _ZERO6
         self.hand_wrench = np.zeros(6)
         self._h = 1e-3
-        self._pose_cache = None
         self._stale = True  # the compiled kernel's copy of the state is out of date
 
     # numpy views of the state, for observers (the method, the operator's planning, tests)
@@ -255,15 +254,9 @@ class TransportSim:
         self._cmd = tw
 
     def plate_pose(self) -> np.ndarray:
-        """The plate's pose (4x4, m); a fresh array, built at most once per step (the 1 kHz loop asks every cycle)."""
-        T = self._pose_cache
-        if T is None:
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = self._Rp
-            x, y, z = self._xp
-            # from a flat tuple: cheaper for numpy than nested rows
-            T = np.array((r0, r1, r2, x, r3, r4, r5, y, r6, r7, r8, z, 0.0, 0.0, 0.0, 1.0)).reshape(4, 4)
-            self._pose_cache = T
-        return T.copy()
+        """The plate's pose (4x4, m), a fresh array (the 1 kHz loop asks every cycle: one array, no copy)."""
+        (r0, r1, r2, r3, r4, r5, r6, r7, r8), (x, y, z) = self._Rp, self._xp  # from a flat tuple: cheaper for numpy
+        return np.array((r0, r1, r2, x, r3, r4, r5, y, r6, r7, r8, z, 0.0, 0.0, 0.0, 1.0)).reshape(4, 4)
 
     def box_pose(self) -> np.ndarray:
         (r0, r1, r2, r3, r4, r5, r6, r7, r8), (x, y, z) = self._Rb, self._xb  # from a flat tuple, as plate_pose
@@ -531,7 +524,6 @@ class TransportSim:
         if w0 != 0.0 or w1 != 0.0 or w2 != 0.0:
             self._qp, self._Rp = _rotate(self._qp, w0, w1, w2, h)
         self.t += h
-        self._pose_cache = None
 
     # -- observations ----------------------------------------------------------------
     def detachment(self) -> tuple[float, float]:
