@@ -30,6 +30,16 @@ FORMAT = "softlab-gqcnn"
 VERSION = 1
 
 
+def _finite(x) -> bool:
+    """A real, finite number (not a bool; an integer beyond a float is not finite here)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:
+        return False
+
+
 @dataclass(frozen=True)
 class GQCNNConfig:
     im_size: int = 32
@@ -46,8 +56,7 @@ class GQCNNConfig:
                 raise SoftlabError(f"GQ-CNN config: {k} must be an integer in 1…4096, got {x!r}")
         if self.im_size < 4 or self.im_size % 2:
             raise SoftlabError(f"GQ-CNN config: im_size must be even and at least 4, got {self.im_size}")
-        if not (isinstance(self.crop_width, (int, float)) and math.isfinite(self.crop_width)
-                and 0.005 <= self.crop_width <= 1.0):
+        if not (_finite(self.crop_width) and 0.005 <= self.crop_width <= 1.0):
             raise SoftlabError(f"GQ-CNN config: crop_width must be in 0.005…1 m, got {self.crop_width!r}")
 
 
@@ -134,7 +143,7 @@ class GQCNNQuality:
         norm = {}
         for k, positive in (("im_mean", False), ("im_std", True), ("pose_mean", False), ("pose_std", True)):
             x = ckpt["normalisation"].get(k)
-            if not (isinstance(x, (int, float)) and math.isfinite(x) and (x > 0 or not positive)):
+            if not (_finite(x) and (x > 0 or not positive)):
                 raise SoftlabError(f"{path}: key 'normalisation.{k}' must be a finite number"
                                    f"{' > 0' if positive else ''}, got {x!r}")
             norm[k] = float(x)

@@ -110,7 +110,16 @@ def test_missing_garbled_and_mismatched_files_are_refused(tmp_path):
     torch.save(ckpt, wrong)
     with pytest.raises(SoftlabError, match=r"normalisation\.im_std"):
         gqcnn.GQCNNQuality.load(wrong)
+    ckpt["normalisation"]["im_std"] = 10**400  # an integer beyond a float
+    torch.save(ckpt, wrong)
+    with pytest.raises(SoftlabError, match=r"normalisation\.im_std"):
+        gqcnn.GQCNNQuality.load(wrong)
     ckpt["normalisation"]["im_std"] = 1.0
+    ckpt["config"]["crop_width"] = True
+    torch.save(ckpt, wrong)
+    with pytest.raises(SoftlabError, match=r"wrong\.pt: key 'config': .*crop_width"):
+        gqcnn.GQCNNQuality.load(wrong)
+    ckpt["config"]["crop_width"] = 0.08
     ckpt["state_dict"]["fc5.bias"] = torch.tensor([0.0, float("inf")])
     torch.save(ckpt, wrong)
     with pytest.raises(SoftlabError, match="non-finite"):
