@@ -14,21 +14,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True)
 
 STORE_HELP = "store file (default $SOFTLAB_STORE or ./softlab-store.sqlite)"
 
-
-def _clean(x):
-    """JSON-safe: NaN becomes null, numpy scalars become Python numbers."""
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
-        try:
-            x = x.item()
-        except Exception:
-            pass
-    if isinstance(x, float) and (math.isnan(x) or math.isinf(x)):
-        return None
-    return x
+from softlab.analysis.summary import _clean, summary  # noqa: E402,F401  (the `show` document; report uses it)
 
 
 @app.command("runs")
@@ -52,84 +38,6 @@ def runs(
             typer.echo(f"{x['id']:<{w}}  {x['status']:<8} {x['n_finished']:>5}/{x['n_trials']:<5}  "
                        f"{x['backend']:<7} {x['seed']:>6}  {x['started'] or ''}")
     r.raise_if_damaged()  # a damaged store: what was readable is above, the damage on stderr (exit code 1)
-
-
-def summary(reader, run_id: str, pm=None) -> dict:
-    """The `show` document: run, status counts, success table, metric summary and the method's tables."""
-    from softlab.analysis.tables import metric_summary, status_counts, success_table
-
-    info = reader.run(run_id, schedule=False)  # the trials table joins the schedule; no need to read all of it
-    trials = reader.trials(info["id"])
-    out = {
-        "run": {k: info[k] for k in ("id", "protocol_name", "protocol_hash", "status", "reason", "seed", "backend",
-                                     "started", "ended", "n_trials", "participants", "versions")},
-        "counts": status_counts(trials),
-        "success": success_table(trials),
-        "metrics": metric_summary(trials),
-        "limit_hits": len(reader.events(info["id"], kind="limit")),
-        "control_loops": _loop_summary(reader.events(info["id"], kind="loop")),
-        "questionnaires": _questionnaires(info, reader),
-        "method": {},
-    }
-    try:
-        out["method"] = _method_tables(info, trials, pm)
-    except Exception as exc:  # a method's optional summary must not hide the run's own tables
-        out["method"] = {"error": f"{type(exc).__name__}: {exc}"}
-    return out
-
-
-def _questionnaires(info: dict, reader) -> list[dict]:
-    """Percentages per item of the protocol's questionnaires, from the run's answer events."""
-    import yaml
-
-    from softlab.analysis.questionnaires import summarize_questionnaires
-
-    try:
-        doc = yaml.safe_load(info["protocol_text"]) or {}
-    except yaml.YAMLError:  # a damaged record (the reader has noted that its text does not match its hash)
-        return []
-    qs = (doc.get("questionnaires") if isinstance(doc, dict) else None) or []
-    if not qs:
-        return []
-    return summarize_questionnaires(reader.events(info["id"], kind="questionnaire-answer"), qs)
-
-
-def _loop_summary(events: list[dict]) -> dict:
-    """Wall-clock control loops (real rigs): cycles, deadline misses and the worst lateness (s)."""
-    if not events:
-        return {}
-    d = [e["data"] for e in events]
-    return {"loops": len(d), "ticks": int(sum(x.get("ticks", 0) for x in d)),
-            "missed_deadlines": int(sum(x.get("missed", 0) for x in d)),
-            "max_lateness_s": max(float(x.get("max_lateness", 0.0) or 0.0) for x in d),
-            "watchdog": sum(1 for x in d if x.get("stopped_by") == "watchdog")}
-
-
-def _method_tables(info: dict, trials, pm) -> dict:
-    import yaml
-
-    from softlab.protocol.schema import Protocol
-
-    if pm is None:
-        from softlab.plugins import get_plugin_manager
-
-        pm = get_plugin_manager()
-    protocol = Protocol.model_validate(yaml.safe_load(info["protocol_text"]))
-    cls = pm.get("method", protocol.method.plugin).cls
-    try:
-        method = cls(cls.Options(**protocol.method.options))
-    except Exception:  # options a newer plugin no longer accepts: summarize needs no options or devices
-        method = cls.__new__(cls)
-    tables = method.summarize(trials, protocol) or {}
-    return _tables_jsonable(tables)
-
-
-def _tables_jsonable(tables):
-    if hasattr(tables, "to_dict") and hasattr(tables, "columns"):
-        return tables.reset_index().to_dict(orient="records")
-    if isinstance(tables, dict):
-        return {str(k): _tables_jsonable(v) for k, v in tables.items()}
-    return tables
 
 
 def _fmt(v) -> str:
@@ -311,8 +219,12 @@ def show(
     """Summarise a run: status counts, success table, metrics."""
     from softlab.store.read import read_store
 
+    from softlab.analysis.summary import load
+
     with read_store(store) as r:
-        s = summary(r, r.resolve(run_id))
+        rid = r.resolve(run_id)
+        # the copy kept when the run ended, if record and code are unchanged (no pandas); else computed
+        s = load(r, rid) or summary(r, rid)
     if as_json:
         typer.echo(json.dumps(_clean(s), indent=2, default=str))
     else:

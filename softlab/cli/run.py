@@ -114,6 +114,10 @@ def _drive(handle, interactive: bool, printer) -> int:
             signal.signal(sig, handler)
         if server is not None:
             server.close()  # the socket goes with the run
+    if status in FINAL_STATES:  # the `show` document, kept with the run: `softlab show` then needs no pandas
+        from softlab.analysis.summary import keep
+
+        keep(handle.store_path, handle.run_id)
     if interactive:
         sys.stdout.write(handle.run_id + "\n")
     said = getattr(printer, "said", frozenset()) if not interactive else frozenset()

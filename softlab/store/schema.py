@@ -14,6 +14,11 @@ One file holds many runs. Tables:
 - ``events``: id-ordered log (notes, faults, limit hits, prompts, answers ...).
 - ``chunks``: blocks of sample rows of one stream of one attempt, stored as a
   zlib-compressed little-endian float64 array with its column names.
+
+Derived, not part of the record (not in ``TABLES``, not checked, not exported):
+``summaries`` holds the `show` document computed when a run ended, with the
+key of the record and code it came from (softlab.analysis.summary creates it
+when it first writes one; a store without it is complete).
 """
 
 from __future__ import annotations

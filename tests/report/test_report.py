@@ -5,6 +5,7 @@ input is one error line with exit code 2."""
 import json
 import math
 import re
+import threading
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -314,15 +315,19 @@ def test_a_run_stopped_before_any_trial_closed_still_gets_a_report(tmp_path, cap
 
     root = Path(__file__).resolve().parents[2]
     box = {}
+    known = threading.Event()
 
     def stop_at_first_trial(doc):
         if doc["type"] == "trial-start":
+            # on the engine's thread: the first trial may start before start_run has returned the handle
+            assert known.wait(30)
             box["h"].stop()
 
     store = tmp_path / "s.sqlite"
     h = start_run(load_protocol(root / "protocols" / "ch1_closures_rbo_hand2.yaml"), store=store,
                   observers=[stop_at_first_trial])
     box["h"] = h
+    known.set()
     assert h.wait(60) == "stopped"
     code, out, err = cli(capsys, "report", h.run_id, "--store", store, "--out", tmp_path, "--format", "md")
     assert code == 0, err
