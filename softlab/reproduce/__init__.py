@@ -32,22 +32,23 @@ and key)::
 ``value.path`` walks the show document: a string is a key, an integer a list
 index, a mapping selects the list items whose fields equal its values (an
 empty mapping selects all; a key ending in ``~`` matches a comma-separated
-field such as a cell, ``{cell~: "alignment=cs"}``, whatever its other parts). When the path selects several numbers,
-``reduce: sum | mean`` combines them; ``over`` (a second path, summed)
-divides the result (their sum when no reduce is given): a success rate over several cells is
+field such as a cell, ``{cell~: "alignment=cs"}``, whatever its other parts).
+When the path selects several numbers, ``reduce: sum | mean`` combines them;
+``over`` (a second path, summed) divides the result (their sum when no reduce
+is given): a success rate over several cells is
 ``{path: [success, {}, successes], over: [success, {}, judged]}``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from softlab.errors import Location, Problem, ProtocolError, SoftlabError
+from softlab.errors import ProtocolError, SoftlabError
 
 FORMAT = 1
 PathItem = str | int | dict[str, Any]
@@ -119,7 +120,6 @@ class Chapter:
     data: ChapterFile
     path: Path
     plugin: str = ""
-    extra: list[str] = field(default_factory=list)
 
     @property
     def number(self) -> int:
@@ -203,7 +203,7 @@ class PathMissing(LookupError):
 
 
 def _matches(item: dict, key: str, want: Any) -> bool:
-    """``key: v`` — the field equals v; ``key~: "a=1,b=2"`` — the field's comma-separated parts include a=1 and b=2."""
+    """``key: v``: the field equals v; ``key~: "a=1,b=2"``: the field's comma-separated parts include both."""
     if key.endswith("~"):
         have = set(str(item.get(key[:-1])).split(","))
         return set(str(want).split(",")) <= have
@@ -268,4 +268,4 @@ def path_text(path: list[PathItem]) -> str:
 
 
 __all__ = ["Band", "Chapter", "ChapterFile", "PathMissing", "Result", "Value", "collect_chapters", "extract",
-           "load_chapter", "parse_chapters", "path_text", "Location", "Problem"]
+           "load_chapter", "parse_chapters", "path_text"]
