@@ -75,6 +75,19 @@ class ArmOptions(BaseModel):
             raise ValueError(f"wrist_quat {list(q)} is not a unit quaternion (norm {n:.3g})")
         return q
 
+    @field_validator("home")
+    @classmethod
+    def _home_inside_the_limits(cls, home):
+        arm = getattr(cls, "ARM", None)
+        if home is not None and arm:
+            spec = load_spec(arm)
+            h = np.array(home, float)
+            if h.shape != (len(spec.joints),) or ((h < spec.lower) | (h > spec.upper)).any():
+                raise ValueError(f"home must be {len(spec.joints)} joint angles inside the limits "
+                                 f"{np.round(spec.lower, 4).tolist()} .. {np.round(spec.upper, 4).tolist()} rad "
+                                 f"(devices/arms/{spec.file.rsplit('/', 1)[-1]})")
+        return home
+
     def limits(self) -> CartesianLimits:
         return CartesianLimits(self.max_speed, self.max_acceleration, self.max_jerk, self.max_angular_speed,
                                self.max_angular_acceleration, self.max_angular_jerk)
@@ -152,6 +165,8 @@ class SimChainArm:
         return self.chain.reachable(pos, quat, seed=self.joints())
 
     def move_to(self, pos: Any, quat: Any, *, speed: Any = None) -> str | None:
+        if not self._synced:  # a move before the first step starts from the world's wrist, not from home
+            self._sync()
         p, q = check_pose(pos, quat, self.device)
         v = check_speed(speed, self.device)
         q_now = self.joints()
@@ -174,10 +189,14 @@ class SimChainArm:
             self._move.brake(self.t - self._t0)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        if not self._synced:
+            self._sync()
         return self._pos.copy(), self._quat.copy()
 
     def joints(self) -> np.ndarray:
         """The joint angles (rad) that put the wrist at its current pose (IK warm-started along the path)."""
+        if not self._synced:
+            self._sync()
         seed = self._q
         if self._move is not None:
             qs, us = self._path

@@ -34,7 +34,7 @@ import itertools
 import math
 import threading
 import time
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -80,6 +80,8 @@ class IiwaRealOptions(RosLinkOptions):
 
 class IiwaOptions(ArmOptions):
     """Options of the lbr_iiwa device."""
+
+    ARM: ClassVar[str] = "lbr_iiwa14"
 
     real: IiwaRealOptions = Field(default_factory=IiwaRealOptions, description="real backend (rosbridge + MoveIt)")
 

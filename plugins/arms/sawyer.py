@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -46,6 +46,8 @@ class SawyerRealOptions(RosLinkOptions):
 
 class SawyerOptions(ArmOptions):
     """Options of the sawyer device."""
+
+    ARM: ClassVar[str] = "sawyer"
 
     real: SawyerRealOptions = Field(default_factory=SawyerRealOptions, description="real backend (rosbridge)")
 

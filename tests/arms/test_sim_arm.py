@@ -138,9 +138,14 @@ def test_options_are_bounded_and_finite(bad):
         build(Sawyer, **bad)
 
 
-def test_home_outside_the_limits_is_a_clear_error():
-    with pytest.raises(SoftlabError, match="inside the limits"):
-        build(LbrIiwa, home=[0, 2.5, 0, 0, 0, 0, 0])
+@pytest.mark.parametrize("home", [[0, 2.5, 0, 0, 0, 0, 0], [0, 0, 0]])
+def test_home_outside_the_limits_is_refused_with_the_options(home):
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="inside the limits"):
+        LbrIiwa.options_from({"home": home})
+    world, arm = build(LbrIiwa, home=[0, 0.5, 0, -1.0, 0, 0.3, 0])
+    np.testing.assert_allclose(arm.chain.home, [0, 0.5, 0, -1.0, 0, 0.3, 0])
 
 
 def test_a_world_without_a_wrist_is_a_clear_error():
@@ -166,3 +171,12 @@ def test_the_guard_passes_the_arm_interface_and_checks_numbers():
     assert len(g.joints()) == 7
     with pytest.raises(DeviceFault):
         g.move_to([0.0, float("nan"), 0.3], DOWN)
+
+
+def test_a_move_before_the_first_step_starts_from_the_worlds_wrist():
+    parked = (np.array([0.05, 0.1, 0.35]), DOWN)
+    world, arm = build(Sawyer, parked)
+    np.testing.assert_allclose(arm.pose()[0], parked[0])
+    assert arm.move_to([0.05, 0.1, 0.3], DOWN) is None
+    world.step(0.002)
+    assert np.linalg.norm(world.sim.targets[0][0] - parked[0]) < 1e-3  # one step along the path, not a jump
