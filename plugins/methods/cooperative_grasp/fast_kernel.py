@@ -192,7 +192,8 @@ def smoother_path() -> Path:
 
 
 def build_smoother() -> Path:
-    """Compile ch4_smoother.cpp with ruckig's sources into the cache (once: about 10 s of CPU); its path."""
+    """Compile ch4_smoother.cpp with ruckig's sources into the cache (once: about 10 s of CPU, in parallel); its
+    path. Concurrent builds are safe: each compiles in its own folder and the library is moved in atomically."""
     if not SMOOTHER.is_file() or not (VENDOR / "src").is_dir():
         raise SoftlabError("the ch. 4 smoother's sources (ch4_smoother.cpp, vendor/ruckig) are missing from this install",
                            hint=f"reinstall softlab, or set {ENV}=reference")
@@ -203,8 +204,37 @@ def build_smoother() -> Path:
     if cxx is None:
         raise SoftlabError("no C++ compiler (c++, g++ or clang++) to build the ch. 4 controller's smoother",
                            hint=f"install one, or set {ENV}=reference")
-    return _compile(out, [cxx, *CXXFLAGS, "-I", str(VENDOR / "include"), "-o", "{out}",
-                          *(str(f) for f in _smoother_sources()), "-lm"], cxx, "the ch. 4 smoother")
+    what = "the ch. 4 smoother"
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        objs = Path(tempfile.mkdtemp(prefix="ch4_smoother-", dir=out.parent))
+    except OSError as exc:
+        raise SoftlabError(f"cannot write {what} into {out.parent}: {exc.strerror or exc}",
+                           hint=f"set SOFTLAB_CACHE_DIR to a writable folder, or {ENV}=reference") from None
+    try:
+        # one compiler per source, as many at once as there are CPUs: the build's wall time, not its CPU, is
+        # what the first simulation on a machine waits for
+        from concurrent.futures import ThreadPoolExecutor
+
+        def one(i_src):
+            i, src = i_src
+            o = objs / f"{i}.o"
+            try:
+                proc = subprocess.run([cxx, *CXXFLAGS, "-c", "-I", str(VENDOR / "include"), "-o", str(o), str(src)],
+                                      capture_output=True, text=True, timeout=300)
+            except (OSError, subprocess.TimeoutExpired) as exc:
+                return o, f"{exc}"
+            return o, "" if proc.returncode == 0 else (proc.stderr.strip().splitlines() or ["(no message)"])[0]
+
+        with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:
+            done = list(pool.map(one, enumerate(_smoother_sources())))
+        bad = [why for _, why in done if why]
+        if bad:
+            raise SoftlabError(f"building {what} with {cxx} failed: {bad[0]}",
+                               hint=f"set {ENV}=reference to run the pure-Python kernel")
+        return _compile(out, [cxx, *CXXFLAGS, "-o", "{out}", *(str(o) for o, _ in done), "-lm"], cxx, what)
+    finally:
+        shutil.rmtree(objs, ignore_errors=True)
 
 
 def _installed_ruckig() -> str:
