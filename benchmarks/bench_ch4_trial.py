@@ -3,15 +3,17 @@
 Runs the cooperative_transport method (SP and EP) on the transport world with
 the ch. 4 rig's sim devices (arm, F/T, box mocap, operator, patch corners)
 through softlab.testing's FakeTrialContext (virtual clock, in-memory records:
-no store), once with the pure-Python reference world kernel and once with
-the compiled one (``SOFTLAB_CH4_KERNEL=reference`` / ``fast``), interleaved,
+no store, no limit guards), once with the pure-Python reference kernels and
+once with the compiled ones (``SOFTLAB_CH4_KERNEL=reference`` / ``fast``: the
+world's substep and the operator's hand, the controller's arithmetic and
+ruckig's step), interleaved,
 ``--repeat`` times. It prints simulated seconds per wall second and per CPU
 second of this process (the CPU figure is the one that does not depend on
 what else the machine runs), the CPU time of one whole 1 ms cycle split into
 the world (physics and the virtual operator), the controller and the rest
 (method, devices, loop, recording), medians and ranges over the repetitions,
 the fast-to-reference ratios, whether both kernels gave the same trial, and
-the one-off build time of the compiled kernel. (Commit f909324, where the
+the one-off build times of the compiled kernel and smoother. (Commit f909324, where the
 trial became a state machine, kept the closure method it replaced
 importable and timed the two side by side: check it out to rerun that
 comparison.) Run:
@@ -87,8 +89,9 @@ def parts(kernel: str = "fast", n: int = 3000) -> dict[str, float]:
     return {"world_us": t_world * 1e6, "controller_us": t_ctrl * 1e6}
 
 
-def build_time() -> float:
-    """Seconds to compile the C kernel into an empty cache (what the first simulation on a machine pays)."""
+def build_time() -> tuple[float, float]:
+    """Seconds to compile the C kernel and the C++ smoother into an empty cache (what the first simulation on a
+    machine pays, once), by the wall clock."""
     from softlab_plugins.methods.cooperative_grasp import fast_kernel as fk
 
     old = os.environ.get("SOFTLAB_CACHE_DIR")
@@ -97,7 +100,9 @@ def build_time() -> float:
         try:
             t0 = time.perf_counter()
             fk.build()
-            return time.perf_counter() - t0
+            t1 = time.perf_counter()
+            fk.build_smoother()
+            return t1 - t0, time.perf_counter() - t1
         finally:
             if old is None:
                 os.environ.pop("SOFTLAB_CACHE_DIR", None)
@@ -168,7 +173,8 @@ def main() -> None:
         rest = [t - a - b for t, a, b in zip(cyc[kernel, "ep"], w, c)]
         print(f"  one EP cycle, {kernel:9s}: world {_span(w)} us, controller {_span(c)} us, "
               f"rest (method, devices, loop, records) {_span(rest)} us (CPU; 100x real time needs <= 10 us in all)")
-    print(f"  building the C kernel into an empty cache took {compile_s:.2f} s (once per machine and source)")
+    print(f"  building the C kernel into an empty cache took {compile_s[0]:.2f} s, the C++ smoother (ruckig) "
+          f"{compile_s[1]:.1f} s (wall clock; once per machine and source)")
 
 
 if __name__ == "__main__":
