@@ -268,3 +268,21 @@ def test_a_hand_device_drives_the_scenes_hand_and_the_world_steps_arm_like_devic
     assert world2.sim.side == "left" and world2.o.side == "left"
     left.set_closure(0.5)
     assert world2.sim.data.ctrl[0] == pytest.approx(0.5)
+
+
+def test_a_hand_held_flat_on_the_table_hits_it_with_the_wrist_first():
+    """The F/T cylinder (d 75.4 mm) is wider than the palm is thick: the wrist collision of §1.4.1 is geometry."""
+    sim = TabletopSim(TabletopOptions(settle_s=0.0))
+    sim.reset("small_cube", np.random.default_rng(1))
+    sim.set_object_pose([0.4, 0.3, 0.0126], [1.0, 0.0, 0.0, 0.0])
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    sim.teleport_wrist([0.0, 0.0, 0.2], level)
+    assert sim.hand_lowest_point("wrist") < min(sim.hand_lowest_point("palm"), sim.hand_lowest_point("fingers"))
+    start = 0.2
+    goal = 0.2 - sim.hand_lowest_point("wrist") - 0.002
+    for k in range(1, 1001):
+        sim.set_wrist_target([0.0, 0.0, start + (goal - start) * k / 1000], level)
+        sim.step(0.001)
+    c = sim.contacts()
+    assert c["wrist_table"] and not c["palm_table"] and not c["fingers_table"] and not c["hand_table"]
+    np.testing.assert_array_equal(sim.wrist_wrench(), np.zeros(6))  # the sensor's own body: not on its tool side

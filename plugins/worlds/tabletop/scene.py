@@ -155,6 +155,9 @@ class TabletopSim:
         import mujoco
 
         self._mj = mujoco
+        g = mujoco.mjtGeom
+        self._types = tuple(int(t) for t in (g.mjGEOM_BOX, g.mjGEOM_SPHERE, g.mjGEOM_CAPSULE, g.mjGEOM_CYLINDER,
+                                             g.mjGEOM_ELLIPSOID))
         self.o = options
         self.hand = options.hand
         self.side = options.side
@@ -324,26 +327,27 @@ class TabletopSim:
     def wrist_wrench(self) -> np.ndarray:
         """(Fx, Fy, Fz, Tx, Ty, Tz): the environment's load on the hand (N, N·m about the wrist origin), wrist frame."""
         mj, m, d = self._mj, self.model, self.data
-        F, T = np.zeros(3), np.zeros(3)
-        o = d.xpos[self._wrist]
-        on_hand = self._on_hand
-        f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            h1, h2 = on_hand[g1], on_hand[g2]
-            if h1 == h2 or c.efc_address < 0:
-                continue
-            mj.mj_contactForce(m, d, i, f6)
-            frame = c.frame.reshape(3, 3)  # rows: normal (geom1 → geom2), tangents
-            f = frame.T @ f6[:3]  # on geom2, world
-            t = frame.T @ f6[3:]
-            if h1:  # the hand is geom1: it receives the opposite
-                f, t = -f, -t
-            F += f
-            T += np.cross(c.pos - o, f) + t
         R = d.xmat[self._wrist].reshape(3, 3)
-        return np.concatenate([R.T @ F, R.T @ T])
+        n = d.ncon
+        if n == 0:
+            return np.zeros(6)
+        con = d.contact
+        g1, g2, efc = con.geom1[:n], con.geom2[:n], con.efc_address[:n]
+        h1, h2 = self._on_hand[g1], self._on_hand[g2]
+        idx = np.flatnonzero((h1 != h2) & (efc >= 0))
+        if idx.size == 0:
+            return np.zeros(6)
+        f6 = np.zeros((idx.size, 6))
+        for k, i in enumerate(idx):  # one C call each; the rest is vectorised (this runs every control tick)
+            mj.mj_contactForce(m, d, int(i), f6[k])
+        frame = con.frame[idx].reshape(-1, 3, 3)  # rows: normal (geom1 → geom2), two tangents
+        sign = np.where(h1[idx], -1.0, 1.0)[:, None]  # the force is on geom2: the hand as geom1 gets the opposite
+        f = np.einsum("nij,ni->nj", frame, f6[:, :3]) * sign
+        t = np.einsum("nij,ni->nj", frame, f6[:, 3:]) * sign
+        r = con.pos[idx] - d.xpos[self._wrist]
+        torque = np.column_stack([r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1], r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2],
+                                  r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]]) + t
+        return np.concatenate([R.T @ f.sum(axis=0), R.T @ torque.sum(axis=0)])
 
     def ft_sensor(self) -> np.ndarray:
         """MuJoCo's force/torque sensor at the wrist (parent on hand, site frame, weight and inertia included)."""
@@ -415,10 +419,23 @@ class TabletopSim:
 
     def object_lowest_point(self) -> float:
         """z (m) of the object's lowest point."""
+        return self._lowest(self._object_geoms)
+
+    def _lowest(self, geoms: np.ndarray) -> float:
+        """z (m) of the lowest point of ``geoms`` (vectorised support functions along −z)."""
         m, d = self.model, self.data
-        down = np.array([0.0, 0.0, -1.0])
-        return -max(_support(m.geom_type[g], m.geom_size[g], d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], down)
-                    for g in self._object_geoms)
+        z = d.geom_xpos[geoms, 2]
+        Rz = d.geom_xmat[geoms].reshape(-1, 3, 3)[:, 2, :]  # the world z axis in each geom's frame
+        size = m.geom_size[geoms]
+        kind = m.geom_type[geoms]
+        box, sphere, capsule, cylinder, ellipsoid = self._types  # plain ints: comparing with the enum is slow
+        reach = np.where(kind == box, (np.abs(Rz) * size).sum(axis=1), 0.0)
+        reach = np.where(kind == sphere, size[:, 0], reach)
+        c = np.abs(Rz[:, 2])
+        reach = np.where(kind == capsule, c * size[:, 1] + size[:, 0], reach)
+        reach = np.where(kind == cylinder, c * size[:, 1] + size[:, 0] * np.sqrt(np.maximum(0.0, 1 - c * c)), reach)
+        reach = np.where(kind == ellipsoid, np.sqrt(((Rz * size) ** 2).sum(axis=1)), reach)
+        return float(np.min(z - reach))
 
     def object_height_above_table(self) -> float:
         """Height (m) of the object's lowest point above the table top (negative once it fell off)."""
@@ -444,25 +461,18 @@ class TabletopSim:
         ``palm_table``, ``wrist_table`` (the wrist base: F/T cylinder, the RBO's wrist plate),
         ``fingers_object``, ``palm_object``, ``wrist_object``, ``hand_object`` (any of those three),
         ``object_table``, ``object_floor`` and ``object_on_table_surface``."""
-        m, d, kind = self.model, self.data, self.kind
-        names = {1: "fingers", 2: "palm", 3: "wrist"}
-        out = {k: False for k in ("hand_table", "fingers_table", "palm_table", "wrist_table", "fingers_object",
-                                  "palm_object", "wrist_object", "hand_object", "object_table", "object_floor")}
-        for i in range(d.ncon):
-            c = d.contact[i]
-            a, b = int(c.geom1), int(c.geom2)
-            for g, other in ((a, b), (b, a)):
-                k = int(kind[g])
-                if k in names:
-                    if other in (self._table,):
-                        out[f"{names[k]}_table"] = True
-                    elif kind[other] == 4:
-                        out[f"{names[k]}_object"] = True
-                elif k == 4:
-                    if other == self._table:
-                        out["object_table"] = True
-                    elif other == self._floor:
-                        out["object_floor"] = True
+        d, kind = self.data, self.kind
+        n = d.ncon
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        k1, k2 = kind[g1], kind[g2]
+        out = {}
+        for code, part in ((1, "fingers"), (2, "palm"), (3, "wrist")):
+            a, b = k1 == code, k2 == code
+            out[f"{part}_table"] = bool(np.any((a & (g2 == self._table)) | (b & (g1 == self._table))))
+            out[f"{part}_object"] = bool(np.any((a & (k2 == 4)) | (b & (k1 == 4))))
+        ob1, ob2 = k1 == 4, k2 == 4
+        out["object_table"] = bool(np.any((ob1 & (g2 == self._table)) | (ob2 & (g1 == self._table))))
+        out["object_floor"] = bool(np.any((ob1 & (g2 == self._floor)) | (ob2 & (g1 == self._floor))))
         out["hand_table"] = out["fingers_table"] or out["palm_table"]
         out["hand_object"] = out["fingers_object"] or out["palm_object"] or out["wrist_object"]
         out["object_on_table_surface"] = self.object_on_table_surface()
@@ -471,14 +481,11 @@ class TabletopSim:
     def hand_lowest_point(self, part: str = "all") -> float:
         """z (m) of the lowest point of the hand's geoms: ``all`` (hand and wrist base), ``fingers``, ``palm``
         or ``wrist`` (the wrist base: F/T cylinder, RBO wrist plate)."""
-        m, d = self.model, self.data
         geoms = {"all": self._hand_geoms, "fingers": np.flatnonzero(self.kind == 1),
                  "palm": np.flatnonzero(self.kind == 2), "wrist": np.flatnonzero(self.kind == 3)}.get(part)
         if geoms is None or not len(geoms):
             raise SoftlabError(f"the hand has no part '{part}' (all, fingers, palm, wrist)")
-        down = np.array([0.0, 0.0, -1.0])
-        return -max(_support(m.geom_type[g], m.geom_size[g], d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], down)
-                    for g in geoms)
+        return self._lowest(geoms)
 
     def hand_mass(self) -> float:
         """kg of the hand model (the palm's subtree)."""
