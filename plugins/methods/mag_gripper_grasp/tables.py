@@ -81,6 +81,11 @@ def summarize(trials: Any, protocol: Any) -> dict:
         for m, label in (("m.contact", "contact sensed"), ("m.blind", "blind grasps")):
             if m in t:
                 row[label] = int(t[m].fillna(0).sum())
+        if {"m.contact", "m.blind"} <= set(t.columns):
+            first = (t["m.contact"].fillna(0) == 1) & (t["m.blind"].fillna(0) == 0)
+            row["sensed on the first descent"] = int(first.sum())  # what the thesis's trials had: no blind grasp
+            if "success" in t:
+                row["successes without the blind grasp"] = f"{int((first & t['success'].fillna(False).astype(bool)).sum())}/{len(t)}"
         for m, label in (("m.attraction_distance_mm", "attraction distance (mm, mean)"),
                          ("m.jaw_mark_distance_mm", "jaw-mark distance (mm, mean)"),
                          ("m.fabric_caught_cm2", "fabric caught (cm², mean)"),
