@@ -10,7 +10,8 @@ Measures, side by side in one run, on the same seeded random configurations:
 - the geometric Jacobian of one configuration (numpy);
 - IK: warm-started (the target 1 cm from the seed, what each sample of a
   straight-line check costs) and cold (a random configuration's pose from
-  home, with the restarts), median and mean per target and the share solved;
+  home, with the restarts) and at 95 % of the reach bound (mostly no
+  solution: what a refused pose costs), median and mean, and the share solved;
 
 and prints each cost per configuration and the ratios to numpy single. The
 numpy and torch results are checked against each other (1e-6 m) first.
@@ -77,8 +78,14 @@ def main() -> None:
         T2 = transform(T[:3, 3] + rng.normal(size=3) * (0.01 / np.sqrt(3)), _rot(T))
         warm.append((T2, q))
     cold = [(chain.fk(q), None) for q in Q[:k]]
+    # poses inside the reach bound that mostly have no solution: what a refused grasp costs
+    shoulder = (chain.base @ chain.spec.joints[0].offset)[:3, 3]
+    d = rng.normal(size=(k // 4, 3))
+    far = [(transform(shoulder + 0.95 * chain.reach * x / np.linalg.norm(x), _unit(rng.normal(size=4))), None)
+           for x in d]
     ik_rows = {}
-    for name, cases in (("IK warm (1 cm from the seed)", warm), ("IK cold (from home, restarts)", cold)):
+    for name, cases in (("IK warm (1 cm from the seed)", warm), ("IK cold (from home, restarts)", cold),
+                        ("IK at 95 % of the reach bound", far)):
         times, ok = [], 0
         for T, seed in cases:
             t0 = time.perf_counter()
@@ -87,15 +94,19 @@ def main() -> None:
         # the median is a solve; the mean carries the few targets that exhaust every restart (no solution)
         rows[name + ", median"] = float(np.median(times))
         rows[name + ", mean"] = float(np.mean(times))
-        ik_rows[name] = ok
+        ik_rows[name] = (ok, len(cases))
 
     base = rows["FK single, numpy"]
     print(f"arm kinematics of {args.arm} ({chain.n} joints), numpy vs pytorch-kinematics agree to {err:.1e} m")
     print(f"{'':44s} {'per config':>12s} {'vs numpy single':>16s}")
     for name, t in rows.items():
         print(f"{name:44s} {t * 1e6:10.1f} µs {t / base:15.2f}×")
-    for name, ok in ik_rows.items():
-        print(f"{name}: solved {ok}/{k}")
+    for name, (ok, n) in ik_rows.items():
+        print(f"{name}: solved {ok}/{n}")
+
+
+def _unit(q):
+    return q / np.linalg.norm(q)
 
 
 def _rot(T):

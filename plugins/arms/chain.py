@@ -44,6 +44,10 @@ ARMS = {"sawyer": "sawyer.yaml", "lbr_iiwa14": "lbr_iiwa14.yaml"}
 #: IK converges when the wrist is this close (m, rad) to the target
 POS_TOL = 1e-5
 ROT_TOL = 1e-4
+#: a start that has not cut its squared error to STALL_RATIO of what it was STALL_ITERS iterations before
+#: has stalled (against a limit, or far from any solution) and gives the next start its turn
+STALL_ITERS = 10
+STALL_RATIO = 0.95  # 0.8 was faster still but lost 3 of 195 cold solves (bench_arm_kinematics)
 #: a pose further than this from the arm's base is refused before any IK (no lab arm reaches 5 m)
 MAX_REACH_M = 5.0
 
@@ -393,9 +397,14 @@ class Chain:
         J, T = self.jacobian(q)
         e = self.error(T, target)
         cost = float(e @ e)
-        for _ in range(iters):
+        mark = cost
+        for k in range(iters):
             if np.linalg.norm(e[:3]) < POS_TOL and np.linalg.norm(e[3:]) < ROT_TOL:
                 break
+            if k % STALL_ITERS == STALL_ITERS - 1:  # stalled (against a limit, or no solution near): next start
+                if cost > STALL_RATIO * mark:
+                    break
+                mark = cost
             dq = J.T @ np.linalg.solve(J @ J.T + lam * np.eye(6), e)
             qn = np.clip(q + dq, self.lower, self.upper)
             Jn, Tn = self.jacobian(qn)
