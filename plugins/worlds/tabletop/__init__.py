@@ -6,6 +6,17 @@ the wrist F/T from the contact forces and an overhead depth camera by ray castin
 - :mod:`.depth`: the ray-cast depth camera and the depth image files (PNG in mm, NPY in m);
 - :mod:`.world`: the ``tabletop`` world plugin;
 - :mod:`.plugin`: its registration.
+
+The depth-file helpers are importable from the package itself, lazily: every softlab command may import
+:mod:`.plugin` (through this package), and numpy must not come with it.
 """
 
-from .depth import depth_from_rows, load_depth_npy, load_depth_png, save_depth_npy, save_depth_png  # noqa: F401
+_DEPTH = ("depth_from_rows", "load_depth_npy", "load_depth_png", "save_depth_npy", "save_depth_png")
+
+
+def __getattr__(name: str):
+    if name in _DEPTH:
+        from . import depth
+
+        return getattr(depth, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
