@@ -58,7 +58,7 @@ def test_the_operator_shows_each_trial_from_a_second_terminal(tmp_path, capsys):
                                  "--store", str(store))
             assert code == 0, err
             task = page.expect("task")
-            assert task["kind"] == "word" and screen.shown == task["trial"]
+            assert task["kind"] == "word" and wait_for(lambda: screen.shown == task["trial"])
             t0 = time.time() * 1000.0
             page.send({"type": "batch", "trial": task["trial"], "seq": 1,
                        "samples": rows(5, t0) + [[t0 + 50, 110, 505, 0.5, 10, 10, 7, 2]]})

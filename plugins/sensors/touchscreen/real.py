@@ -10,10 +10,12 @@ since the last poll, their page times put on the run's clock; ``done`` is
 the participant's "Done".
 
 A lost connection: the page reconnects by itself and resends what was not
-acknowledged, so a trial resumes where it was; when the page stays away
-longer than ``reconnect_s`` during a trial, ``poll`` raises DeviceFault and
+acknowledged, so a trial resumes where it was; when a page connected during
+the trial stays away longer than ``reconnect_s``, ``poll`` raises DeviceFault and
 the protocol's ``faults.policy`` decides (retry the trial, skip it — marked
-failed — pause, or abort). ``events`` hands the connection's events
+failed — pause, or abort). A trial shown while no page is connected waits
+for one (the method's ``timeout_s`` bounds it): the retried trial, or the
+next, is there when the page comes back. ``events`` hands the connection's events
 ("page-connected", "page-lost") to the method, which records them.
 
 Where the page is: ``url`` (with the token in ``--lan`` mode), printed when
@@ -116,19 +118,24 @@ class RealTouchscreen:
                          "backend": "real"}
         self._clock = None
         self._trial: str | None = None
+        self._mark = 0  # connections counted before the current trial (its page's, if one was connected)
         self.presented: dict | None = None
 
     def present(self, task: dict, clock: Any) -> None:
         self._clock = clock
         self.presented = {k: v for k, v in task.items() if k != "participant"}
+        # a trial shown while no page is there waits for one (within the method's timeout); only a page lost
+        # during the trial is a fault
+        self._mark = self.server.connections - (1 if self.server.connected else 0)
         self._trial = self.server.show(task_view(task, self.options.width_px, self.options.height_px))
 
     def poll(self) -> list[dict]:
         if self._trial is None or self._clock is None:
             return []
         lost = self.server.lost_for()
-        if lost > self.options.reconnect_s:
-            raise DeviceFault(f"the participant's page has been disconnected for {lost:.0f} s "
+        # a page was there during the trial: connected when it was shown, or since (however briefly)
+        if self.server.connections > self._mark and lost > self.options.reconnect_s:
+            raise DeviceFault(f"the participant's page has been disconnected for {lost:.1f} s during the trial "
                               f"(more than reconnect_s = {self.options.reconnect_s:g} s)", self.role, "disconnected")
         rows = self.server.take()
         if not rows:

@@ -151,6 +151,14 @@ class CaptureServer:
         lost = self._lost_at
         return 0.0 if lost is None or self._conn is not None else time.monotonic() - lost
 
+    def drop_connection(self) -> None:
+        """Close the page's connection as a lost network would (the page reconnects): for rehearsals and tests."""
+        conn = self._conn
+        if conn is not None:
+            async def _drop():
+                conn.transport.abort()  # no closing handshake: as when the Wi-Fi goes
+            asyncio.run_coroutine_threadsafe(_drop(), self._loop).result(5.0)
+
     def close(self) -> None:
         if self._thread.is_alive():
             def _end():

@@ -12,7 +12,7 @@
   var msgEl = document.getElementById("message");
   var doneBtn = document.getElementById("done");
   var token = new URLSearchParams(location.search).get("token");
-  var ws = null, retryMs = 250;
+  var ws = null, retryMs = 250, resumed = false;  // resumed: softlab said where this connection starts
   var task = null;                        // {trial, kind, strokes, box, offset}
   var seq = 0, unacked = [], pending = [], trace = [], strokes = 0, wantDone = false;
   var active = {};                        // pointerId -> true while touching
@@ -134,11 +134,11 @@
     var b = {type: "batch", trial: task.trial, seq: ++seq, samples: pending};
     pending = [];
     unacked.push(b);
-    send(b);
+    if (resumed) send(b);  // after a reconnection, only once softlab said which batches it has
   }
 
   function maybeDone() {
-    if (wantDone && task && !pending.length && !unacked.length) send({type: "done", trial: task.trial, seq: seq});
+    if (wantDone && resumed && task && !pending.length && !unacked.length) send({type: "done", trial: task.trial, seq: seq});
   }
 
   // -- messages from softlab ---------------------------------------------------------------
@@ -148,6 +148,7 @@
     if (m.type === "sync") {
       send({type: "sync", n: m.n, page_ms: clock(performance.now())});
     } else if (m.type === "task") {
+      resumed = true;
       if (!task || task.trial !== m.trial) {       // a new trial
         pending = []; unacked = []; trace = (m.trace || []).slice(); strokes = trace.length ? trace[trace.length - 1][2] + 1 : 0;
         seq = m.seq || 0; wantDone = false; active = {};
@@ -167,6 +168,7 @@
       if (task && m.trial === task.trial) unacked = unacked.filter(function (b) { return b.seq > m.seq; });
       maybeDone();
     } else if (m.type === "wait") {
+      resumed = true;
       task = null; trace = []; pending = []; unacked = []; wantDone = false; active = {};
       document.body.setAttribute("data-trial", "");
       doneBtn.hidden = true;
@@ -180,6 +182,7 @@
   function connect() {
     var proto = location.protocol === "https:" ? "wss:" : "ws:";
     ws = new WebSocket(proto + "//" + location.host + "/ws" + (token ? "?token=" + encodeURIComponent(token) : ""));
+    resumed = false;
     ws.onopen = function () { retryMs = 250; hello(); };
     ws.onmessage = onMessage;
     ws.onclose = function (ev) {
