@@ -96,7 +96,8 @@ def summarize(trials: Any, protocol: Any) -> dict:
         side = _number(row.get("plate_side_mm", world.get("plate_side_mm", 18.0)))
         if world.get("object", "garment") == "garment" and "object" not in row and side \
                 and {"m.mark_x_mm", "m.mark_y_mm"} <= set(t.columns):
-            c = t[["m.mark_x_mm", "m.mark_y_mm"]].dropna().to_numpy() * 1e-3
+            touched = t[t["m.contact"] == 1] if "m.contact" in t else t  # a print needs the face on the plate
+            c = touched[["m.mark_x_mm", "m.mark_y_mm"]].dropna().to_numpy() * 1e-3
             if len(c):
                 row["mark spread (mm)"] = round(mark_spread(c, FACE_RADIUS, side * 1e-3) * 1e3, 1)
         if "m.grasp_offset_mm" in t and t["m.grasp_offset_mm"].notna().any():
