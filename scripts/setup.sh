@@ -44,8 +44,9 @@ avr_tools_present() {
 if [ -z "${SOFTLAB_SKIP_SYSTEM_PACKAGES:-}" ]; then
   avr_tools_present || apt_group "the Mag-Gripper firmware tests" \
     gcc-avr avr-libc simavr libsimavr-dev libelf-dev pkg-config
-  # chromium: the headless rendering test of `softlab report` (tests/report/test_chromium.py)
-  command -v chromium >/dev/null 2>&1 || apt_group "the report's headless-browser test" chromium
+  # chromium: the headless rendering test of `softlab report` (tests/report/test_chromium.py) and the ch. 5
+  # capture page's end-to-end tests (tests/ch5_capture/), driven over CDP: no browser download
+  command -v chromium >/dev/null 2>&1 || apt_group "the headless-browser tests (report, ch. 5 capture page)" chromium
 fi
 stamp=.venv/.softlab-installed
 want="$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)"
