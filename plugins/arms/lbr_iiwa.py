@@ -18,7 +18,9 @@ default capabilities, so nothing but rosbridge runs beside MoveIt:
    over topics: ``goal`` moveit_msgs/ExecuteTrajectoryActionGoal,
    ``cancel`` actionlib_msgs/GoalID, ``result``
    moveit_msgs/ExecuteTrajectoryActionResult). ``stop()`` cancels the goal
-   (MoveIt halts the controller where it is).
+   (MoveIt halts the controller where it is); a new move while one runs
+   cancels it and waits for its result before planning from the measured
+   joints.
 
 Joint states come from ``/iiwa/joint_states`` (the iiwa_stack's; an option)
 and the pose is the arm's own FK of them. Before anything moves, the end of
@@ -214,8 +216,15 @@ class IiwaMoveIt(RosChainArm):
 
     def move_to(self, pos: Any, quat: Any, *, speed: Any = None) -> str | None:
         self._check()
-        if self._goal is not None:
+        if self._goal is not None:  # MoveIt plans from the measured state: the running goal stops first
             self.stop()
+            end = time.monotonic() + self.o.real.result_timeout_s
+            while self._goal is not None and time.monotonic() < end:
+                self._check()
+                time.sleep(0.002)
+            if self._goal is not None:
+                raise DeviceFault(f"{self.device}: the cancelled goal {self._goal} reported no result in "
+                                  f"{self.o.real.result_timeout_s:g} s", device=self.device, kind="stale")
         move, _, why = self.plan(pos, quat, speed)
         if why is not None:
             return why

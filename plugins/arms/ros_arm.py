@@ -128,8 +128,15 @@ class RosChainArm:
 
     # -- the link ---------------------------------------------------------------------------------
     def send(self, op: dict) -> None:
-        with self._send_lock:
-            self.ws.send(json.dumps(op, allow_nan=False))
+        """Send one op; a closed or failing socket is a DeviceFault(kind="connection")."""
+        try:
+            with self._send_lock:
+                self.ws.send(json.dumps(op, allow_nan=False))
+        except (TypeError, ValueError):
+            raise  # a bug here (a NaN in a message is refused by allow_nan=False), not the link
+        except Exception as exc:
+            raise DeviceFault(f"{self.device}: rosbridge connection lost: {type(exc).__name__}: {exc}",
+                              device=self.device, kind="connection") from exc
 
     def _setup(self) -> None:
         """Advertise the subclass's topics (before the thread starts)."""

@@ -12,6 +12,8 @@ republished (a hold: Intera drops a joint command stream that stops for
 JointState, checked by :mod:`softlab_plugins.arms.ros_arm`). If the joint
 states go stale during a move, the move brakes and the next call is a
 ``DeviceFault(kind="stale")``. Stop and safe state: brake on the path and hold.
+A new move while one runs brakes the running one and starts from rest where
+it stopped (the joints never see a jump in velocity).
 """
 
 from __future__ import annotations
@@ -100,6 +102,7 @@ class SawyerIntera(RosChainArm):
 
     def move_to(self, pos: Any, quat: Any, *, speed: Any = None) -> str | None:
         self._check()
+        self._settle()
         with self._mlock:
             start = None if self._q_cmd is None else self._q_cmd.copy()
         if start is not None and np.abs(start - self.measured()).max() > 0.05:
@@ -111,6 +114,22 @@ class SawyerIntera(RosChainArm):
             self._q_cmd = path[0][0].copy()
             self._move, self._t0 = move, time.monotonic()
         return None
+
+    def _settle(self) -> None:
+        """A move still running brakes, and this waits for the stop (the new move starts from rest there)."""
+        with self._mlock:
+            move, t0 = self._move, self._t0
+        if move is None:
+            return
+        move.brake(time.monotonic() - t0)
+        end = t0 + move.end_time + 1.0  # the brake's own length, and a second of slack for the link's thread
+        while time.monotonic() < end:
+            with self._mlock:
+                if self._move is None:
+                    return
+            self._check()
+            time.sleep(0.002)
+        raise DeviceFault("sawyer: the previous move did not stop in time", device="sawyer", kind="stale")
 
     def moving(self) -> bool:
         self._check()

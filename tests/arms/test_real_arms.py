@@ -333,3 +333,32 @@ def test_iiwa_real_options_are_checked(opts):
 def test_endpoints_name_the_rosbridge_socket():
     (ep,) = Sawyer.endpoints(Sawyer.options_from({"real": {"url": "ws://robot-pc:9191"}}))
     assert (ep.kind, ep.address, ep.port) == ("tcp", "robot-pc", 9191)
+
+
+def test_sawyer_a_new_move_while_moving_brakes_first(sawyer):
+    srv, arm = sawyer
+    p0, q0 = arm.pose()
+    assert arm.move_to(p0 + [0.0, 0.0, -0.1], q0, speed=0.1) is None
+    first = arm._move
+    assert wait_for(lambda: arm.pose()[0][2] < p0[2] - 0.02)
+    mid = arm.pose()[0]
+    assert arm.move_to(mid + [0.0, 0.03, 0.0], q0, speed=0.1) is None
+    # the first move braked to rest before the second began where it stopped (no jump in velocity)
+    assert first._brake is not None
+    stopped = first.at(first.end_time)[0]
+    np.testing.assert_allclose(arm._move.p0, stopped, atol=5e-5)
+    assert stopped[2] > p0[2] - 0.1 + 0.01  # the first move did not finish
+    assert wait_for(lambda: not arm.moving())
+    assert abs(arm.pose()[0][1] - (stopped[1] + 0.03)) < 1e-4
+
+
+def test_iiwa_a_new_move_while_moving_cancels_and_waits(iiwa):
+    srv, arm = iiwa
+    p0, q0 = arm.pose()
+    assert arm.move_to(p0 + [0.0, 0.0, -0.1], q0, speed=0.05) is None
+    assert wait_for(lambda: arm.pose()[0][2] < p0[2] - 0.01)
+    assert arm.move_to(p0 + [0.0, 0.02, -0.02], q0, speed=0.1) is None
+    assert len(srv.cancels) == 1 and len(srv.goals) == 2
+    assert srv.cancels[0]["id"] == srv.goals[0]["goal_id"]["id"]
+    assert wait_for(lambda: not arm.moving())
+    assert arm.last_result["status"] == 3
