@@ -136,6 +136,12 @@ def test_a_real_session_runs_and_compare_and_report_read_it(browser, tmp_path, c
         touch = rs.stream(rid, "touch", index=i)
         assert {"t", "x", "y", "stroke", "pointer", "pressure", "width", "height"} <= set(touch.columns)
         assert len(touch) == sent[i] and touch["stroke"].max() == 4  # five strokes, none lost
+    for r in rs.trial_rows(rid):  # what converts the samples, recorded with each trial
+        scr = r["data"]["screen"]
+        assert scr["backend"] == "real" and (scr["width_px"], scr["height_px"]) == page.viewport
+        assert scr["device_pixel_ratio"] == 3.0 and scr["canvas_scale"] == 1.0 and scr["refused_messages"] == 0
+        assert scr["mm_per_px"] == pytest.approx(71.5 / 390)  # the screen's 71.5 mm over its 390 CSS px
+        assert "fingerpen" not in json.dumps(scr) and "ciao" not in json.dumps(scr)
     fp = df[df["level.posture"] == "fingerpen"]["m.width"].to_numpy()
     ff = df[df["level.posture"] == "freefinger"]["m.width"].to_numpy()
     assert fp.mean() < ff.mean()  # the scripted FingerPen writes smaller
