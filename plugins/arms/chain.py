@@ -325,13 +325,6 @@ class Chain:
         """Flange-from-wrist (4x4); fixed at construction."""
         return self._tool.copy()
 
-    def check_q(self, q: Any) -> np.ndarray:
-        a = np.asarray(q, dtype=float)
-        if a.shape != (self.n,) or not np.isfinite(a).all():
-            raise DeviceFault(f"{self.spec.name}: a configuration is {self.n} finite joint angles, got {q!r}",
-                              device=self.spec.name, kind="command")
-        return a
-
     def within_limits(self, q: np.ndarray, margin: float = 0.0) -> bool:
         return bool(((q >= self.lower - margin) & (q <= self.upper + margin)).all())
 
