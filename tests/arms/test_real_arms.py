@@ -358,7 +358,8 @@ def test_iiwa_a_new_move_while_moving_cancels_and_waits(iiwa):
     assert arm.move_to(p0 + [0.0, 0.0, -0.1], q0, speed=0.05) is None
     assert wait_for(lambda: arm.pose()[0][2] < p0[2] - 0.01)
     assert arm.move_to(p0 + [0.0, 0.02, -0.02], q0, speed=0.1) is None
-    assert len(srv.cancels) == 1 and len(srv.goals) == 2
+    assert wait_for(lambda: len(srv.goals) == 2)  # the server takes ops on its own thread
+    assert len(srv.cancels) == 1
     assert srv.cancels[0]["id"] == srv.goals[0]["goal_id"]["id"]
     assert wait_for(lambda: not arm.moving())
     assert arm.last_result["status"] == 3
