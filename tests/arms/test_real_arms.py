@@ -67,6 +67,7 @@ def test_sawyer_pose_is_the_fk_of_the_measured_joints(sawyer):
     np.testing.assert_allclose(arm.pose()[0], arm.chain.pose(srv.q)[0])
     subs = [o for o in srv.ops if o["op"] == "subscribe"]
     assert subs[0] == {"op": "subscribe", "topic": "/robot/joint_states", "type": "sensor_msgs/JointState"}
+    assert wait_for(lambda: any(o["op"] == "advertise" for o in srv.ops))
     adv = [o for o in srv.ops if o["op"] == "advertise"]
     assert adv == [{"op": "advertise", "topic": "/robot/limb/right/joint_command", "type": "intera_core_msgs/JointCommand"}]
     assert arm.commands == 0  # nothing commanded before the first move
