@@ -139,9 +139,10 @@ def test_sawyer_stale_joint_states_are_a_fault():
     from softlab_plugins.arms.chain import load_spec
 
     srv = LoopbackSawyer(load_spec("sawyer").home)
-    arm = real(Sawyer, srv.port, joint_timeout_s=0.05)
+    arm = real(Sawyer, srv.port)
     try:
         arm.joints()
+        arm.link.joint_timeout_s = 0.05  # short only now: the first state may be slow on a loaded machine
         srv.silent = True
         assert wait_for(lambda: not arm.fresh())
         with pytest.raises(DeviceFault) as err:
