@@ -50,6 +50,7 @@ def test_the_operator_shows_each_trial_from_a_second_terminal(tmp_path, capsys):
             pending = wait_for(lambda: [d for d in handle.pending() if d.get("kind") == "prompt"])
             (prompt,) = pending
             assert "participant's screen" in prompt["message"] and screen.shown is None
+            assert f"(page: {url})" in prompt["message"]  # the monitor tells the operator where the page is
             # the page sends what only the operator may: refused, the prompt still waits
             page.send({"type": "answer", "id": prompt["data"]["id"], "value": "show"})
             assert page.expect("refused")

@@ -73,7 +73,9 @@ class FingerPenStudy(Method):
         if getattr(screen, "operator_paced", False):
             # a person's screen (the capture page): the operator shows each trial when the participant is set
             ctx.state("ready")
-            ctx.ask("show the next task on the participant's screen", choices=["show"], default="show")
+            url = getattr(screen, "url", None)  # where the page is, in the monitor's prompt (the run's own token)
+            ctx.ask("show the next task on the participant's screen" + (f" (page: {url})" if url else ""),
+                    choices=["show"], default="show")
         ctx.state("present")
         screen.present({"figure": fig.name, "kind": fig.kind, "offset": offset, "posture": posture,
                         "participant": ctx.participant, "seed": ctx.trial.seed, "box": fig.box}, ctx.clock)
