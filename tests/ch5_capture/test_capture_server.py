@@ -231,3 +231,8 @@ def test_run_lan_sets_the_option_of_the_devices_that_have_it(capsys):
     assert loaded.device_options["screen"].lan is True
     code, out, err = cli(capsys, "run", ROOT / "protocols" / "ch2_guidance.yaml", "--lan", "--headless")
     assert code == 2 and "--lan: no device of this rig serves a page" in err and out == ""
+
+
+def test_an_unwritable_url_file_is_a_clear_error(tmp_path):
+    with pytest.raises(SoftlabError, match="url_file"):
+        RealTouchscreen(TouchscreenOptions(port=0, announce=False, url_file=str(tmp_path / "no" / "such" / "url")))

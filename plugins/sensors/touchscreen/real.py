@@ -110,7 +110,13 @@ class RealTouchscreen:
                                hint="choose another port (port: 0 takes any free one)") from None
         self.url = self.server.url
         if options.url_file:
-            Path(options.url_file).expanduser().write_text(self.url + "\n")
+            try:
+                Path(options.url_file).expanduser().write_text(self.url + "\n")
+            except OSError as exc:
+                self.server.close()
+                raise SoftlabError(f"cannot write the page's address to url_file {options.url_file}: "
+                                   f"{exc.strerror or exc}",
+                                   hint="give a writable path, or leave url_file out") from None
         if options.announce:
             sys.stderr.write(f"touchscreen '{role}': the participant's page is {self.url}\n")
         self._nominal = {"width_px": float(options.width_px), "height_px": float(options.height_px),
