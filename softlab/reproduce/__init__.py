@@ -29,7 +29,8 @@ and key)::
         band: {rel: 0.5}                        # or {abs: 2.0}; none: shown, not judged
         docs: "#7-results-beside-the-thesis"    # an anchor of the chapter's page, or page#anchor
 
-``value.path`` walks the show document: a string is a key, an integer a list
+``value.path`` walks the show document: a string is a key (with ``*``, a
+pattern: ``"Table 3.2*"`` finds a table however its title ends), an integer a list
 index, a mapping selects the list items whose fields equal its values (an
 empty mapping selects all; a key ending in ``~`` matches a comma-separated
 field such as a cell, ``{cell~: "alignment=cs"}``, whatever its other parts).
@@ -41,6 +42,7 @@ is given): a success rate over several cells is
 
 from __future__ import annotations
 
+import fnmatch
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -224,6 +226,8 @@ def _walk(node: Any, path: list[PathItem]) -> list[Any]:
                 if not isinstance(n, list) or not -len(n) <= step < len(n):
                     raise PathMissing(f"step {i + 1}: no item {step}")
                 nxt.append(n[step])
+            elif isinstance(n, dict) and "*" in str(step) and str(step) not in n:  # a table whose title grows
+                nxt += [v for k, v in n.items() if fnmatch.fnmatchcase(str(k), str(step))]
             else:
                 if not isinstance(n, dict) or str(step) not in n:
                     raise PathMissing(f"step {i + 1}: no key '{step}'")

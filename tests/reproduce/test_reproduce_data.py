@@ -118,6 +118,7 @@ SHOW = {
     ({"path": ["success", {}, "successes"], "reduce": "sum"}, 16.0),
     ({"path": ["success", {"cell~": "object=can"}, "rate"], "reduce": "mean"}, 0.65),
     ({"path": ["method", "rows", {"task": "x"}, "n"]}, 5.0),
+    ({"path": ["method", "t*", "sp", "mean"]}, 12.0),  # a key pattern: a table's title may grow
 ])
 def test_extract_walks_keys_indices_and_selectors(value, expected):
     assert extract(SHOW, Value(**value)) == pytest.approx(expected, rel=1e-12)
@@ -129,6 +130,7 @@ def test_extract_walks_keys_indices_and_selectors(value, expected):
     ({"path": ["success", {}, "rate"]}, "selects 3 numbers"),
     ({"path": ["method", "rows", 0, "v"]}, "not a finite number"),
     ({"path": ["success", 7, "rate"]}, "no item 7"),
+    ({"path": ["method", "x*", "sp"]}, "no item matches x*"),
     ({"path": ["success", 0, "rate"], "over": ["success", {"cell": "alignment=s,object=can"}, "missing"]}, "no key"),
 ])
 def test_a_path_the_show_document_lacks_is_path_missing(value, words):

@@ -1,6 +1,6 @@
 # The thesis's numbers of ch. 3 (the Mag-Gripper), for `softlab reproduce thesis`.
 # Format: softlab.reproduce's docstring and docs/reproduce.md. Successes are rates (8/10 = 0.8);
-# attraction distances come from the method's table in `softlab show` (mm, mean over the trials
+# attraction distances and mark spreads come from the method's tables in `softlab show` (mm, mean over the trials
 # that sensed the plate rise).
 format: 1
 chapter: 3
@@ -42,19 +42,39 @@ results:
      protocol: garments, value: {path: [success, {cell: garment=towel}, rate]}, band: {abs: 0.2},
      docs: "#experiments"}
   - {quantity: "T-shirt: attraction distance (mm)", source: "§3.3.2, Table 3.2", thesis: 6,
-     protocol: garments, value: {path: [method, "grasps (thesis Tables 3.1-3.2; simulation, untuned)", {garment: tshirt}, "attraction distance (mm, mean)"]},
+     protocol: garments, value: {path: [method, "Table 3.2*", {garment: tshirt}, "attraction distance (mm, mean)"]},
      band: {abs: 3}, docs: "#experiments"}
   - {quantity: "pullover: attraction distance (mm)", source: "§3.3.2, Table 3.2", thesis: 5,
-     protocol: garments, value: {path: [method, "grasps (thesis Tables 3.1-3.2; simulation, untuned)", {garment: pullover}, "attraction distance (mm, mean)"]},
+     protocol: garments, value: {path: [method, "Table 3.2*", {garment: pullover}, "attraction distance (mm, mean)"]},
      band: {abs: 3}, docs: "#experiments"}
   - {quantity: "bib: attraction distance (mm)", source: "§3.3.2, Table 3.2", thesis: 3,
-     protocol: garments, value: {path: [method, "grasps (thesis Tables 3.1-3.2; simulation, untuned)", {garment: bib}, "attraction distance (mm, mean)"]},
+     protocol: garments, value: {path: [method, "Table 3.2*", {garment: bib}, "attraction distance (mm, mean)"]},
      band: {abs: 3}, docs: "#experiments"}
   - {quantity: "towel: attraction distance (mm)", source: "§3.3.2, Table 3.2", thesis: 2,
-     protocol: garments, value: {path: [method, "grasps (thesis Tables 3.1-3.2; simulation, untuned)", {garment: towel}, "attraction distance (mm, mean)"]},
+     protocol: garments, value: {path: [method, "Table 3.2*", {garment: towel}, "attraction distance (mm, mean)"]},
      band: {abs: 3}, docs: "#experiments"}
-  - {quantity: "estimate 1 cm off along x, no blind grasp: plates sensed (of 10)", source: "§3.3.4", thesis: 7,
-     thesis_text: 7/10 attracted, protocol: uncertainty,
-     value: {path: [method, "grasps (thesis Tables 3.1-3.2; simulation, untuned)", {blind_grasp: "off", error_x_mm: 10}, "contact sensed"]},
+  - {quantity: "estimate 1 cm off along x, no blind grasp: plates sensed on the first descent (of 10; of 1 with --quick)",
+     source: "§3.3.4", thesis: 7, thesis_text: 7/10 attracted, protocol: uncertainty,
+     value: {path: [method, "§3.3.4*", {blind_grasp: "off", error_x_mm: 10}, "sensed on the first descent"]},
      band: {abs: 2}, docs: "#experiments",
      note: "the thesis counts attracted plates; softlab the contacts sensed on the first descent"}
+  - {quantity: "with the magnet: jaw marks from the target (mm)", source: "§3.3.3", thesis: 50, thesis_text: ~5 cm,
+     protocol: magnet_on_off,
+     value: {path: [method, "§3.3.3*", {magnet: "on"}, "jaw-mark distance (mm, mean)"]},
+     band: {abs: 20}, docs: "#experiments"}
+  - {quantity: "without the magnet: jaw marks from the target (mm)", source: "§3.3.3", thesis: 100, thesis_text: ~10 cm,
+     protocol: magnet_on_off,
+     value: {path: [method, "§3.3.3*", {magnet: "off"}, "jaw-mark distance (mm, mean)"]},
+     band: {abs: 30}, docs: "#experiments"}
+  - {quantity: "plate 1.0 cm: spread of the jaw marks (mm)", source: "§3.3.1, Table 3.1", thesis: 15.1,
+     protocol: plate_size, value: {path: [method, "Table 3.1*", {plate_side_mm: 10}, "mark spread (mm)"]},
+     band: {abs: 8}, docs: "#experiments",
+     note: "the thesis's radius of the circle holding every mark; softlab's spread of the marks"}
+  - {quantity: "plate 1.8 cm: spread of the jaw marks (mm)", source: "§3.3.1, Table 3.1", thesis: 21.2,
+     protocol: plate_size, value: {path: [method, "Table 3.1*", {plate_side_mm: 18}, "mark spread (mm)"]},
+     band: {abs: 8}, docs: "#experiments",
+     note: "the thesis's radius of the circle holding every mark; softlab's spread of the marks"}
+  - {quantity: "plate 2.5 cm: spread of the jaw marks (mm)", source: "§3.3.1, Table 3.1", thesis: 24.5,
+     protocol: plate_size, value: {path: [method, "Table 3.1*", {plate_side_mm: 25}, "mark spread (mm)"]},
+     band: {abs: 8}, docs: "#experiments",
+     note: "the thesis's radius of the circle holding every mark; softlab's spread of the marks"}
