@@ -20,10 +20,12 @@ def _start(tmp_path, executor):
 
 
 def _wait_for_done_lines(p, err, n, timeout=60):
+    """Until both runs have started and n trials have finished."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and p.poll() is None:
         err.seek(0)
-        if err.read().count("] done") >= n:
+        text = err.read()
+        if text.count("] done") >= n and "ch98 a: run " in text and "ch98 b: run " in text:
             return
         time.sleep(0.02)
     err.seek(0)
