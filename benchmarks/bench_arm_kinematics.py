@@ -12,6 +12,7 @@ Measures, side by side in one run, on the same seeded random configurations:
   straight-line check costs) and cold (a random configuration's pose from
   home, with the restarts) and at 95 % of the reach bound (mostly no
   solution: what a refused pose costs), median and mean, and the share solved;
+  the cold and the refused cases also without the IK's stall rule;
 
 and prints each cost per configuration and the ratios to numpy single. The
 numpy and torch results are checked against each other (1e-6 m) first.
@@ -84,13 +85,24 @@ def main() -> None:
     far = [(transform(shoulder + 0.95 * chain.reach * x / np.linalg.norm(x), _unit(rng.normal(size=4))), None)
            for x in d]
     ik_rows = {}
-    for name, cases in (("IK warm (1 cm from the seed)", warm), ("IK cold (from home, restarts)", cold),
-                        ("IK at 95 % of the reach bound", far)):
+    import softlab_plugins.arms.chain as chain_module
+
+    stall = chain_module.STALL_ITERS
+    for name, cases, rule in (("IK warm (1 cm from the seed)", warm, True),
+                              ("IK cold (from home, restarts)", cold, True),
+                              ("IK cold, no stall rule", cold, False),
+                              ("IK at 95 % of the reach bound", far, True),
+                              ("IK at 95 % of the reach bound, no stall rule", far, False)):
+        # the stall rule (chain.STALL_RATIO) off: every start runs its 100 iterations or its damping out
+        chain_module.STALL_ITERS = stall if rule else 10**9
         times, ok = [], 0
-        for T, seed in cases:
-            t0 = time.perf_counter()
-            ok += chain.ik(T, seed)[0] is not None
-            times.append(time.perf_counter() - t0)
+        try:
+            for T, seed in cases:
+                t0 = time.perf_counter()
+                ok += chain.ik(T, seed)[0] is not None
+                times.append(time.perf_counter() - t0)
+        finally:
+            chain_module.STALL_ITERS = stall
         # the median is a solve; the mean carries the few targets that exhaust every restart (no solution)
         rows[name + ", median"] = float(np.median(times))
         rows[name + ", mean"] = float(np.mean(times))
@@ -98,9 +110,9 @@ def main() -> None:
 
     base = rows["FK single, numpy"]
     print(f"arm kinematics of {args.arm} ({chain.n} joints), numpy vs pytorch-kinematics agree to {err:.1e} m")
-    print(f"{'':44s} {'per config':>12s} {'vs numpy single':>16s}")
+    print(f"{'':52s} {'per config':>12s} {'vs numpy single':>16s}")
     for name, t in rows.items():
-        print(f"{name:44s} {t * 1e6:10.1f} µs {t / base:15.2f}×")
+        print(f"{name:52s} {t * 1e6:10.1f} µs {t / base:15.2f}×")
     for name, (ok, n) in ik_rows.items():
         print(f"{name}: solved {ok}/{n}")
 
