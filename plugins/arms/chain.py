@@ -47,7 +47,7 @@ ROT_TOL = 1e-4
 #: a start that has not cut its squared error to STALL_RATIO of what it was STALL_ITERS iterations before
 #: has stalled (against a limit, or far from any solution) and gives the next start its turn
 STALL_ITERS = 10
-STALL_RATIO = 0.95  # 0.8 was faster still but lost 3 of 195 cold solves (bench_arm_kinematics)
+STALL_RATIO = 0.95  # 0.8 gave up on 3 of the 195 cold Sawyer targets that 0.95 solves
 #: a pose further than this from the arm's base is refused before any IK (no lab arm reaches 5 m)
 MAX_REACH_M = 5.0
 
