@@ -7,8 +7,12 @@ Three measurements, side by side in interleaved rounds:
   run on every ``--ref-stride``-th pixel and scaled to the whole image); both cast the same rays and
   the benchmark checks they agree;
 - the physics of the scene with the hand (the SoftHand or the RBO Hand 2, a 1 ms step): µs per step
-  and the real-time factor (simulated s per wall s; above 1 is faster than real time);
-- the same step with the hand closing on nothing, to show what the hand's joints cost.
+  and the real-time factor (simulated s per wall s; above 1 is faster than real time), the hand open
+  in the air and closing on nothing;
+- the SoftHand squeezing the pudding box (15 contacts) with the world's 3 noslip passes beside none
+  (MuJoCo's default, under which a squeezed object creeps out of the grasp): what the fix costs;
+- what the method reads every control tick (``wrist_wrench``, ``contacts``, the object's lowest
+  point) beside the physics step.
 
     python benchmarks/bench_ch1_depth.py --rounds 5
 """
@@ -68,6 +72,34 @@ def step_us(sim, steps: int, closing: bool) -> float:
     return (time.perf_counter() - t0) / steps * 1e6
 
 
+def squeeze(noslip: int):
+    """The SoftHand closed on the pudding box lying under its palm (the contacts of a grasp)."""
+    from softlab_plugins.worlds.tabletop.scene import TabletopSim
+    from softlab_plugins.worlds.tabletop.world import TabletopOptions
+
+    sim = TabletopSim(TabletopOptions(object="pudding_box", noslip_iterations=noslip, settle_s=0.0))
+    sim.reset("pudding_box", np.random.default_rng(0))
+    sim.set_object_pose([0.05, 0.0, 0.0175], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])
+    level = [1.0, 0.0, 0.0, 0.0]
+    sim.teleport_wrist([0.0, 0.0, 0.1], level)
+    z = 0.1
+    goal = 0.035 - sim.hand_lowest_point("palm") + 0.1 - 0.0005
+    while z > goal:
+        z -= 0.0001
+        sim.set_wrist_target([0.0, 0.0, z], level)
+        sim.step(0.002)
+    sim.set_closure(1.0)
+    sim.step(1.0)
+    return sim
+
+
+def cpu_us(fn, n: int) -> float:
+    c0 = time.process_time()
+    for _ in range(n):
+        fn()
+    return (time.process_time() - c0) / n * 1e6
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
@@ -92,6 +124,15 @@ def main(argv=None) -> int:
         for h, sim in sims.items():
             for closing in (False, True):
                 steps[(h, closing)].append(step_us(sim, a.steps, closing))
+    grips = {ns: squeeze(ns) for ns in (3, 0)}
+    grip = {ns: [] for ns in grips}
+    ticks: list[float] = []
+    for _ in range(a.rounds):
+        for ns, sim in grips.items():
+            h = sim.model.opt.timestep
+            grip[ns].append(cpu_us(lambda: sim.step(h), a.steps))
+        g = grips[3]
+        ticks.append(cpu_us(lambda: (g.wrist_wrench(), g.contacts(), g.object_height_above_table()), a.steps // 4))
     med = statistics.median
     print(f"depth image {a.width}×{a.height} (chips can on the table), median of {a.rounds} rounds (wall, CPU):")
     print(f"  mj_multiRay (the world's camera)  {med(fast):8.2f} ms  {med(fast_cpu):8.2f} ms CPU")
@@ -106,6 +147,12 @@ def main(argv=None) -> int:
         us = med(v)
         print(f"  {hand:18s} {'closing' if closing else 'open   '}  {us:8.1f} µs/step   real-time factor "
               f"{h * 1e6 / us:6.1f}   ratio to the open SoftHand {us / base:5.2f}")
+    ncon = grips[3].data.ncon
+    print(f"the SoftHand squeezing the pudding box ({ncon} contacts), CPU per 1 ms step, median of {a.rounds} rounds:")
+    print(f"  3 noslip passes (the world's)     {med(grip[3]):8.1f} µs/step   real-time factor {h * 1e6 / med(grip[3]):6.1f}")
+    print(f"  none (MuJoCo's default)           {med(grip[0]):8.1f} µs/step   ratio {med(grip[3]) / med(grip[0]):5.2f}")
+    print(f"  per-tick queries (wrench, contacts, lowest point)  {med(ticks):6.1f} µs CPU"
+          f"   ratio to the step {med(ticks) / med(grip[3]):5.2f}")
     return 0
 
 

@@ -126,7 +126,7 @@ def test_pressing_the_open_hand_on_a_box_reads_the_push_upwards():
         F = R @ W[:3]
         assert F[2] > 1.0  # upwards, newtons
         assert F[2] == pytest.approx(push, rel=0.02)
-        assert np.hypot(F[0], F[1]) < 0.05 * F[2]
+        assert np.hypot(F[0], F[1]) < sim.o.hand_object_friction * F[2]  # inside the friction cone
         S = mean_over(sim, 0.2, sim.ft_sensor) - tare  # parent on hand: minus the contacts' load
         np.testing.assert_allclose(-S[:3], W[:3], atol=0.02 * F[2])
         np.testing.assert_allclose(-S[3:], W[3:], atol=0.02 * F[2] * 0.1)
@@ -180,3 +180,36 @@ def test_fingers_sliding_on_the_table_feel_the_finger_table_friction(mu):
     assert F[2] > 0.05
     assert np.hypot(F[0], F[1]) / F[2] == pytest.approx(mu, rel=0.03)
     assert F[1] < 0  # the table holds the fingers back against the motion (+y)
+
+
+def test_the_vectorised_wrench_equals_mj_contact_force_contact_by_contact():
+    """wrist_wrench gathers efc_force for all contacts at once: the same as mj_contactForce one by one."""
+    import mujoco
+
+    sim = TabletopSim(TabletopOptions(object="pudding_box", settle_s=0.0))
+    sim.reset("pudding_box", np.random.default_rng(3))
+    sim.set_object_pose([0.05, 0.0, 0.0175], axis_angle_quat([0, 0, 1], math.pi / 2))
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    sim.teleport_wrist([0.0, 0.0, 0.1], level)
+    z = 0.035 - sim.hand_lowest_point("palm") + 0.1
+    glide(sim, [0.0, 0.0, 0.1], [0.0, 0.0, z - 0.0005], level, 0.02)
+    sim.set_closure(1.0)
+    m, d = sim.model, sim.data
+    for _ in range(5):
+        sim.step(0.1)
+        F, T, f6 = np.zeros(3), np.zeros(3), np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            on1, on2 = sim._on_hand[c.geom1], sim._on_hand[c.geom2]
+            if on1 == on2 or c.efc_address < 0:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            fr = c.frame.reshape(3, 3)
+            f, t = fr.T @ f6[:3], fr.T @ f6[3:]
+            if on1:
+                f, t = -f, -t
+            F += f
+            T += np.cross(c.pos - d.xpos[sim._wrist], f) + t
+        R = d.xmat[sim._wrist].reshape(3, 3)
+        assert np.linalg.norm(F) > 1.0
+        np.testing.assert_allclose(sim.wrist_wrench(), np.concatenate([R.T @ F, R.T @ T]), rtol=1e-9, atol=1e-9)

@@ -73,6 +73,10 @@ def build_spec(o: Any, obj: ObjectSpec):
     spec.option.timestep = o.timestep
     spec.option.integrator = mj.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
+    # MuJoCo's soft friction lets a squeezed object creep out of a grasp under a steady load (a solver
+    # artefact, not slip): harder friction cones (impratio) and the noslip pass remove it (see the docs)
+    spec.option.impratio = o.impratio
+    spec.option.noslip_iterations = o.noslip_iterations
     spec.compiler.degree = False
     wb = spec.worldbody
     hx, hy = o.table_size[0] / 2, o.table_size[1] / 2
@@ -224,6 +228,14 @@ class TabletopSim:
                 self.kind[g] = 1
         self._object_geoms = np.flatnonzero(self.kind == 4)
         self._hand_geoms = np.flatnonzero((self.kind >= 1) & (self.kind <= 3))
+        # geoms by type, per part: the lowest-point queries run every control tick
+        parts = {"object": self._object_geoms, "all": self._hand_geoms, "fingers": np.flatnonzero(self.kind == 1),
+                 "palm": np.flatnonzero(self.kind == 2), "wrist": np.flatnonzero(self.kind == 3)}
+        self._parts = {name: [(t, g[m.geom_type[g] == t]) for t in self._types if np.any(m.geom_type[g] == t)]
+                       for name, g in parts.items()}
+        # contact classes: the geom kinds, the table 5 and the floor 6 (contacts() reads pairs of them)
+        self._ckind = self.kind.astype(np.int64)
+        self._ckind[self._table], self._ckind[self._floor] = 5, 6
         self._on_hand = in_hand[gb]  # distal to the F/T: what its reading includes (the RBO's wrist plate too)
         strip = lambda n: n[len(HAND_PREFIX):] if n.startswith(HAND_PREFIX) else n  # noqa: E731
         self.sites = {strip(mj.mj_id2name(m, mj.mjtObj.mjOBJ_SITE, i)): i for i in range(m.nsite)}
@@ -326,7 +338,7 @@ class TabletopSim:
 
     def wrist_wrench(self) -> np.ndarray:
         """(Fx, Fy, Fz, Tx, Ty, Tz): the environment's load on the hand (N, N·m about the wrist origin), wrist frame."""
-        mj, m, d = self._mj, self.model, self.data
+        d = self.data
         R = d.xmat[self._wrist].reshape(3, 3)
         n = d.ncon
         if n == 0:
@@ -337,9 +349,11 @@ class TabletopSim:
         idx = np.flatnonzero((h1 != h2) & (efc >= 0))
         if idx.size == 0:
             return np.zeros(6)
-        f6 = np.zeros((idx.size, 6))
-        for k, i in enumerate(idx):  # one C call each; the rest is vectorised (this runs every control tick)
-            mj.mj_contactForce(m, d, int(i), f6[k])
+        # with elliptic cones (the scene's) mj_contactForce is efc_force[efc_address : efc_address + dim] in the
+        # contact frame: gathered for all contacts at once (this runs every control tick)
+        cols = np.arange(6)
+        take = efc[idx][:, None] + cols
+        f6 = np.where(cols < con.dim[idx][:, None], d.efc_force[np.minimum(take, d.nefc - 1)], 0.0)
         frame = con.frame[idx].reshape(-1, 3, 3)  # rows: normal (geom1 → geom2), two tangents
         sign = np.where(h1[idx], -1.0, 1.0)[:, None]  # the force is on geom2: the hand as geom1 gets the opposite
         f = np.einsum("nij,ni->nj", frame, f6[:, :3]) * sign
@@ -419,23 +433,29 @@ class TabletopSim:
 
     def object_lowest_point(self) -> float:
         """z (m) of the object's lowest point."""
-        return self._lowest(self._object_geoms)
+        return self._lowest("object")
 
-    def _lowest(self, geoms: np.ndarray) -> float:
-        """z (m) of the lowest point of ``geoms`` (vectorised support functions along −z)."""
+    def _lowest(self, part: str) -> float:
+        """z (m) of the lowest point of a part's geoms (support functions along −z, vectorised per geom type)."""
         m, d = self.model, self.data
-        z = d.geom_xpos[geoms, 2]
-        Rz = d.geom_xmat[geoms].reshape(-1, 3, 3)[:, 2, :]  # the world z axis in each geom's frame
-        size = m.geom_size[geoms]
-        kind = m.geom_type[geoms]
-        box, sphere, capsule, cylinder, ellipsoid = self._types  # plain ints: comparing with the enum is slow
-        reach = np.where(kind == box, (np.abs(Rz) * size).sum(axis=1), 0.0)
-        reach = np.where(kind == sphere, size[:, 0], reach)
-        c = np.abs(Rz[:, 2])
-        reach = np.where(kind == capsule, c * size[:, 1] + size[:, 0], reach)
-        reach = np.where(kind == cylinder, c * size[:, 1] + size[:, 0] * np.sqrt(np.maximum(0.0, 1 - c * c)), reach)
-        reach = np.where(kind == ellipsoid, np.sqrt(((Rz * size) ** 2).sum(axis=1)), reach)
-        return float(np.min(z - reach))
+        box, sphere, capsule, cylinder, ellipsoid = self._types
+        low = np.inf
+        for t, g in self._parts[part]:
+            z = d.geom_xpos[g, 2]
+            size = m.geom_size[g]
+            if t == sphere:
+                reach = size[:, 0]
+            else:
+                Rz = d.geom_xmat[g, 6:9]  # the world z axis in each geom's frame (the matrix's last row)
+                if t == box:
+                    reach = (np.abs(Rz) * size).sum(axis=1)
+                elif t == ellipsoid:
+                    reach = np.sqrt(((Rz * size) ** 2).sum(axis=1))
+                else:
+                    c = np.abs(Rz[:, 2])
+                    reach = c * size[:, 1] + size[:, 0] * (np.sqrt(np.maximum(0.0, 1 - c * c)) if t == cylinder else 1.0)
+            low = min(low, float(np.min(z - reach)))
+        return low
 
     def object_height_above_table(self) -> float:
         """Height (m) of the object's lowest point above the table top (negative once it fell off)."""
@@ -461,18 +481,16 @@ class TabletopSim:
         ``palm_table``, ``wrist_table`` (the wrist base: F/T cylinder, the RBO's wrist plate),
         ``fingers_object``, ``palm_object``, ``wrist_object``, ``hand_object`` (any of those three),
         ``object_table``, ``object_floor`` and ``object_on_table_surface``."""
-        d, kind = self.data, self.kind
+        d = self.data
         n = d.ncon
-        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        k1, k2 = kind[g1], kind[g2]
+        k1, k2 = self._ckind[d.contact.geom1[:n]], self._ckind[d.contact.geom2[:n]]
+        pairs = set((np.minimum(k1, k2) * 8 + np.maximum(k1, k2)).tolist())  # unordered pairs of classes
         out = {}
         for code, part in ((1, "fingers"), (2, "palm"), (3, "wrist")):
-            a, b = k1 == code, k2 == code
-            out[f"{part}_table"] = bool(np.any((a & (g2 == self._table)) | (b & (g1 == self._table))))
-            out[f"{part}_object"] = bool(np.any((a & (k2 == 4)) | (b & (k1 == 4))))
-        ob1, ob2 = k1 == 4, k2 == 4
-        out["object_table"] = bool(np.any((ob1 & (g2 == self._table)) | (ob2 & (g1 == self._table))))
-        out["object_floor"] = bool(np.any((ob1 & (g2 == self._floor)) | (ob2 & (g1 == self._floor))))
+            out[f"{part}_table"] = code * 8 + 5 in pairs
+            out[f"{part}_object"] = code * 8 + 4 in pairs
+        out["object_table"] = 4 * 8 + 5 in pairs
+        out["object_floor"] = 4 * 8 + 6 in pairs
         out["hand_table"] = out["fingers_table"] or out["palm_table"]
         out["hand_object"] = out["fingers_object"] or out["palm_object"] or out["wrist_object"]
         out["object_on_table_surface"] = self.object_on_table_surface()
@@ -481,11 +499,9 @@ class TabletopSim:
     def hand_lowest_point(self, part: str = "all") -> float:
         """z (m) of the lowest point of the hand's geoms: ``all`` (hand and wrist base), ``fingers``, ``palm``
         or ``wrist`` (the wrist base: F/T cylinder, RBO wrist plate)."""
-        geoms = {"all": self._hand_geoms, "fingers": np.flatnonzero(self.kind == 1),
-                 "palm": np.flatnonzero(self.kind == 2), "wrist": np.flatnonzero(self.kind == 3)}.get(part)
-        if geoms is None or not len(geoms):
+        if part not in ("all", "fingers", "palm", "wrist") or not self._parts[part]:
             raise SoftlabError(f"the hand has no part '{part}' (all, fingers, palm, wrist)")
-        return self._lowest(geoms)
+        return self._lowest(part)
 
     def hand_mass(self) -> float:
         """kg of the hand model (the palm's subtree)."""

@@ -57,6 +57,10 @@ class TabletopOptions(BaseModel):
     depth_noise: float = Field(0.001, ge=0.0, le=0.02, description="m, σ of the Gaussian depth noise")
     max_range: float = Field(3.0, ge=0.8, le=10.0, description="m, beyond this a pixel reads 0")
     timestep: float = Field(0.001, ge=0.0002, le=0.002, description="s, physics step")
+    impratio: float = Field(10.0, ge=1.0, le=100.0, description="MuJoCo's frictional-to-normal impedance ratio "
+                            "(elliptic cones: harder friction)")
+    noslip_iterations: int = Field(3, ge=0, le=20, description="MuJoCo's noslip passes per step (0: off; creep "
+                                   "out of a grasp under a steady load)")
     settle_s: float = Field(0.3, ge=0.0, le=3.0, description="s the object settles after it is placed")
     park_position: tuple[float, float, float] = Field((0.0, 0.35, 0.35), description="m, the wrist's parking "
                                                       "place above the table, out of the camera's view")
