@@ -139,9 +139,15 @@ def test_the_trial_level_object_and_option_levels_set_the_scene():
     assert world.sim.model.geom_friction[world.sim._table][0] == pytest.approx(1.2)
     with pytest.raises(SoftlabError, match="not valid tabletop options"):
         world.reset(trial(1, finger_table_friction=math.nan))
-    with pytest.raises(SoftlabError, match="unknown object 'chips_cn'.*chips_can") as err:
+    with pytest.raises(SoftlabError, match="unknown tabletop object 'chips_cn'.*chips_can") as err:
         world.reset(trial(1, object="chips_cn"))
     assert "\n" not in str(err.value)  # one line
+    # another object is another compiled scene, kept: switching back does not rebuild
+    world.reset(trial(1, object="sugar_box"))
+    model = world.sim.model
+    world.reset(trial(2, object="pudding_box"))
+    world.reset(trial(3, object="sugar_box"))
+    assert world.sim.model is model
     with pytest.raises(SoftlabError, match="unknown tabletop object 'chips_cn'.*chips_can"):
         world.sim.reset("chips_cn", np.random.default_rng(0))
 

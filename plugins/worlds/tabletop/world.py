@@ -142,7 +142,9 @@ class TabletopWorld(World):
     # -- trials ----------------------------------------------------------------------------------------
     def reset(self, trial: Any = None, participant: Any = None) -> None:
         levels = dict(getattr(trial, "levels", {}) or {})
-        over = {k: v for k, v in levels.items() if k in TabletopOptions.model_fields and k not in ("hand", "side")}
+        # the object is a level of its own (each compiled scene is kept); hand and side come from the rig
+        over = {k: v for k, v in levels.items()
+                if k in TabletopOptions.model_fields and k not in ("hand", "side", "object")}
         if over:
             try:
                 o = TabletopOptions(**{**self.o.model_dump(), **over})
