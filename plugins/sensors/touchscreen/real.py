@@ -132,7 +132,7 @@ class RealTouchscreen:
         self.presented = {k: v for k, v in task.items() if k != "participant"}
         # a trial shown while no page is there waits for one (within the method's timeout); only a page lost
         # during the trial is a fault
-        self._mark = self.server.connections - (1 if self.server.connected else 0)
+        self._mark = self.server.pages_before()
         self._trial = self.server.show(task_view(task, self.options.width_px, self.options.height_px))
 
     def poll(self) -> list[dict]:

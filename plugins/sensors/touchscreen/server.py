@@ -146,6 +146,12 @@ class CaptureServer:
     def connected(self) -> bool:
         return self._conn is not None
 
+    def pages_before(self) -> int:
+        """Connections counted before now, the current page's excepted: a later count above it means a
+        page was there since (see ``RealTouchscreen.poll``)."""
+        with self._lock:
+            return self.connections - (1 if self._conn is not None else 0)
+
     def lost_for(self) -> float:
         """Seconds since the page's connection was lost (0 while one is connected or before the first)."""
         lost = self._lost_at
@@ -229,12 +235,12 @@ class CaptureServer:
         return resp
 
     async def _handler(self, conn) -> None:
-        old, self._conn = self._conn, conn
-        self.connections += 1
-        with self._lock:
+        with self._lock:  # one step: whoever sees the page connected sees the event and the count too
             self._events.append(("page-connected", "participant's page connected" if not self._ever
                                  else "participant's page connected again"))
             self._ever = True
+            self.connections += 1
+            old, self._conn = self._conn, conn
         if old is not None:
             await old.close(4001, "replaced by a newer page")
         refusals = 0
@@ -264,11 +270,11 @@ class CaptureServer:
         except Exception:  # a connection that breaks (ConnectionClosed, a reset) is only that page lost
             pass
         finally:
-            if self._conn is conn:
-                self._conn = None
-                self._lost_at = time.monotonic()
-                with self._lock:
+            with self._lock:  # one step: whoever sees the page gone sees the event and the time too
+                if self._conn is conn:
                     self._events.append(("page-lost", "participant's page lost its connection"))
+                    self._lost_at = time.monotonic()
+                    self._conn = None
 
     def _on_message(self, msg: dict, recv: float, probes: dict[int, float]) -> dict | None:
         kind = msg["type"]
