@@ -78,6 +78,20 @@ def test_a_box_of_known_height_gives_the_depth_step_and_its_footprint_in_pixels(
     assert depth[int(round(c[1])), int(round(c[0]))] == pytest.approx(0.56, abs=1e-6)
 
 
+def test_a_turned_camera_turns_the_image():
+    """camera_yaw_deg 90: the box's long side (world x) runs along the image's v instead of its u."""
+    counts = {}
+    for yaw in (0.0, 90.0):
+        sim = scene(camera_yaw_deg=yaw, image_width=120, image_height=120)
+        sim.set_object_pose([0.0, 0.0, 0.02], [1.0, 0.0, 0.0, 0.0])  # the cuboid box, 200 × 100 mm
+        top = np.abs(sim.depth_camera.capture() - 0.56) < 1e-4
+        rows, cols = np.nonzero(top)
+        counts[yaw] = (np.ptp(cols) + 1, np.ptp(rows) + 1)  # (extent along u, along v) in pixels
+    (u0, v0), (u90, v90) = counts[0.0], counts[90.0]
+    assert u0 > 1.8 * v0 and v90 > 1.8 * u90
+    assert abs(u0 - v90) <= 1 and abs(v0 - u90) <= 1
+
+
 def test_multiray_equals_one_mj_ray_per_pixel():
     import mujoco
 

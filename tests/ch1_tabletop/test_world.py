@@ -292,3 +292,20 @@ def test_a_hand_held_flat_on_the_table_hits_it_with_the_wrist_first():
     c = sim.contacts()
     assert c["wrist_table"] and not c["palm_table"] and not c["fingers_table"] and not c["hand_table"]
     np.testing.assert_array_equal(sim.wrist_wrench(), np.zeros(6))  # the sensor's own body: not on its tool side
+
+
+def test_the_object_pose_in_the_wrist_frame():
+    from softlab_plugins.worlds.tabletop.objects import axis_angle_quat, quat_mul
+
+    sim = TabletopSim(TabletopOptions(settle_s=0.0))
+    sim.reset("small_cube", np.random.default_rng(2))
+    qw = axis_angle_quat([0.2, -0.5, 1.0], 0.7)
+    sim.teleport_wrist([0.1, -0.2, 0.4], qw)
+    qo = axis_angle_quat([1.0, 0.3, 0.0], -1.1)
+    sim.set_object_pose([0.05, 0.1, 0.3], qo)
+    p, q = sim.object_in_hand_pose()
+    R = quat_to_mat(qw)
+    np.testing.assert_allclose(R @ p + sim.wrist_pose()[0], [0.05, 0.1, 0.3], atol=1e-9)  # back to the world
+    back = quat_mul(qw, q)
+    assert abs(abs(float(np.dot(back, qo))) - 1.0) < 1e-9
+    assert q[0] >= 0.0
