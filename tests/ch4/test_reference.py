@@ -29,12 +29,32 @@ from tests.ch4 import reference as ref
 PINNED = json.loads(ref.PINNED.read_text())
 
 
-@pytest.fixture(scope="module")
-def rows(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("ch4ref")
-    out = []
-    for label, name, edits in ref.SUBSET:
-        out.extend(ref.run_case(tmp, label, name, edits))
+@pytest.fixture(scope="module", params=["reference", "fast"])
+def rows(request, tmp_path_factory):
+    """The SUBSET's trials with the pure-Python kernels and with the compiled ones (SOFTLAB_CH4_KERNEL)."""
+    import os
+
+    from softlab_plugins.methods.cooperative_grasp import fast_kernel as fk
+
+    if request.param == "fast" and not os.environ.get("CI"):
+        from softlab.errors import SoftlabError
+
+        try:
+            fk.load(), fk.load_smoother()
+        except SoftlabError as exc:  # no compiler here: under CI the run below fails instead
+            pytest.skip(f"the compiled ch. 4 kernels cannot be built here: {exc.message}")
+    tmp = tmp_path_factory.mktemp(f"ch4ref-{request.param}")
+    old = os.environ.get(fk.ENV)
+    os.environ[fk.ENV] = request.param
+    try:
+        out = []
+        for label, name, edits in ref.SUBSET:
+            out.extend(ref.run_case(tmp, label, name, edits))
+    finally:
+        if old is None:
+            os.environ.pop(fk.ENV, None)
+        else:
+            os.environ[fk.ENV] = old
     return out
 
 
