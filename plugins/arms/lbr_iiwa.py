@@ -20,7 +20,8 @@ default capabilities, so nothing but rosbridge runs beside MoveIt:
    moveit_msgs/ExecuteTrajectoryActionResult). ``stop()`` cancels the goal
    (MoveIt halts the controller where it is); a new move while one runs
    cancels it and waits for its result before planning from the measured
-   joints.
+   joints. A result other than SUCCEEDED or PREEMPTED (aborted, rejected,
+   lost) is a ``DeviceFault(kind="command")`` at the next ``moving()``.
 
 Joint states come from ``/iiwa/joint_states`` (the iiwa_stack's; an option)
 and the pose is the arm's own FK of them. Before anything moves, the end of
@@ -124,6 +125,7 @@ class IiwaMoveIt(RosChainArm):
         self._goal: str | None = None
         self._goal_end = 0.0
         self.last_result: dict | None = None
+        self._aborted: str | None = None
         super().__init__(chain, options, r, r.joint_state_topic, r.joint_names, "lbr_iiwa")
 
     def _topic(self, part: str) -> str:
@@ -157,6 +159,9 @@ class IiwaMoveIt(RosChainArm):
                 raise MalformedMessage("execute_trajectory result without status.goal_id.id and status.status")
             if gid["id"] == self._goal:
                 self.last_result = {"status": status["status"], "text": str(status.get("text", ""))[:200]}
+                if status["status"] not in (SUCCEEDED, PREEMPTED):  # aborted, rejected, lost: once, at moving()
+                    self._aborted = (f"MoveIt ended {gid['id']} with status {status['status']} "
+                                     f"({self.last_result['text'] or 'no text'})")
                 self._goal = None
 
     def call_service(self, service: str, args: dict) -> dict:
@@ -270,6 +275,9 @@ class IiwaMoveIt(RosChainArm):
 
     def moving(self) -> bool:
         self._check()
+        if self._aborted is not None:  # the arm is not where the plan put it: the trial's fault, not the link's
+            why, self._aborted = self._aborted, None
+            raise DeviceFault(f"{self.device}: {why}", device=self.device, kind="command")
         if self._goal is None:
             return False
         if time.monotonic() > self._goal_end + self.o.real.result_timeout_s:

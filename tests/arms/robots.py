@@ -97,6 +97,7 @@ class LoopbackMoveIt(LoopbackArm):
         self.requests: list[dict] = []
         self.goals: list[dict] = []
         self.cancels: list[dict] = []
+        self.end_status = 3  # what a goal that plays to its end reports (4: ABORTED)
         self._play: threading.Thread | None = None
         self._cancel = threading.Event()
 
@@ -143,7 +144,7 @@ class LoopbackMoveIt(LoopbackArm):
         Q = np.array([p["positions"] for p in jt["points"]])
         t = np.array([p["time_from_start"]["secs"] + 1e-9 * p["time_from_start"]["nsecs"] for p in jt["points"]])
         t0 = time.monotonic()
-        status = 3
+        status = self.end_status
         while True:
             now = time.monotonic() - t0
             if self._cancel.is_set():

@@ -365,3 +365,22 @@ def test_iiwa_a_new_move_while_moving_cancels_and_waits(iiwa):
     assert srv.cancels[0]["id"] == srv.goals[0]["goal_id"]["id"]
     assert wait_for(lambda: not arm.moving())
     assert arm.last_result["status"] == 3
+
+
+def test_iiwa_an_aborted_execution_is_a_fault_once(iiwa):
+    srv, arm = iiwa
+    srv.end_status = 4  # ABORTED (e.g. the controller's path tolerance)
+    p0, q0 = arm.pose()
+    assert arm.move_to(p0 + [0.0, 0.0, -0.02], q0, speed=0.1) is None
+
+    def ended():
+        try:
+            return not arm.moving()
+        except DeviceFault as exc:
+            ended.fault = exc
+            return True
+
+    ended.fault = None
+    assert wait_for(ended)
+    assert ended.fault is not None and ended.fault.kind == "command" and "status 4" in str(ended.fault)
+    assert not arm.moving()  # reported once; the link stays up
