@@ -21,7 +21,9 @@ Frames: world origin at the centre of the table top, z up; quaternions w x y z. 
   random position in the square ``object_region`` and a random yaw, lying ones on their side, then
   left to settle with the hand parked above the table out of the camera's view.
 - Wrist F/T (``wrist_wrench``): the sum of ``mj_contactForce`` over the contacts between the hand's
-  geoms and anything else, force and torque about the wrist origin, in the wrist frame: the load
+  geoms and anything else (gathered from ``efc_force`` for all contacts at once: with elliptic
+  cones that is what mj_contactForce returns, and a test checks it contact by contact), force and
+  torque about the wrist origin, in the wrist frame: the load
   the environment puts on the hand, which is what a wrist F/T reads once the hand's weight is tared
   (its inertial forces are left out: the arm moves slowly). MuJoCo's own force/torque sensors at the
   same place (``ft_force``/``ft_torque``, parent on hand, weight included) cross-check it in the tests.
