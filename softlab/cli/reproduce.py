@@ -68,6 +68,9 @@ def thesis(
     selected = [c for c in found if c.number in wanted]
     pm.get("executor", executor)  # an unknown executor: one error line naming the installed ones
     protocols_dir, extra = _protocol_dirs(protocols)
+    if store is not None and not store.parent.is_dir():  # every worker would fail on it: say it once, here
+        raise SoftlabError(f"--store {store}: the folder {store.parent} does not exist",
+                           hint="give a store file in an existing folder (it is created if missing)")
     folder = _check_out(out)
     store_arg = str(store) if store is not None else None
 

@@ -99,6 +99,7 @@ def test_a_second_reproduce_reuses_every_finished_run(chapter, capsys, tmp_path)
     (["--workers", "0"], "--workers 0"),
     (["--format", "pdf"], "--format must be html or md"),
     (["--protocols", "nowhere"], "--protocols nowhere is not a folder"),
+    (["--store", "no/such/folder/s.sqlite"], "the folder no/such/folder does not exist"),
 ])
 def test_bad_input_is_one_error_line_and_exit_2(chapter, capsys, tmp_path, args, words):
     code, out, err = _reproduce(capsys, *args)
