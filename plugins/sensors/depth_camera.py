@@ -15,7 +15,8 @@ before it counts: ``height``/``width`` (1…8192), ``encoding`` ``32FC1`` (metre
 bytes) exactly ``step × height`` bytes. Per REP 118 a 16UC1 pixel of 0, and a 32FC1 NaN or ±Inf,
 mean "no return" and read 0 (``nonfinite: refuse`` refuses them instead); a depth below 0 or beyond
 ``max_depth_m`` is refused. CameraInfo gives K (``K`` in ROS 1, ``k`` in ROS 2): nine finite
-numbers, positive focal lengths, no skew, for the image's size. A refused message is a
+numbers, positive focal lengths, no skew, for the image's size (the distortion D is not applied:
+subscribe to the driver's rectified depth, e.g. ``image_rect_raw``). A refused message is a
 ``DeviceFault(kind="reading")`` naming it until a valid one comes; no image for
 ``stale_timeout_s`` is ``kind="stale"``; a closed link ``kind="connection"``. The camera's pose on
 the table (the extrinsic calibration) is an option (``position``, ``quaternion`` w x y z).

@@ -309,3 +309,19 @@ def test_the_object_pose_in_the_wrist_frame():
     back = quat_mul(qw, q)
     assert abs(abs(float(np.dot(back, qo))) - 1.0) < 1e-9
     assert q[0] >= 0.0
+
+
+def test_motion_capture_of_the_object_and_the_wrist():
+    from softlab_plugins.sensors.mocap import MocapPose
+
+    world = TabletopWorld(TabletopOptions(settle_s=0.0))
+    world.reset(trial(4, object="small_vial"))
+    obj = MocapPose.build({"body": "object"}, "sim", world, "mocap")
+    wrist = MocapPose.build({"body": "wrist"}, "sim", world, "mocap")
+    T = obj.pose()
+    p, q = world.sim.object_pose()
+    np.testing.assert_allclose(T[:3, 3], p, atol=1e-12)
+    np.testing.assert_allclose(T[:3, :3], quat_to_mat(q), atol=1e-12)
+    np.testing.assert_allclose(wrist.pose()[:3, 3], world.sim.wrist_pose()[0], atol=1e-12)
+    with pytest.raises(SoftlabError, match="tracks no body 'table'"):
+        MocapPose.build({"body": "table"}, "sim", world, "mocap")
