@@ -13,7 +13,11 @@ JointState, checked by :mod:`softlab_plugins.arms.ros_arm`). If the joint
 states go stale during a move, the move brakes and the next call is a
 ``DeviceFault(kind="stale")``. Stop and safe state: brake on the path and hold.
 A new move while one runs brakes the running one and starts from rest where
-it stopped (the joints never see a jump in velocity).
+it stopped (the joints never see a jump in velocity). An arm that trails its
+command by more than ``tracking_tolerance`` for ``tracking_timeout_s`` (an
+e-stop, a collision, the arm disabled) stops the stream for good and is a
+``DeviceFault(kind="command")``: a re-enabled arm must not jump to a held
+command.
 """
 
 from __future__ import annotations
@@ -41,6 +45,10 @@ class SawyerRealOptions(RosLinkOptions):
                                description="intera_core_msgs/JointCommand input (POSITION_MODE)")
     publish_rate_hz: float = Field(100.0, ge=10, le=1000,
                                    description="Hz, joint commands (Intera drops a stream silent for 0.2 s)")
+    tracking_tolerance: float = Field(0.2, gt=0, le=1.0,
+                                      description="rad: a joint trailing its command by more ...")
+    tracking_timeout_s: float = Field(0.5, gt=0, le=10,
+                                      description="s: ... for this long stops the stream (e-stop, collision)")
 
     _names = field_validator("joint_state_topic", "command_topic")(
         classmethod(lambda cls, v: check_ros_name(v)))
@@ -63,6 +71,7 @@ class SawyerIntera(RosChainArm):
         self._move = None
         self._t0 = 0.0
         self._q_cmd: np.ndarray | None = None
+        self._off_since: float | None = None
         self.commands = 0
         self._mlock = threading.Lock()
         super().__init__(chain, options, r, r.joint_state_topic, chain.spec.names, "sawyer")
@@ -97,8 +106,31 @@ class SawyerIntera(RosChainArm):
                     q = self._q_cmd = sol
                     if move.done(t):
                         self._move = None
-        if q is not None:
-            self._publish(q)
+        if q is None:
+            return
+        if not self._following(q, now):
+            return
+        self._publish(q)
+
+    def _following(self, q: np.ndarray, now: float) -> bool:
+        """False (and the stream stopped for good) when the arm has trailed its command by more than
+        tracking_tolerance for tracking_timeout_s: an e-stop, a collision or the arm disabled. The stream
+        must not go on: a re-enabled arm would jump to the held command."""
+        with self._lock:
+            meas = self._q
+        r = self.o.real
+        if meas is not None and float(np.max(np.abs(meas - q))) > r.tracking_tolerance:
+            if self._off_since is None:
+                self._off_since = now
+            elif now - self._off_since > r.tracking_timeout_s:
+                with self._mlock:
+                    self._move, self._q_cmd = None, None
+                self._fail(f"the arm has trailed its joint command by more than {r.tracking_tolerance:g} rad for "
+                           f"{r.tracking_timeout_s:g} s (e-stop, collision or disabled?): commands stopped", "command")
+                return False
+        else:
+            self._off_since = None
+        return True
 
     def move_to(self, pos: Any, quat: Any, *, speed: Any = None) -> str | None:
         self._check()

@@ -81,12 +81,14 @@ class LoopbackSawyer(LoopbackArm):
         super().__init__("sawyer", q0, "/robot/joint_states", spec.names, **kw)
         self.extra_names = ["head_pan"]  # Intera's joint states carry the head too
         self.commands: list[np.ndarray] = []
+        self.follow = True  # False: the arm is e-stopped (takes commands, does not move)
 
     def on_publish(self, topic, msg) -> None:
         if topic == "/robot/limb/right/joint_command" and msg.get("mode") == 1 and msg.get("names") == self.names:
             q = np.array(msg["position"], float)
             self.commands.append(q)
-            self.q = q
+            if self.follow:
+                self.q = q
 
 
 class LoopbackMoveIt(LoopbackArm):

@@ -384,3 +384,25 @@ def test_iiwa_an_aborted_execution_is_a_fault_once(iiwa):
     assert wait_for(ended)
     assert ended.fault is not None and ended.fault.kind == "command" and "status 4" in str(ended.fault)
     assert not arm.moving()  # reported once; the link stays up
+
+
+def test_sawyer_an_arm_that_stops_following_stops_the_stream():
+    from softlab_plugins.arms.chain import load_spec
+
+    srv = LoopbackSawyer(load_spec("sawyer").home)
+    arm = real(Sawyer, srv.port, tracking_tolerance=0.01, tracking_timeout_s=0.1)
+    try:
+        p0, q0 = arm.pose()
+        srv.follow = False  # e-stopped: the joint states stay where they are
+        assert arm.move_to(p0 + [0.0, 0.0, -0.1], q0, speed=0.1) is None
+        assert wait_for(lambda: arm.error is not None)
+        n = len(srv.commands)
+        with pytest.raises(DeviceFault, match="trailed") as err:
+            arm.moving()
+        assert err.value.kind == "command"
+        r = arm.received
+        assert wait_for(lambda: arm.received > r + 20)  # 0.1 s of joint states later ...
+        assert len(srv.commands) == n  # ... nothing more was sent
+    finally:
+        arm.close()
+        srv.close()
