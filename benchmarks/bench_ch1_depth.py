@@ -45,7 +45,8 @@ def multiray_ms(sim, n: int) -> tuple[float, float]:
 
 
 def per_pixel_ms(sim, stride: int) -> tuple[float, float, float]:
-    """(wall ms, CPU ms) for the whole image by mj_ray per pixel, scaled from every stride-th pixel; max |difference| m."""
+    """(wall ms, CPU ms) of the whole image by mj_ray per pixel (scaled from every stride-th pixel), and the
+    largest |difference| (m) from multiRay."""
     import mujoco
 
     cam = sim.depth_camera
@@ -138,7 +139,8 @@ def main(argv=None) -> int:
     print(f"  mj_multiRay (the world's camera)  {med(fast):8.2f} ms  {med(fast_cpu):8.2f} ms CPU")
     print(f"  mj_ray per pixel (Python loop)    {med(slow):8.2f} ms  {med(slow_cpu):8.2f} ms CPU"
           f"   (every {a.ref_stride}th pixel, scaled)")
-    print(f"  ratio per-pixel / multiRay        {med(slow) / med(fast):8.1f} ×  {med(slow_cpu) / med(fast_cpu):8.1f} × CPU"
+    print(f"  ratio per-pixel / multiRay        {med(slow) / med(fast):8.1f} ×  "
+          f"{med(slow_cpu) / med(fast_cpu):8.1f} × CPU"
           f"   (max |difference| {max(diffs):.1e} m)")
     h = next(iter(sims.values())).model.opt.timestep
     print(f"physics step ({h * 1e3:g} ms) of the scene with the hand, median of {a.rounds} rounds:")
@@ -149,7 +151,8 @@ def main(argv=None) -> int:
               f"{h * 1e6 / us:6.1f}   ratio to the open SoftHand {us / base:5.2f}")
     ncon = grips[3].data.ncon
     print(f"the SoftHand squeezing the pudding box ({ncon} contacts), CPU per 1 ms step, median of {a.rounds} rounds:")
-    print(f"  3 noslip passes (the world's)     {med(grip[3]):8.1f} µs/step   real-time factor {h * 1e6 / med(grip[3]):6.1f}")
+    print(f"  3 noslip passes (the world's)     {med(grip[3]):8.1f} µs/step   real-time factor "
+          f"{h * 1e6 / med(grip[3]):6.1f}")
     print(f"  none (MuJoCo's default)           {med(grip[0]):8.1f} µs/step   ratio {med(grip[3]) / med(grip[0]):5.2f}")
     print(f"  per-tick queries (wrench, contacts, lowest point)  {med(ticks):6.1f} µs CPU"
           f"   ratio to the step {med(ticks) / med(grip[3]):5.2f}")

@@ -282,7 +282,8 @@ class RosbridgeDepthCamera:
         with self._lock:
             K, bad = self._K, self._bad
         if bad is not None:
-            raise DeviceFault(f"the depth camera sent a message that is not one: {bad}", device=self.role, kind="reading")
+            raise DeviceFault(f"the depth camera sent a message that is not one: {bad}", device=self.role,
+                              kind="reading")
         if K is None:
             raise DeviceFault(f"no camera info on {self.o.info_topic} since connecting", device=self.role, kind="stale")
         return K
@@ -292,7 +293,8 @@ class RosbridgeDepthCamera:
         with self._lock:
             depth, stamp, bad, K = self._depth, self._stamp, self._bad, self._K
         if bad is not None:
-            raise DeviceFault(f"the depth camera sent a message that is not one: {bad}", device=self.role, kind="reading")
+            raise DeviceFault(f"the depth camera sent a message that is not one: {bad}", device=self.role,
+                              kind="reading")
         now = time.monotonic()
         if depth is None or stamp is None or now - stamp > self.o.stale_timeout_s:
             since = "since connecting" if stamp is None else f"for {now - stamp:.3g} s"

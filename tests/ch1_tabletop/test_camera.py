@@ -114,7 +114,8 @@ def test_depth_noise_is_gaussian_seeded_per_trial_and_never_negative():
     from softlab.api import TrialSpec
 
     def shot(seed):
-        world.reset(TrialSpec(index=0, phase="t", participant="P", levels={"object": "small_cube"}, codes={}, seed=seed))
+        world.reset(TrialSpec(index=0, phase="t", participant="P", levels={"object": "small_cube"}, codes={},
+                              seed=seed))
         return world.sim.depth_camera.capture(), world.sim.depth_camera.cast()[0]
 
     a, clean = shot(7)

@@ -9,7 +9,6 @@ creeps out of the same grasp; the world's defaults (harder friction cones, 3 nos
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from softlab_plugins.worlds.tabletop.objects import OBJECTS, axis_angle_quat
 from softlab_plugins.worlds.tabletop.scene import TabletopSim

@@ -162,5 +162,6 @@ def load_depth_png(path: str | Path) -> np.ndarray:
     w, h = head[0], head[1]
     rows = np.frombuffer(zlib.decompress(idat), dtype=np.uint8).reshape(h, 1 + 2 * w)
     if np.any(rows[:, 0] != 0):
-        raise SoftlabError(f"{path}: PNG row filters other than 'none' are not read here (write it with save_depth_png)")
+        raise SoftlabError(f"{path}: PNG row filters other than 'none' are not read here "
+                           "(write it with save_depth_png)")
     return (rows[:, 1:].copy().view(">u2").astype(np.float32) / 1000.0).reshape(h, w)

@@ -23,10 +23,10 @@ Frames: world origin at the centre of the table top, z up; quaternions w x y z. 
 - Wrist F/T (``wrist_wrench``): the sum of ``mj_contactForce`` over the contacts between the hand's
   geoms and anything else (gathered from ``efc_force`` for all contacts at once: with elliptic
   cones that is what mj_contactForce returns, and a test checks it contact by contact), force and
-  torque about the wrist origin, in the wrist frame: the load
-  the environment puts on the hand, which is what a wrist F/T reads once the hand's weight is tared
-  (its inertial forces are left out: the arm moves slowly). MuJoCo's own force/torque sensors at the
-  same place (``ft_force``/``ft_torque``, parent on hand, weight included) cross-check it in the tests.
+  torque about the wrist origin, in the wrist frame: the load the environment puts on the hand,
+  which is what a wrist F/T reads once the hand's weight is tared (its inertial forces are left out:
+  the arm moves slowly). MuJoCo's own force/torque sensors at the same place (``ft_force`` /
+  ``ft_torque``, parent on hand, weight included) cross-check it in the tests.
 - The depth camera: :class:`.depth.DepthCamera` looking down from ``camera_height`` (ray casting).
 
 ``mujoco`` is imported when a scene is built, never at module import.
@@ -41,7 +41,7 @@ import numpy as np
 from softlab.errors import SoftlabError, did_you_mean
 
 from .depth import DepthCamera, look_down_pose
-from .objects import OBJECTS, ObjectSpec, quat_mul, quat_to_mat
+from .objects import OBJECTS, ObjectSpec, quat_mul
 
 TABLE_HEIGHT = 0.75  # m, table top above the floor
 TABLE_THICKNESS = 0.04
@@ -130,8 +130,8 @@ def build_spec(o: Any, obj: ObjectSpec):
     data = list(weld.data)
     data[0:11] = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
     weld.data = data
-    spec.add_sensor(name="ft_force", type=mj.mjtSensor.mjSENS_FORCE, objtype=mj.mjtObj.mjOBJ_SITE, objname=HAND_PREFIX + "ft")
-    spec.add_sensor(name="ft_torque", type=mj.mjtSensor.mjSENS_TORQUE, objtype=mj.mjtObj.mjOBJ_SITE, objname=HAND_PREFIX + "ft")
+    for name, kind in (("ft_force", mj.mjtSensor.mjSENS_FORCE), ("ft_torque", mj.mjtSensor.mjSENS_TORQUE)):
+        spec.add_sensor(name=name, type=kind, objtype=mj.mjtObj.mjOBJ_SITE, objname=HAND_PREFIX + "ft")
     return spec
 
 
@@ -378,7 +378,8 @@ class TabletopSim:
         nu = self.model.nu
         u = np.broadcast_to(np.asarray(closure, float), (nu,)) if np.ndim(closure) == 0 else np.asarray(closure, float)
         if u.shape != (nu,):
-            raise SoftlabError(f"{self.hand} takes 1 or {nu} closure inputs ({', '.join(self.actuators)}), got {u.shape}")
+            raise SoftlabError(f"{self.hand} takes 1 or {nu} closure inputs ({', '.join(self.actuators)}), "
+                               f"got {u.shape}")
         if not np.all(np.isfinite(u)):
             raise SoftlabError(f"closure inputs must be finite, got {u.tolist()}")
         u = np.clip(u, 0.0, 1.0)
@@ -455,7 +456,8 @@ class TabletopSim:
                     reach = np.sqrt(((Rz * size) ** 2).sum(axis=1))
                 else:
                     c = np.abs(Rz[:, 2])
-                    reach = c * size[:, 1] + size[:, 0] * (np.sqrt(np.maximum(0.0, 1 - c * c)) if t == cylinder else 1.0)
+                    side = np.sqrt(np.maximum(0.0, 1 - c * c)) if t == cylinder else 1.0  # a capsule's cap: r
+                    reach = c * size[:, 1] + size[:, 0] * side
             low = min(low, float(np.min(z - reach)))
         return low
 
