@@ -406,3 +406,20 @@ def test_sawyer_an_arm_that_stops_following_stops_the_stream():
     finally:
         arm.close()
         srv.close()
+
+
+def test_retime_of_a_pure_rotation_uses_the_rotations_share():
+    from softlab_plugins.arms.cartesian import CartesianLimits, CartesianMove, check_path
+    from softlab_plugins.arms.chain import Chain, load_spec, mat_to_quat, quat_to_mat
+
+    chain = Chain(load_spec("lbr_iiwa14"))
+    p0, q0 = chain.pose(chain.home)
+    Rz = np.array([[np.cos(0.4), -np.sin(0.4), 0], [np.sin(0.4), np.cos(0.4), 0], [0, 0, 1]])
+    q1 = mat_to_quat(quat_to_mat(q0) @ Rz)  # 0.4 rad about the wrist's z, in place
+    move = CartesianMove(p0, q0, p0, q1, CartesianLimits(angular_speed=0.5))
+    Q, us, why = check_path(chain, move, chain.home)
+    assert why is None and move.length == 0.0
+    t, _ = retime(chain, move, Q)
+    for ti, u in zip(t[1:-1], us[1:-1]):
+        assert abs(move.phase(ti)[0] - u) < 1e-3
+    assert abs(t[-1] - move.duration) < 1e-9
