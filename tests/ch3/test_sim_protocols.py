@@ -19,7 +19,12 @@ SIM_PROTOCOLS = ("ch3_plate_size.yaml", "ch3_garments.yaml", "ch3_uncertainty.ya
                  "ch3_small_objects.yaml")
 
 
+# the descent starts 2 cm above the target instead of 4 (the magnet reaches under 1.5 cm): half the time
+FAST = {"method.options.approach_m": 0.02}
+
+
 def _run(tmp_path, name, overrides):
+    overrides = {**FAST, **overrides}
     p = tmp_path / name
     p.write_text(apply_overrides((ROOT / "protocols" / name).read_text(), overrides))
     store = tmp_path / "s.sqlite"
@@ -74,14 +79,15 @@ def test_garments_run(tmp_path):
 
 def test_an_estimate_3_cm_off_runs_the_blind_grasp(tmp_path):
     _, _, trials = _run(tmp_path, "ch3_garments.yaml", {"phases.0.repetitions": 1, "variables.garment.levels": ["bib"],
-                                                        "method.options.error_y_mm": 30})
+                                                        "method.options.error_y_mm": 30, "method.options.lift_m": 0.05})
     t = trials.iloc[0]
     assert t["m.blind"] == 1 and t["m.contact"] == 0
     assert t["m.lift_mm"] < 20  # the jaws closed beside the plate: it stays on the table
 
 
 def test_uncertainty_runs_both_axes_with_and_without_the_blind_grasp(tmp_path):
-    _, _, trials = _run(tmp_path, "ch3_uncertainty.yaml", {"phases.0.repetitions": 1, "phases.1.repetitions": 1})
+    _, _, trials = _run(tmp_path, "ch3_uncertainty.yaml", {"phases.0.repetitions": 1, "phases.1.repetitions": 1,
+                                                           "method.options.lift_m": 0.05})  # success is not asserted
     cells = set(zip(trials["phase"], trials["level.error_x_mm"], trials["level.error_y_mm"], trials["level.blind_grasp"]))
     assert cells == {("error_x", 10, 0, "on"), ("error_x", 10, 0, "off"), ("error_y", 0, 10, "on"),
                      ("error_y", 0, 10, "off")}
@@ -121,7 +127,8 @@ def test_magnet_on_off_attracts_only_with_the_magnet(tmp_path):
 
 
 def test_small_objects_run_and_show_success_per_object(tmp_path):
-    _, _, trials = _run(tmp_path, "ch3_small_objects.yaml", {"phases.0.repetitions": 1})
+    _, _, trials = _run(tmp_path, "ch3_small_objects.yaml", {"phases.0.repetitions": 1,
+                                                             "method.options.approach_m": 0.04})  # the clip: 22 mm
     assert list(trials["level.object"]) == ["box", "comb", "barrette", "paper_clip"]
     assert (trials["m.contact"] == 1).all()
     lifted = trials["m.lift_mm"] > 100

@@ -420,7 +420,8 @@ class MagGripperTableWorld(World):
         if not self.pinched:
             return 0.0
         d = self.data
-        rows = np.flatnonzero((d.efc_type == self._mj.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self._pinch))
+        ne = int(d.ne)  # the equality rows come first in MuJoCo's constraint order: look at those only
+        rows = np.flatnonzero(d.efc_id[:ne] == self._pinch)
         return float(np.linalg.norm(d.efc_force[rows[:3]])) if len(rows) >= 3 else 0.0  # its x, y, z rows
 
     def friction_limit(self) -> float:
