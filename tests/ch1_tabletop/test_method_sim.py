@@ -62,14 +62,16 @@ def test_a_level_the_hand_has_no_closure_for_is_refused_at_validation(tmp_path):
 def test_cs_and_s_trials_end_with_a_label_and_a_frozen_hand_cannot_close(tmp_path, capsys):
     store, run_id, rows = _run(tmp_path, "ch1_exp2_rbo_cs_vs_s.yaml", {
         "phases.0.repetitions": 1, "variables.object.levels": ["cuboid_box"],
-        "faults.inject": {"hand": [{"kind": "freeze", "methods": ["closure"], "trials": [1]}]}})
+        # the freeze in the CS trial: the S trial's grasp holds the box whatever the reading says (a held
+        # object outranks the closure reading in the judge), since the world's friction no longer creeps
+        "faults.inject": {"hand": [{"kind": "freeze", "methods": ["closure"], "trials": [0]}]}})
     assert [r["status"] for r in rows] == ["done", "done"]
     assert [r["levels"]["alignment"] for r in rows] == ["cs", "s"]
     for r in rows:
         assert r["outcome"] in LABELS and r["notes"], r
         assert r["data"]["label"] == r["outcome"] and r["success"] == (r["outcome"] == "success")
         assert r["metrics"]["planned"] == 1.0 and r["data"]["grasp"]["quality"] > 0
-    assert rows[1]["outcome"] == "hand_cannot_close" and rows[1]["metrics"]["closed_fraction"] < 0.8
+    assert rows[0]["outcome"] == "hand_cannot_close" and rows[0]["metrics"]["closed_fraction"] < 0.8
     reader = read_store(store)
     depth = reader.stream(run_id, "depth", index=0)
     assert len(depth) == 120 and "u159" in depth.columns and (depth["u80"] > 0.4).all()  # the table, 0.6 m down
@@ -78,7 +80,7 @@ def test_cs_and_s_trials_end_with_a_label_and_a_frozen_hand_cannot_close(tmp_pat
     tables = json.loads(out)["method"]
     got = {(r["object"], r["alignment"]): r for r in tables[TITLE]}
     assert set(got) == {("cuboid_box", "cs"), ("cuboid_box", "s")}
-    assert got[("cuboid_box", "s")]["hand_cannot_close"] == 1
+    assert got[("cuboid_box", "cs")]["hand_cannot_close"] == 1
     assert [r["alignment"] for r in tables["per alignment"]] == ["cs", "s"]
     from softlab.report.build import build_report
 
