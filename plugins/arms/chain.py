@@ -332,7 +332,7 @@ class Chain:
         """(joint axes (n, 3), joint origins (n, 3), world-from-wrist 4x4) for one configuration.
 
         Plain float arithmetic on the rows of R and p: for 3x3 blocks numpy's per-call overhead costs more
-        than the arithmetic (a 7-joint Jacobian in ~20 µs instead of ~70 µs with 4x4 matmuls).
+        than the arithmetic (bench_arm_kinematics prints the cost per call).
         """
         (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = self._base_rows
         axes, origins = [], []
