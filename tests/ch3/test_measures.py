@@ -74,3 +74,13 @@ def test_mark_spread_of_face_prints_on_a_plate():
     assert ms.mark_spread([(0.0, 0.0)], r, 0.030) == pytest.approx(0.020, abs=1e-5)  # the whole disc
     assert ms.mark_spread([(-0.003, 0.0), (0.003, 0.0)], r, 0.040) == pytest.approx(0.026, abs=1e-5)
     assert ms.mark_spread([(0.05, 0.0)], r, 0.010) == 0.0  # no print on the plate
+
+
+def test_cloth_view_refuses_a_world_without_a_cloth_and_the_real_backend():
+    from softlab.errors import SoftlabError
+    from softlab_plugins.methods.mag_gripper_grasp.cloth_view import ClothView
+
+    with pytest.raises(SoftlabError, match="needs a world with a cloth"):
+        ClothView.build(None, "sim", world=object(), role="cloth")
+    with pytest.raises(SoftlabError, match="no backend 'real'"):
+        ClothView.build(None, "real", world=None, role="cloth")
