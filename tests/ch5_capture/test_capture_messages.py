@@ -42,6 +42,15 @@ BAD = {
     "hello dpr 0": json.dumps({"type": "hello", "screen": {**{k: 100 for k in M.SCREEN_KEYS}, "dpr": 0,
                                                           "scale": 1}}),
     "binary": b"\x00\x01",
+    # a JSON integer of 400 digits: a Python int that float() cannot hold (OverflowError, not a refusal)
+    "a 400-digit coordinate": batch(1, [[T0, 1, 1, 0.5, 1, 1, 1, 0]]).replace(f"{T0}, 1,", f"{T0}, 1{'0' * 400},", 1),
+    "a 400-digit dpr": json.dumps({"type": "hello", "screen": {**{k: 100 for k in M.SCREEN_KEYS}, "dpr": 1,
+                                                              "scale": 1}}).replace('"dpr": 1', '"dpr": 1' + "0" * 400),
+    "a 400-digit page_ms": '{"type": "sync", "n": 0, "page_ms": 1' + "0" * 400 + "}",
+    "a 400-digit pressure": batch(1, [[T0, 1, 1, 1, 1, 1, 1, 0]]).replace(f"{T0}, 1, 1, 1,",
+                                                                           f"{T0}, 1, 1, 1{'0' * 400},"),
+    "an object as pointer_type": json.dumps({"type": "hello", "pointer_type": {"a": [1]},
+                                             "screen": {**{k: 100 for k in M.SCREEN_KEYS}, "dpr": 1, "scale": 1}}),
 }
 
 

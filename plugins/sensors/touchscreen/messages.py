@@ -67,7 +67,10 @@ def _number(v: Any, what: str, lo: float, hi: float) -> float:
     # bool is an int in Python: a page sending true for a coordinate is wrong, not 1
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise Refused(f"{what} is not a number")
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # a JSON integer of hundreds of digits is a Python int no float holds
+        raise Refused(f"{what} is not finite") from None
     if not math.isfinite(f):
         raise Refused(f"{what} is not finite")
     if not lo <= f <= hi:
@@ -113,6 +116,8 @@ def parse(text: str | bytes) -> dict:
     kind = obj["type"]
     if kind == "hello":
         _keys(obj, {"type", "screen"}, "hello", {"pointer_type"})
+        if "pointer_type" in obj and obj["pointer_type"] not in POINTER_TYPES:
+            raise Refused(f"hello: pointer_type is not one of {', '.join(map(repr, POINTER_TYPES))}")
         scr = obj["screen"]
         if not isinstance(scr, dict):
             raise Refused("hello: screen is not an object")
