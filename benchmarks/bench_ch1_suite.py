@@ -28,14 +28,14 @@ PROTOCOLS = ("ch1_exp1_softhand", "ch1_exp2_rbo_cs_vs_s", "ch1_exp3_pinch_precis
 GOAL_S = 600.0
 
 
-def jobs(repetitions: int | None, store: Path) -> list:
+def jobs(repetitions: int | None, store: Path, protocols=PROTOCOLS) -> list:
     """One campaign job per protocol and object."""
     import yaml
 
     from softlab.engine.campaign import CampaignJob
 
     out = []
-    for name in PROTOCOLS:
+    for name in protocols:
         path = ROOT / "protocols" / f"{name}.yaml"
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
         for obj in data["variables"]["object"]["levels"]:
@@ -66,9 +66,16 @@ def main(argv=None) -> int:
     ap.add_argument("--repetitions", type=int, default=None, help="attempts per cell (default: the protocols')")
     ap.add_argument("--executor", default="process", help="campaign executor (process, thread, inprocess, dask)")
     ap.add_argument("--keep", default=None, help="keep the store in this directory")
+    ap.add_argument("--protocols", default=",".join(PROTOCOLS), help="comma-separated subset of the four")
     a = ap.parse_args(argv)
     if a.workers < 1 or (a.repetitions is not None and a.repetitions < 1):
         print("error: --workers and --repetitions must be at least 1", file=sys.stderr)
+        return 2
+    chosen = [p.strip() for p in a.protocols.split(",") if p.strip()]
+    bad = [p for p in chosen if p not in PROTOCOLS]
+    if bad or not chosen:
+        print(f"error: --protocols: unknown {', '.join(bad) or '(none given)'}; choose from {', '.join(PROTOCOLS)}",
+              file=sys.stderr)
         return 2
     from softlab.engine.campaign import run_campaign
 
@@ -76,7 +83,7 @@ def main(argv=None) -> int:
         where = Path(a.keep) if a.keep else Path(tmp)
         where.mkdir(parents=True, exist_ok=True)
         store = where / "ch1_suite.sqlite"
-        js = jobs(a.repetitions, store)
+        js = jobs(a.repetitions, store, chosen)
 
         def progress(done, total, job, outcome):
             print(f"  [{done}/{total}] {job.label}: {'ok' if isinstance(outcome, str) else outcome}",

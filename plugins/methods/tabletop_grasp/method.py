@@ -83,7 +83,9 @@ class GraspOptions(BaseModel):
                                    description="m, heavy wrap: how far below the planned centre o_h may go")
     force_threshold_n: float = Field(3.0, gt=0, le=100, description="N, the wrist force that ends the descent")
     ramp_s: float = Field(1.0, ge=0, le=10, description="s, ramp of a single closure input (SoftHand)")
-    close_s: float = Field(2.5, gt=0, le=20, description="s, from the close command to the lift")
+    close_s: float = Field(2.5, gt=0, le=20, description="s, from the close command to the lift, at least the "
+                           "closure's own duration in free space plus after_closure_s")
+    after_closure_s: float = Field(0.5, ge=0, le=5, description="s beyond the closure's free-space duration before the lift")
     lift_s: float = Field(6.0, gt=0, le=60, description="s, the lift (§1.3.2: 6 s)")
     lift_speed: float = Field(0.03, gt=0, le=0.3, description="m/s, the lift (§1.3.2: 3 cm/s)")
     fingertip_clearance_m: float = Field(0.005, ge=0, le=0.05, description="m, precision: lowest tip above the table")
@@ -403,7 +405,12 @@ class _Trial:
             for k in range(1, n + 1):  # the motor's position loop ramps the synergy input
                 self.hand.set_closure(lo + (hi - lo) * k / n)
                 self._loop(1.0 / o.rate_hz)
-        self._loop(max(0.0, o.close_s - (o.ramp_s if np.ndim(self.commanded) == 0 else 0.0)))
+        # the lift waits until the hand has finished closing: its closure takes this long in free space
+        # (the hand model's settling time; the RBO Hand 2's heavy wrap, 2.9 s, outlasts the default close_s)
+        duration = float(simulated_closure(o.hand, self.closure.name, o.side).sim_time) + o.after_closure_s
+        wait = max(o.close_s, duration)
+        self.data["close_s"] = wait
+        self._loop(max(0.0, wait - (o.ramp_s if np.ndim(self.commanded) == 0 else 0.0)))
 
     def preshape(self, closure_input) -> None:
         self.hand.set_closure(closure_input)
