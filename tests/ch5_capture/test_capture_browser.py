@@ -157,3 +157,27 @@ def test_a_real_session_runs_and_compare_and_report_read_it(browser, tmp_path, c
     assert code == 0, err
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "Fig. 5.4" in md and list((tmp_path / "rep").rglob("*.png"))
+
+
+def test_a_finger_slipping_off_the_canvas_of_a_landscape_tablet_is_recorded(browser, device):
+    # the canvas captures the pointer: a finger that slides off it keeps streaming, with coordinates beyond the
+    # canvas, as far as the screen's edge (here 400 CSS px left of a centred canvas: more than one canvas' width
+    # in figure px); such a batch must be taken, else every later one is out of order and "Done" never arrives
+    page = browser.new_page((1180, 820, 2.0))
+    try:
+        page.goto(device.url)
+        device.present({"figure": "triangle", "offset": (0.0, 380.0)}, WallClock())
+        new_trial(page, "")
+        geom = canvas_geometry(page)
+        start = to_client(geom, 120.0, 600.0)
+        sent = [start, (start[0] - 60.0, start[1]), (2.0, start[1]), (1178.0, start[1] + 10.0), start]
+        n = page.stroke(sent, force=0.5, radius=5.0)
+        press_done(page)
+        got = collect(device, device.done)
+        assert device.done() and device.server.refused == 0, device.server.last_refused
+        assert len(got) == n
+        xs = [s["x"] for s in got]
+        assert xs[2] == pytest.approx((2.0 - geom["left"]) / geom["scale"], abs=0.05)  # touches: ~0.01 px steps
+        assert xs[2] < -390.0 and xs[3] > 2 * 390.0  # beyond one canvas around it
+    finally:
+        page.close()

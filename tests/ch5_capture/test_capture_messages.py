@@ -113,3 +113,15 @@ def test_done_needs_every_batch_and_a_touch():
     assert led.finish(M.parse(json.dumps({"type": "done", "trial": "t1", "seq": 1}))) is True
     with pytest.raises(M.Refused, match="after done"):
         led.accept(M.parse(batch(2, [row(T0 + 9, phase=0)])))
+
+
+def test_the_pages_window_bounds_the_touches_when_wider_than_a_canvas_around_it():
+    # a landscape tablet: the canvas (scale 0.97) centred 400 CSS px from the window's left edge
+    screen = {**{k: 100.0 for k in M.SCREEN_KEYS}, "inner_w": 1180.0, "inner_h": 820.0, "canvas_left": 400.0,
+              "canvas_top": 0.0, "scale": 0.97, "dpr": 2.0}
+    led = M.TrialLedger("t1", 390.0, 844.0, screen=screen)
+    edge = -400.0 / 0.97  # the window's left edge, figure px: beyond one canvas' width
+    got = led.accept(M.parse(batch(1, [row(T0, phase=0), row(T0 + 8, x=edge), row(T0 + 16, x=(1180 - 400) / 0.97)])))
+    assert [s["x"] for s in got][1] == pytest.approx(edge)
+    with pytest.raises(M.Refused, match="off the canvas"):  # beyond the window is no touch on this page
+        led.accept(M.parse(batch(2, [row(T0 + 24, x=edge - 100.0)])))

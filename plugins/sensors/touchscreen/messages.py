@@ -149,9 +149,26 @@ def _trial_id(v: Any) -> str:
     return v
 
 
-#: coordinates (figure px) beyond which a touch is no touch on this canvas: one canvas' size around it
-def coordinate_range(width_px: float, height_px: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    return (-width_px, 2.0 * width_px), (-height_px, 2.0 * height_px)
+#: figure px a touch may lie beyond the page's window (a contact's centre at the very edge, rounding)
+WINDOW_MARGIN_PX = 20.0
+
+
+def coordinate_range(width_px: float, height_px: float,
+                     screen: dict | None = None) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Coordinates (figure px) beyond which a touch is no touch on this page: one canvas' size around it, or
+    the page's whole window (``screen``, a checked "hello") when that is larger.
+
+    The canvas captures its pointer, so a finger that slides off it keeps streaming as far as the window's
+    edge: on a landscape tablet that is more than one canvas' width beside the centred canvas.
+    """
+    (xlo, xhi), (ylo, yhi) = (-width_px, 2.0 * width_px), (-height_px, 2.0 * height_px)
+    if screen:
+        s, m = screen["scale"], WINDOW_MARGIN_PX
+        xlo = min(xlo, -screen["canvas_left"] / s - m)
+        xhi = max(xhi, (screen["inner_w"] - screen["canvas_left"]) / s + m)
+        ylo = min(ylo, -screen["canvas_top"] / s - m)
+        yhi = max(yhi, (screen["inner_h"] - screen["canvas_top"]) / s + m)
+    return (xlo, xhi), (ylo, yhi)
 
 
 def _sample(row: Any, i: int) -> tuple:
@@ -182,6 +199,7 @@ class TrialLedger:
     stroke: int = -1
     down: set = field(default_factory=set)  # pointers touching now
     done: bool = False
+    screen: dict | None = None  # the page's last "hello" (its window bounds the coordinates)
 
     def accept(self, msg: dict) -> list[dict]:
         if msg["trial"] != self.trial:
@@ -192,7 +210,7 @@ class TrialLedger:
             raise Refused(f"batch {msg['seq']} out of order (expected {self.seq + 1})")
         if self.done:
             raise Refused("batch after done")
-        (xlo, xhi), (ylo, yhi) = coordinate_range(self.width_px, self.height_px)
+        (xlo, xhi), (ylo, yhi) = coordinate_range(self.width_px, self.height_px, self.screen)
         last_t, stroke, down = self.last_t, self.stroke, set(self.down)
         out = []
         for i, (t, x, y, p, w, h, ptr, ph) in enumerate(msg["samples"]):

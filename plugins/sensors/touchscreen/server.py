@@ -116,7 +116,7 @@ class CaptureServer:
             else:
                 tid = secrets.token_hex(8)
                 self._view = {"type": "task", "trial": tid, **view}
-                self._ledger = M.TrialLedger(tid, self.width_px, self.height_px)
+                self._ledger = M.TrialLedger(tid, self.width_px, self.height_px, screen=self.screen)
                 self._taken = []
                 self._samples.clear()
                 self._trial_offset = self._offset[1] if self._offset else None
@@ -281,6 +281,8 @@ class CaptureServer:
         if kind == "hello":
             with self._lock:
                 self.screen = msg["screen"]
+                if self._ledger is not None:  # a turned or resized page: its window bounds the touches now
+                    self._ledger.screen = self.screen
             return None
         if kind == "sync":
             sent = probes.pop(msg["n"], None)
