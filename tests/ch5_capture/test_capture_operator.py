@@ -81,3 +81,52 @@ def test_the_operator_shows_each_trial_from_a_second_terminal(tmp_path, capsys):
     assert kinds.count("prompt") == 2 and "page-connected" in kinds
     answers = [e for e in rs.events(handle.run_id) if e["kind"] == "answer"]
     assert all(a["data"]["source"] == "operator" and "softlab control" in a["data"].get("origin", "") for a in answers)
+
+
+async def test_the_monitor_shows_the_prompt_with_the_pages_address_and_its_answer_shows_the_trial(tmp_path):
+    # the monitor itself (not a second terminal): the prompt is on screen, "1" shows the trial on the page
+    import asyncio
+
+    from softlab.tui.app import SoftlabApp
+    from softlab.tui.screens import PromptScreen
+    from softlab.tui.sources import LiveSource
+
+    def screen_text(app) -> str:
+        return "\n".join("".join(seg.text for seg in strip) for strip in app.screen._compositor.render_strips())
+
+    handle = start_run(protocol(tmp_path), store=tmp_path / "s.sqlite", headless=False)
+    page = None
+    try:
+        url = await asyncio.to_thread(wait_for, lambda: (tmp_path / "url").is_file()
+                                      and (tmp_path / "url").read_text().strip())
+        page = FakePage(url)
+        assert (await asyncio.to_thread(page.handshake))["type"] == "wait"
+        app = SoftlabApp(LiveSource(handle), participant_view=False)
+        async with app.run_test(size=(120, 40)) as pilot:
+            for n in range(2):
+                for _ in range(400):
+                    app.refresh_model()
+                    await pilot.pause(0.02)
+                    if isinstance(app.screen, PromptScreen):
+                        break
+                assert isinstance(app.screen, PromptScreen)
+                text = screen_text(app)
+                assert "participant's screen" in text and "show" in text
+                assert url.split("//")[1].rstrip("/") in text.replace("\n", "")  # where the page is
+                await pilot.press("1")
+                task = await asyncio.to_thread(page.expect, "task")
+                assert task["kind"] == "word"
+                t0 = time.time() * 1000.0
+                page.send({"type": "batch", "trial": task["trial"], "seq": 1,
+                           "samples": rows(5, t0) + [[t0 + 50, 110, 505, 0.5, 10, 10, 7, 2]]})
+                await asyncio.to_thread(page.expect, "ack")
+                page.send({"type": "done", "trial": task["trial"], "seq": 1})
+                await asyncio.to_thread(page.expect, "wait")
+            assert await asyncio.to_thread(handle.wait, 30) == "done"
+        assert [c[0] for c in app.sent].count("answer") == 2
+    finally:
+        if page is not None:
+            page.close()
+        if handle.state.value not in ("done", "stopped", "aborted", "failed"):
+            handle.stop("test over")
+            handle.wait(timeout=30)
