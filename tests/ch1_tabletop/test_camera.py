@@ -92,6 +92,18 @@ def test_a_turned_camera_turns_the_image():
     assert abs(u0 - v90) <= 1 and abs(v0 - u90) <= 1
 
 
+def test_the_camera_sees_the_hand_when_it_is_in_view_and_not_when_parked():
+    sim = scene(image_width=40, image_height=30)
+    _, ids = sim.depth_camera.cast()
+    hand = np.flatnonzero((sim.kind >= 1) & (sim.kind <= 3))
+    assert not np.isin(ids, hand).any()  # parked out of view
+    sim.teleport_wrist([-0.05, 0.0, 0.3], [1.0, 0.0, 0.0, 0.0])
+    depth, ids = sim.depth_camera.cast()
+    seen = np.isin(ids, hand)
+    assert seen.sum() > 20
+    assert np.all((depth[seen] > 0.2) & (depth[seen] < 0.36))  # 0.3 m below the camera, give or take the hand
+
+
 def test_multiray_equals_one_mj_ray_per_pixel():
     import mujoco
 
