@@ -12,7 +12,7 @@ from softlab_plugins.methods.closure_signature.model import line_angle
 from softlab_plugins.methods.closure_signature.simulate import simulate_closure
 
 ROOT = Path(__file__).resolve().parents[2]
-PROTOCOLS = sorted((ROOT / "protocols").glob("ch1_*.yaml"))
+PROTOCOLS = sorted((ROOT / "protocols").glob("ch1_closures_*.yaml"))  # the tabletop ones: tests/ch1_tabletop
 
 
 @pytest.mark.parametrize("path", PROTOCOLS, ids=lambda p: p.name)
