@@ -157,14 +157,19 @@ def test_the_kernel_is_built_into_the_cache_once(monkeypatch, tmp_path):
     assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary left behind
 
 
-def _controllers(monkeypatch, method: str, **opts):
+def _controllers(monkeypatch, method: str, smoother: bool = True, **opts):
+    """A reference and a fast controller; ``smoother=False``: the fast one as ``auto`` makes it without the C++
+    smoother (the arithmetic compiled, ruckig through its wheel)."""
     from softlab_plugins.methods.cooperative_grasp.controller import ControllerOptions, ForceController
 
     out = []
     for kernel in ("reference", "fast"):
         monkeypatch.setenv(fk.ENV, kernel)
+        if kernel == "fast" and not smoother:
+            monkeypatch.setattr(fk, "smoother", lambda: None)
         c = ForceController(ControllerOptions(**opts), method, rate_hz=1000)
         assert c.kernel == kernel
+        assert kernel == "reference" or (c._ck.sm is not None) == smoother
         out.append(c)
     return out
 
@@ -177,11 +182,12 @@ def _same_diagnostics(a, b, k):
 
 @pytest.mark.parametrize("method", ["sp", "ep"])
 @pytest.mark.parametrize("polygon", [None, [(-0.05, -0.04), (0.06, -0.05), (0.04, 0.05), (-0.05, 0.03), (-0.07, 0.0)]])
-def test_random_wrenches_give_the_reference_twists_bit_for_bit(monkeypatch, method, polygon):
+@pytest.mark.parametrize("smoother", [True, False], ids=["compiled-ruckig", "wheel-ruckig"])
+def test_random_wrenches_give_the_reference_twists_bit_for_bit(monkeypatch, method, polygon, smoother):
     """Seeded random wrenches: the force band, friction excess, vertex lift-off (p_min <= 0) and torsion all
     trigger; every cycle's twist and diagnostics are equal, through a tare and a reset mid-way."""
     rng = np.random.default_rng(5 if polygon is None else 6)
-    ref, fast = _controllers(monkeypatch, method, polygon=polygon)
+    ref, fast = _controllers(monkeypatch, method, smoother=smoother, polygon=polygon)
     hit = set()
     w = np.zeros(6)
     for k in range(3000):
@@ -286,3 +292,19 @@ def test_the_compiled_smoother_retries_and_clips_as_the_reference(monkeypatch):
     pos, vel, acc = fast._ck.smoother_state()
     assert (pos, vel, acc) == (list(ref._inp.current_position), list(ref._inp.current_velocity),
                                list(ref._inp.current_acceleration))
+
+
+def test_another_ruckig_keeps_the_wheel_for_the_smoothing(monkeypatch):
+    """With a ruckig other than the vendored sources' version installed, the compiled smoother could round
+    differently from the reference: ``auto`` runs ruckig through the wheel and says why; ``fast`` refuses."""
+    from softlab_plugins.methods.cooperative_grasp.controller import ControllerOptions, ForceController
+
+    monkeypatch.setattr(fk, "_smoother", None)
+    monkeypatch.setattr(fk, "_installed_ruckig", lambda: "0.0.1")
+    monkeypatch.setenv(fk.ENV, "auto")
+    c = ForceController(ControllerOptions(), "ep", rate_hz=1000)
+    assert c.kernel == "fast" and c._ck.sm is None
+    assert f"ruckig {fk.RUCKIG_VERSION}, the reference path's is 0.0.1" in fk.smoother_why_not()
+    monkeypatch.setenv(fk.ENV, "fast")
+    with pytest.raises(SoftlabError, match="ruckig=="):
+        ForceController(ControllerOptions(), "ep", rate_hz=1000)
