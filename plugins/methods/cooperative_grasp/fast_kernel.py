@@ -8,11 +8,11 @@ so that they give the same doubles bit for bit (tests/ch4/test_fast_kernel.py):
 
 - ch4_kernel.c (C): the world's substep with the virtual operator's hand
   impedance, and the controller's arithmetic (tare, filter, Alg. 1/2,
-  target bounds, axis limits); a build of about a second;
+  target bounds, axis limits); a quick build;
 - ch4_smoother.cpp (C++) with ruckig's own sources (vendor/ruckig, the
   version of the wheel the reference calls): the controller's jerk-limited
-  step and norm clip, called from the C kernel through a pointer; a build
-  of about 10 s of CPU, once.
+  step and norm clip, called from the C kernel through a pointer; a longer
+  build, once (benchmarks/bench_ch4_trial.py prints both build times).
 
 Why ctypes over C files rather than numba or an extension built at install
 time: no new dependency and no import cost on the CLI's start-up path (this
@@ -192,8 +192,8 @@ def smoother_path() -> Path:
 
 
 def build_smoother() -> Path:
-    """Compile ch4_smoother.cpp with ruckig's sources into the cache (once: about 10 s of CPU, in parallel); its
-    path. Concurrent builds are safe: each compiles in its own folder and the library is moved in atomically."""
+    """Compile ch4_smoother.cpp with ruckig's sources into the cache (once, one compiler per source in parallel);
+    its path. Concurrent builds are safe: each compiles in its own folder and the library is moved in atomically."""
     if not SMOOTHER.is_file() or not (VENDOR / "src").is_dir():
         raise SoftlabError("the ch. 4 smoother's sources (ch4_smoother.cpp, vendor/ruckig) are missing from this install",
                            hint=f"reinstall softlab, or set {ENV}=reference")

@@ -312,7 +312,7 @@ class Trial:
         max_ticks = int(math.ceil(o.timeout_s * o.rate_hz))
         # no cyclic garbage collection inside the 1 kHz loop (as real-time loops do): a cycle's garbage is
         # tuples and arrays that reference counting frees, and a collection pass over the run's heap (the
-        # recorded rows, the engine's objects) every few hundred allocations cost ~5-10 % of a sim trial
+        # recorded rows, the engine's objects) every few hundred allocations is time the loop does not need
         gc_was = gc.isenabled()
         gc.disable()
         try:
