@@ -181,3 +181,30 @@ def test_a_finger_slipping_off_the_canvas_of_a_landscape_tablet_is_recorded(brow
         assert xs[2] < -390.0 and xs[3] > 2 * 390.0  # beyond one canvas around it
     finally:
         page.close()
+
+
+def test_the_lan_page_starts_in_chromium_over_https_and_records(tmp_path):
+    # --lan: HTTPS with the certificate made on first use (Chromium told to accept it, as a phone's user does
+    # once) and the token on every request: the page's script runs, connects and records a traced stroke
+    from softlab_plugins.sensors.touchscreen.browser import Browser
+    from softlab_plugins.sensors.touchscreen.plugin import TouchscreenOptions
+    from softlab_plugins.sensors.touchscreen.real import RealTouchscreen
+
+    from .conftest import need_chromium
+
+    d = RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
+                                           cert_dir=str(tmp_path / "certs")))
+    try:
+        with Browser(need_chromium(), extra_args=("--ignore-certificate-errors",)) as b:
+            page = b.new_page("phone")
+            page.goto(d.url)
+            d.present({"figure": "ciao", "offset": (0.0, 0.0)}, WallClock())
+            new_trial(page, "")
+            assert page.eval("location.protocol") == "https:"
+            geom = canvas_geometry(page)
+            n = page.stroke([to_client(geom, 60.0 + 4 * i, 400.0 + i) for i in range(20)])
+            press_done(page)
+            got = collect(d, d.done)
+            assert d.done() and len(got) == n and d.server.refused == 0
+    finally:
+        d.close()

@@ -236,3 +236,34 @@ def test_run_lan_sets_the_option_of_the_devices_that_have_it(capsys):
 def test_an_unwritable_url_file_is_a_clear_error(tmp_path):
     with pytest.raises(SoftlabError, match="url_file"):
         RealTouchscreen(TouchscreenOptions(port=0, announce=False, url_file=str(tmp_path / "no" / "such" / "url")))
+
+
+def test_lan_mode_serves_the_pages_own_script_and_style_to_the_page(tmp_path):
+    # a browser asks for capture.js and capture.css by the names in the HTML, without the page's query: each
+    # reference must carry the token, or the page's script is refused (403) and the page never starts
+    import re
+    from urllib.parse import urljoin, urlsplit
+
+    from softlab_plugins.sensors.touchscreen.server import PAGE_DIR
+
+    d = RealTouchscreen(TouchscreenOptions(port=0, announce=False, lan=True, lan_host="127.0.0.2",
+                                           cert_dir=str(tmp_path / "certs")))
+    try:
+        ctx = ssl.create_default_context(cafile=str(tmp_path / "certs" / "capture-cert.pem"))
+        port = d.server.port
+
+        def tls_get(path):
+            c = http.client.HTTPSConnection("127.0.0.2", port, timeout=10, context=ctx)
+            return get(port, path, host=f"127.0.0.2:{port}", conn=c)
+
+        status, body, _ = tls_get(urlsplit(d.url).path + "?" + urlsplit(d.url).query)
+        assert status == 200
+        refs = re.findall(r'(?:src|href)="([^"]+)"', body.decode())
+        assert {urlsplit(r).path for r in refs} == {"capture.css", "capture.js"}
+        for ref in refs:
+            u = urlsplit(urljoin(d.url, ref))
+            status, got, headers = tls_get(u.path + "?" + u.query)
+            assert status == 200, ref
+            assert got == (PAGE_DIR / u.path.lstrip("/")).read_bytes()
+    finally:
+        d.close()

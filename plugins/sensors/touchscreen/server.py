@@ -75,6 +75,8 @@ class CaptureServer:
         self.width_px, self.height_px = float(width_px), float(height_px)
         self._files = {k: v.read_bytes() for k, v in assets(page_dir).items()}
         self._types = {k: TYPES[v.suffix] for k, v in assets(page_dir).items()}
+        if token is not None:  # the page's own references carry the token, else its script and style get 403
+            self._files = _with_token(self._files, token)
         self._lock = threading.Lock()
         self._samples: deque = deque()
         self._events: deque = deque()
@@ -337,6 +339,24 @@ class CaptureServer:
             except Exception:  # the page is gone: it gets the view when it comes back
                 pass
         asyncio.run_coroutine_threadsafe(_send(), self._loop)
+
+
+def _with_token(files: dict[str, bytes], token: str) -> dict[str, bytes]:
+    """The HTML files with each reference to another page file (``src="capture.js"``) given ``?token=``.
+
+    A browser asks for a page's script and style by their relative names, without the page's query; with
+    a token required on every request (``--lan``) they would be refused and the page would never start.
+    The token is URL-safe base64 (``secrets.token_urlsafe``): nothing in it needs quoting in HTML or a URL.
+    """
+    names = [k[1:] for k in files if k not in ("/", "/index.html")]
+    out = dict(files)
+    for path, body in files.items():
+        if path.endswith(".html") or path == "/":
+            for name in names:
+                for q in (b'"', b"'"):
+                    body = body.replace(b"=" + q + name.encode() + q, b"=" + q + f"{name}?token={token}".encode() + q)
+            out[path] = body
+    return out
 
 
 def _quiet():
