@@ -267,3 +267,18 @@ def test_lan_mode_serves_the_pages_own_script_and_style_to_the_page(tmp_path):
             assert got == (PAGE_DIR / u.path.lstrip("/")).read_bytes()
     finally:
         d.close()
+
+
+@pytest.mark.parametrize("t_ms", [1000.0, 0.0, 1e13, "a day ago", "a day ahead"])
+def test_a_sample_time_far_from_the_trial_is_refused(device, t_ms):
+    # a page's clock that is not the touch's (1970, the year 2286, a day off) must not become the run's times
+    page, task, _ = start_trial(device, "ciao")
+    now = time.time() * 1000.0
+    t = {"a day ago": now - 86.4e6, "a day ahead": now + 86.4e6}.get(t_ms, t_ms)
+    page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(3, t)})
+    assert "time" in page.expect("refused")["why"]
+    page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(3, now)})  # the same seq: taken
+    assert page.expect("ack")["seq"] == 1
+    got = wait_for(lambda: device.server._taken if len(device.server._taken) == 3 else None)
+    assert len(got) == 3 and device.server.refused == 1
+    page.close()

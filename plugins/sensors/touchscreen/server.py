@@ -48,6 +48,10 @@ PAGE_DIR = Path(__file__).with_name("page")
 TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
          ".css": "text/css; charset=utf-8", ".svg": "image/svg+xml", ".png": "image/png"}
 SYNC_PROBES = 5
+#: s a sample's time may lie before its trial was shown or after it arrived, on the run's clock: generous
+#: (the probed offset is good to half a round trip; a reloaded page reads the phone's wall clock again)
+#: but it keeps a page's clock that is not the touch's (0, the year 5000) out of the run's times
+TIME_SLACK_S = 30.0
 #: a connection that keeps sending refused messages is closed after this many
 MAX_REFUSALS = 200
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; connect-src 'self'; img-src 'self' data:; "
@@ -84,6 +88,7 @@ class CaptureServer:
         self._ledger: M.TrialLedger | None = None
         self._taken: list[list[float]] = []  # the trial's accepted (x, y, stroke): redrawn after a reconnection
         self._trial_offset: float | None = None
+        self._shown_at = 0.0  # time.monotonic() when the current trial was shown
         self._offset: tuple[float, float] | None = None  # (round trip s, page ms → monotonic s offset)
         self.screen: dict | None = None
         self.refused = 0
@@ -122,6 +127,7 @@ class CaptureServer:
                 self._taken = []
                 self._samples.clear()
                 self._trial_offset = self._offset[1] if self._offset else None
+                self._shown_at = time.monotonic()
         self._send_view()
         return tid
 
@@ -311,8 +317,13 @@ class CaptureServer:
                 if self._offset is None:
                     raise M.Refused("batch before the clock probes were answered")
                 self._trial_offset = self._offset[1]
-            rows = led.accept(msg)
             off = self._trial_offset
+            for i, smp in enumerate(msg["samples"]):  # before the ledger takes any: all or nothing
+                t = smp[0] / 1000.0 + off
+                if not self._shown_at - TIME_SLACK_S <= t <= recv + TIME_SLACK_S:
+                    raise M.Refused(f"sample {i}: its time is {t - recv:+.1f} s from now, "
+                                    f"{t - self._shown_at:+.1f} s from the trial's start: not this trial's")
+            rows = led.accept(msg)
             for r in rows:
                 r["t_mono"] = r.pop("t_ms") / 1000.0 + off
                 r["recv"] = recv
