@@ -208,3 +208,38 @@ def test_the_lan_page_starts_in_chromium_over_https_and_records(tmp_path):
             assert d.done() and len(got) == n and d.server.refused == 0
     finally:
         d.close()
+
+
+# two fingers down, then one pointermove each with two coalesced samples whose times interleave (A1 < B1 < A2 <
+# B2), then both lift: Chromium delivers a frame's samples per pointer, A's then B's. Synthetic events (CDP's
+# touches carry no coalesced samples); each sample's timeStamp is its creation, 3 ms apart
+TWO_FINGERS = """(function(){var c=document.getElementById('task'); var r=c.getBoundingClientRect();
+function ev(type, id, x, y, co){var o={pointerId: id, pointerType: 'touch', isPrimary: id === 1, bubbles: true,
+  cancelable: true, clientX: r.left + x, clientY: r.top + y, pressure: 0.5, width: 10, height: 10};
+  if (co) o.coalescedEvents = co; return new PointerEvent(type, o);}
+function tick(){var t = performance.now(); while (performance.now() < t + 3) {}}
+c.dispatchEvent(ev('pointerdown', 1, 100, 500)); tick(); c.dispatchEvent(ev('pointerdown', 2, 200, 500)); tick();
+var a1 = ev('pointermove', 1, 101, 501); tick(); var b1 = ev('pointermove', 2, 201, 501); tick();
+var a2 = ev('pointermove', 1, 102, 502); tick(); var b2 = ev('pointermove', 2, 202, 502); tick();
+c.dispatchEvent(ev('pointermove', 1, 102, 502, [a1, a2])); c.dispatchEvent(ev('pointermove', 2, 202, 502, [b1, b2]));
+tick(); c.dispatchEvent(ev('pointerup', 1, 102, 502)); tick(); c.dispatchEvent(ev('pointerup', 2, 202, 502));
+return a2.getCoalescedEvents ? 1 : 0;})()"""
+
+
+def test_two_fingers_coalesced_samples_are_sent_in_time_order(browser, device):
+    page = browser.new_page("phone")
+    try:
+        page.goto(device.url)
+        device.present({"figure": "ciao", "offset": (0.0, 0.0)}, WallClock())
+        new_trial(page, "")
+        canvas_geometry(page)
+        page.eval(TWO_FINGERS)
+        press_done(page)
+        got = collect(device, device.done)
+        assert device.done() and device.server.refused == 0, device.server.last_refused
+        assert [(s["pointer"], s["x"]) for s in got] == [(1, 100.0), (2, 200.0), (1, 101.0), (2, 201.0),
+                                                         (1, 102.0), (2, 202.0), (1, 102.0), (2, 202.0)]
+        assert np.all(np.diff([s["t"] for s in got]) >= 0)
+        assert [s["stroke"] for s in got] == [0, 1, 0, 1, 0, 1, 0, 1]
+    finally:
+        page.close()

@@ -125,3 +125,16 @@ def test_the_pages_window_bounds_the_touches_when_wider_than_a_canvas_around_it(
     assert [s["x"] for s in got][1] == pytest.approx(edge)
     with pytest.raises(M.Refused, match="off the canvas"):  # beyond the window is no touch on this page
         led.accept(M.parse(batch(2, [row(T0 + 24, x=edge - 100.0)])))
+
+
+def test_each_sample_belongs_to_its_own_pointers_stroke():
+    # a second finger down while the first still moves: the first finger's later samples stay in its stroke
+    led = ledger()
+    got = led.accept(M.parse(batch(1, [row(T0, phase=0, pointer=1), row(T0 + 1, phase=0, pointer=2),
+                                       row(T0 + 2, pointer=1), row(T0 + 3, pointer=2),
+                                       row(T0 + 4, phase=2, pointer=1), row(T0 + 5, pointer=2)])))
+    assert [s["stroke"] for s in got] == [0, 1, 0, 1, 0, 1]
+    more = led.accept(M.parse(batch(2, [row(T0 + 6, phase=0, pointer=1), row(T0 + 7, phase=2, pointer=2)])))
+    assert [s["stroke"] for s in more] == [2, 1]
+    with pytest.raises(M.Refused, match="before touching down"):  # lifted: pointer 2 has no stroke now
+        led.accept(M.parse(batch(3, [row(T0 + 8, pointer=2)])))

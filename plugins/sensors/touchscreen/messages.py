@@ -197,7 +197,7 @@ class TrialLedger:
     seq: int = 0  # last batch taken
     last_t: float = -math.inf
     stroke: int = -1
-    down: set = field(default_factory=set)  # pointers touching now
+    down: dict = field(default_factory=dict)  # pointers touching now -> the stroke each began
     done: bool = False
     screen: dict | None = None  # the page's last "hello" (its window bounds the coordinates)
 
@@ -211,7 +211,7 @@ class TrialLedger:
         if self.done:
             raise Refused("batch after done")
         (xlo, xhi), (ylo, yhi) = coordinate_range(self.width_px, self.height_px, self.screen)
-        last_t, stroke, down = self.last_t, self.stroke, set(self.down)
+        last_t, stroke, down = self.last_t, self.stroke, dict(self.down)
         out = []
         for i, (t, x, y, p, w, h, ptr, ph) in enumerate(msg["samples"]):
             if t < last_t:
@@ -220,13 +220,13 @@ class TrialLedger:
                 raise Refused(f"sample {i}: ({x:g}, {y:g}) px is off the canvas")
             if ph == DOWN:
                 stroke += 1
-                down.add(ptr)
+                down[ptr] = stroke
             elif ptr not in down:
                 raise Refused(f"sample {i}: pointer {ptr} moves before touching down")
-            elif ph == UP:
-                down.discard(ptr)
+            # a sample belongs to its own pointer's stroke: a second finger down meanwhile starts its own
+            own = down.pop(ptr) if ph == UP else down[ptr]
             last_t = t
-            out.append({"t_ms": t, "x": x, "y": y, "stroke": stroke, "pointer": ptr, "pressure": p,
+            out.append({"t_ms": t, "x": x, "y": y, "stroke": own, "pointer": ptr, "pressure": p,
                         "width": w, "height": h})
         # all or nothing: a refused batch leaves the ledger as it was
         self.seq, self.last_t, self.stroke, self.down = msg["seq"], last_t, stroke, down

@@ -15,7 +15,7 @@
   var ws = null, retryMs = 250, resumed = false;  // resumed: softlab said where this connection starts
   var task = null;                        // {trial, kind, strokes, box, offset}
   var seq = 0, unacked = [], pending = [], trace = [], strokes = 0, wantDone = false;
-  var active = {};                        // pointerId -> true while touching
+  var active = {};                        // pointerId -> its stroke's number, while touching
   var geom = {scale: 1, left: 0, top: 0};
 
   function clock(ts) { return performance.timeOrigin + ts; }  // ms since 1970, the same after a reload
@@ -81,14 +81,9 @@
     }
     // the trace, on the figure (the touches moved back by the offset)
     g.strokeStyle = "#ffb000"; g.lineWidth = 2.5;
-    var last = null;
-    for (var i = 0; i < trace.length; i++) {
-      var p = trace[i];
-      if (!last || last[2] !== p[2]) { if (last) g.stroke(); g.beginPath(); g.moveTo(p[0] - dx, p[1] - dy); }
-      else g.lineTo(p[0] - dx, p[1] - dy);
-      last = p;
-    }
-    if (last) g.stroke();
+    var byStroke = {};                     // two fingers' samples interleave: each stroke is its own line
+    for (var i = 0; i < trace.length; i++) (byStroke[trace[i][2]] = byStroke[trace[i][2]] || []).push(trace[i]);
+    for (var k2 in byStroke) { path(byStroke[k2], -dx, -dy); g.stroke(); }
   }
 
   // -- capture ------------------------------------------------------------------------------
@@ -98,8 +93,8 @@
     var p = typeof e.pressure === "number" && isFinite(e.pressure) ? Math.min(1, Math.max(0, e.pressure)) : 0;
     var w = isFinite(e.width) ? Math.max(0, e.width / s) : 0, h = isFinite(e.height) ? Math.max(0, e.height / s) : 0;
     pending.push([clock(e.timeStamp), x, y, p, w, h, e.pointerId, phase]);
-    if (phase === 0) strokes++;
-    trace.push([x, y, strokes]);
+    if (phase === 0) active[e.pointerId] = strokes++;   // each finger draws its own stroke
+    trace.push([x, y, active[e.pointerId]]);
     if (pending.length >= MAX_BATCH) flush();
   }
 
@@ -107,12 +102,11 @@
     if (!task || wantDone) return;
     e.preventDefault();
     try { canvas.setPointerCapture(e.pointerId); } catch (err) { /* the pointer is already gone */ }
-    active[e.pointerId] = true;
     sample(e, 0);
   }
 
   function onMove(e) {
-    if (!task || !active[e.pointerId]) return;
+    if (!task || !(e.pointerId in active)) return;
     e.preventDefault();
     var list = typeof e.getCoalescedEvents === "function" ? e.getCoalescedEvents() : [];
     if (!list || !list.length) list = [e];
@@ -121,9 +115,9 @@
   }
 
   function onUp(e) {
-    if (!task || !active[e.pointerId]) return;
-    delete active[e.pointerId];
+    if (!task || !(e.pointerId in active)) return;
     sample(e, 2);
+    delete active[e.pointerId];
     flush();
     doneBtn.disabled = false;
     draw();
@@ -131,6 +125,9 @@
 
   function flush() {
     if (!task || !pending.length) return;
+    // two fingers' pointermoves each bring their own coalesced samples: A's then B's, their times
+    // interleaved; softlab takes a batch only in time order (a stable sort keeps each pointer's own order)
+    pending.sort(function (a, b) { return a[0] - b[0]; });
     var b = {type: "batch", trial: task.trial, seq: ++seq, samples: pending};
     pending = [];
     unacked.push(b);
@@ -150,7 +147,8 @@
     } else if (m.type === "task") {
       resumed = true;
       if (!task || task.trial !== m.trial) {       // a new trial
-        pending = []; unacked = []; trace = (m.trace || []).slice(); strokes = trace.length ? trace[trace.length - 1][2] + 1 : 0;
+        pending = []; unacked = []; trace = (m.trace || []).slice(); strokes = 0;
+        for (var j = 0; j < trace.length; j++) strokes = Math.max(strokes, trace[j][2] + 1);
         seq = m.seq || 0; wantDone = false; active = {};
       } else {                                     // the same trial after a reconnection: resend the rest
         unacked = unacked.filter(function (b) { return b.seq > m.seq; });
