@@ -138,3 +138,53 @@ def test_each_sample_belongs_to_its_own_pointers_stroke():
     assert [s["stroke"] for s in more] == [2, 1]
     with pytest.raises(M.Refused, match="before touching down"):  # lifted: pointer 2 has no stroke now
         led.accept(M.parse(batch(3, [row(T0 + 8, pointer=2)])))
+
+
+# every field of every message the page may send, each replaced by a value no page should send: the message is
+# refused (M.Refused, never another exception) or, where the value happens to be in range, parsed to a finite one
+GOOD = {
+    "hello": {"type": "hello", "screen": {**{k: 100.0 for k in M.SCREEN_KEYS}, "dpr": 2.0, "scale": 1.0},
+              "pointer_type": "touch"},
+    "sync": {"type": "sync", "n": 0, "page_ms": T0},
+    "done": {"type": "done", "trial": "t1", "seq": 1},
+    "batch": {"type": "batch", "trial": "t1", "seq": 1, "samples": [row(T0, phase=0)]},
+}
+WILD = ["NaN", "Infinity", "-Infinity", "1e400", "-1e400", "1" + "0" * 400, "-1" + "0" * 400, "-1", "-1e300",
+        "1e300", "0", '"1"', '""', "null", "true", "false", "[]", "{}", '"' + "x" * 5000 + '"', "1.5", "-0.0"]
+
+
+def fields(kind):
+    """(path, setter) for every field of GOOD[kind]: a path into the object, where a raw JSON value goes."""
+    msg = GOOD[kind]
+    out = [(k,) for k in msg if k not in ("screen", "samples")]
+    out += [("screen", k) for k in msg.get("screen", {})]
+    out += [("samples", 0, i) for i in range(len(M.SAMPLE_FIELDS))] if kind == "batch" else []
+    return out
+
+
+def with_raw(kind, path, raw):
+    msg = json.loads(json.dumps(GOOD[kind]))
+    node = msg
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = "@@RAW@@"
+    return json.dumps(msg).replace('"@@RAW@@"', raw)
+
+
+@pytest.mark.parametrize("kind", sorted(GOOD))
+def test_every_field_of_every_message_takes_any_value_without_escaping(kind):
+    for path in fields(kind):
+        for raw in WILD:
+            text = with_raw(kind, path, raw)
+            try:
+                msg = M.parse(text)
+            except M.Refused:
+                continue
+            # accepted: every number in it is finite, and a batch still meets the ledger (refused or taken)
+            flat = json.dumps(msg, allow_nan=False)  # raises ValueError on NaN/inf
+            assert flat
+            if kind == "batch":
+                try:
+                    M.TrialLedger("t1", 390.0, 844.0).accept(msg)
+                except M.Refused:
+                    pass
