@@ -282,3 +282,19 @@ def test_a_sample_time_far_from_the_trial_is_refused(device, t_ms):
     got = wait_for(lambda: device.server._taken if len(device.server._taken) == 3 else None)
     assert len(got) == 3 and device.server.refused == 1
     page.close()
+
+
+@pytest.mark.parametrize("w, h", [(820.0, 1180.0), (1180.0, 820.0)])
+def test_mm_per_px_takes_the_screens_short_side_however_it_is_turned(w, h):
+    # a maker's width is the short side; a turned Android device reports screen.width as its long side
+    d = RealTouchscreen(TouchscreenOptions(port=0, announce=False, screen_width_mm=160.0))
+    try:
+        page = FakePage(d.url)
+        page.handshake()
+        page.send({"type": "hello", "screen": {**{k: 100.0 for k in M.SCREEN_KEYS}, "screen_w": w, "screen_h": h,
+                                               "dpr": 2.0, "scale": 0.97}})
+        wait_for(lambda: d.server.screen is not None)
+        assert d.screen["mm_per_px"] == pytest.approx(160.0 / 820.0 * 0.97)
+        page.close()
+    finally:
+        d.close()

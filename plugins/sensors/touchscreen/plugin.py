@@ -44,8 +44,8 @@ class TouchscreenOptions(BaseModel):
     announce: bool = Field(True, description="real: print the page's address on stderr when the rig is built")
     reconnect_s: float = Field(10.0, gt=0, le=3600, description="real: a page away longer than this in a trial "
                                                                 "is a device fault (s)")
-    screen_width_mm: Optional[float] = Field(None, gt=0, le=5000, description="real: the screen's physical width "
-                                             "(mm; recorded as mm_per_px with each trial)")
+    screen_width_mm: Optional[float] = Field(None, gt=0, le=5000, description="real: the screen's physical width, "
+                                             "its short side (mm; recorded as mm_per_px with each trial)")
 
     @field_validator("host", "lan_host")
     @classmethod

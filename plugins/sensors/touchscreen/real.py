@@ -167,8 +167,8 @@ class RealTouchscreen:
     def screen(self) -> dict:
         """The screen as recorded with a trial: the options' nominal values, then what the page measured.
 
-        ``mm_per_px`` (with the option ``screen_width_mm``, the physical width of the screen): mm per figure
-        px, the unit of the samples, so that metrics convert to mm.
+        ``mm_per_px`` (with the option ``screen_width_mm``, the physical width of the screen, its short side):
+        mm per figure px, the unit of the samples, so that metrics convert to mm.
         """
         out = dict(self._nominal)
         scr = self.server.screen
@@ -179,7 +179,9 @@ class RealTouchscreen:
                         "canvas_w_px": scr["canvas_w"], "canvas_h_px": scr["canvas_h"],
                         "canvas_scale": scr["scale"]})
             if self.options.screen_width_mm:
-                out["mm_per_px"] = self.options.screen_width_mm / scr["screen_w"] * scr["scale"]
+                # a maker's "width" is the short side; screen.width is the long one on a turned Android device
+                short = min(scr["screen_w"], scr["screen_h"])
+                out["mm_per_px"] = self.options.screen_width_mm / short * scr["scale"]
         out["refused_messages"] = self.server.refused
         return out
 
