@@ -298,3 +298,22 @@ def test_mm_per_px_takes_the_screens_short_side_however_it_is_turned(w, h):
         page.close()
     finally:
         d.close()
+
+
+def test_a_trials_first_refused_message_is_an_event_for_the_operator(device):
+    # a refused batch stalls the page's later ones (out of order): the operator must see why, once a trial
+    page, task, _ = start_trial(device, "ciao")
+    device.events()
+    now = time.time() * 1000.0
+    for _ in range(3):
+        page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(2, now, x0=1e5)})
+        page.expect("refused")
+    evs = device.events()
+    assert [k for k, _ in evs] == ["page-refused"] and "off the canvas" in evs[0][1]
+    assert device.server.refused == 3
+    device.present({"figure": "ciao", "offset": (0.0, 0.0)}, WallClock())  # the next trial: told again
+    task = page.expect("task")
+    page.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": [[now, 1, 1, 2.0, 1, 1, 7, 0]]})
+    page.expect("refused")
+    assert [k for k, _ in device.events()] == ["page-refused"]
+    page.close()

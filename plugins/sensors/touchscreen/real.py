@@ -16,7 +16,8 @@ the protocol's ``faults.policy`` decides (retry the trial, skip it — marked
 failed — pause, or abort). A trial shown while no page is connected waits
 for one (the method's ``timeout_s`` bounds it): the retried trial, or the
 next, is there when the page comes back. ``events`` hands the connection's events
-("page-connected", "page-lost") to the method, which records them.
+("page-connected", "page-lost", and "page-refused" for a trial's first refused message) to the method,
+which records them.
 
 Where the page is: ``url`` (with the token in ``--lan`` mode), printed when
 the rig is built and written to ``url_file`` when one is set.

@@ -89,6 +89,7 @@ class CaptureServer:
         self._taken: list[list[float]] = []  # the trial's accepted (x, y, stroke): redrawn after a reconnection
         self._trial_offset: float | None = None
         self._shown_at = 0.0  # time.monotonic() when the current trial was shown
+        self._told_refusal = False  # the trial's first refusal was handed to the run as an event
         self._offset: tuple[float, float] | None = None  # (round trip s, page ms → monotonic s offset)
         self.screen: dict | None = None
         self.refused = 0
@@ -125,6 +126,7 @@ class CaptureServer:
                 self._view = {"type": "task", "trial": tid, **view}
                 self._ledger = M.TrialLedger(tid, self.width_px, self.height_px, screen=self.screen)
                 self._taken = []
+                self._told_refusal = False
                 self._samples.clear()
                 self._trial_offset = self._offset[1] if self._offset else None
                 self._shown_at = time.monotonic()
@@ -139,7 +141,8 @@ class CaptureServer:
         return out
 
     def take_events(self) -> list[tuple[str, str]]:
-        """Connection events since the last call: (kind, message), kind "page-connected" / "page-lost"."""
+        """Events since the last call: (kind, message), kind "page-connected", "page-lost" or "page-refused"
+        (the first message refused in a trial)."""
         with self._lock:
             out = list(self._events)
             self._events.clear()
@@ -267,6 +270,11 @@ class CaptureServer:
                     with self._lock:
                         self.refused += 1
                         self.last_refused = str(exc)
+                        if self._ledger is not None and not self._told_refusal:
+                            # once a trial: the operator sees it in the run's events (the rest are counted)
+                            self._told_refusal = True
+                            self._events.append(("page-refused", f"softlab refused a message from the "
+                                                 f"participant's page: {str(exc)[:200]}"))
                         seq = self._ledger.seq if self._ledger else 0
                     await conn.send(json.dumps({"type": "refused", "why": str(exc)[:200], "seq": seq}))
                     if refusals >= MAX_REFUSALS:
