@@ -243,3 +243,25 @@ def test_two_fingers_coalesced_samples_are_sent_in_time_order(browser, device):
         assert [s["stroke"] for s in got] == [0, 1, 0, 1, 0, 1, 0, 1]
     finally:
         page.close()
+
+
+def test_a_second_page_takes_over_and_the_first_stays_away(browser, device):
+    # the page open twice (two tabs, the operator's laptop and the phone): the newer one takes over; the older
+    # must not reconnect, or each replaces the other a few times a second and the run's events fill up
+    first, second = browser.new_page("phone"), browser.new_page("phone")
+    try:
+        first.goto(device.url)
+        first.wait("document.getElementById('message').textContent.indexOf('wait') >= 0")
+        second.goto(device.url)
+        first.wait("document.getElementById('message').textContent.indexOf('another screen') >= 0")
+        device.present({"figure": "ciao", "offset": (0.0, 0.0)}, WallClock())
+        new_trial(second, "")
+        time.sleep(1.5)  # the older page's reconnections, had it made any, would show here (0.25 s apart)
+        assert device.server.connections == 2
+        assert first.eval("document.body.getAttribute('data-trial') || ''") == ""
+        first.call("Page.reload")  # a reload takes over again
+        new_trial(first, "")
+        assert device.server.connections == 3
+    finally:
+        first.close()
+        second.close()

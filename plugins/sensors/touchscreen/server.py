@@ -18,8 +18,9 @@ Security
     ``messages.MAX_MESSAGE`` close that connection (1009), not the run; every
     other refusal (``messages.Refused``) is answered and counted and the
     connection stays. A newer page replaces an older one (a phone that lost
-    its network and came back). The page has no operator's controls: the
-    server offers none.
+    its network and came back); the older, told so (4001), stays away until
+    reloaded (else two open pages would replace each other for ever). The
+    page has no operator's controls: the server offers none.
 
 Timing
     On every connection the server probes the page's clock five times

@@ -186,6 +186,10 @@
     ws.onclose = function (ev) {
       ws = null;
       if (ev.code === 1001) { task = null; draw(); doneBtn.hidden = true; say("Thank you."); return; }
+      if (ev.code === 4001) {  // a newer page took over (another tab or device): stay away, or the two fight
+        task = null; draw(); doneBtn.hidden = true; say("The task is open on another screen. Reload to use this one.");
+        return;
+      }
       say(task ? "" : "Connecting…");
       setTimeout(connect, retryMs);
       retryMs = Math.min(2000, retryMs * 2);
