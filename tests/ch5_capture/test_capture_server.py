@@ -317,3 +317,17 @@ def test_a_trials_first_refused_message_is_an_event_for_the_operator(device):
     page.expect("refused")
     assert [k for k, _ in device.events()] == ["page-refused"]
     page.close()
+
+
+@pytest.mark.parametrize("twice", ["Host", "Origin"])
+def test_a_repeated_header_is_a_bad_request_not_a_server_error(device, twice):
+    port = device.server.port
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    c.putrequest("GET", "/ws" if twice == "Origin" else "/", skip_host=True)
+    c.putheader("Host", f"127.0.0.1:{port}")
+    c.putheader(twice, "http://evil.example:1" if twice == "Origin" else "evil.example:1")
+    if twice == "Origin":
+        c.putheader("Origin", f"http://127.0.0.1:{port}")
+    c.endheaders()
+    assert c.getresponse().status == 400  # was 500: the header lookup raised inside the server
+    assert get(port, "/")[0] == 200

@@ -220,14 +220,19 @@ class CaptureServer:
         return hmac.compare_digest(got.encode(), self.token.encode())
 
     def _http(self, connection, request):
+        from websockets.datastructures import MultipleValuesError
+
         headers = request.headers
         path = urlsplit(request.path).path
-        if headers.get("Host") not in (self._netloc(), f"localhost:{self.port}" if self.host == "127.0.0.1" else None):
+        try:  # a header sent twice (two Hosts, two Origins) is a malformed request, not a server error
+            host, origin = headers.get("Host"), headers.get("Origin")
+        except MultipleValuesError:
+            return connection.respond(400, "a header is repeated\n")
+        if host not in (self._netloc(), f"localhost:{self.port}" if self.host == "127.0.0.1" else None):
             return connection.respond(421, "wrong host\n")
         if not self._authorised(request.path):
             return connection.respond(403, "this page needs the run's token: use the address softlab printed\n")
         if path == "/ws":
-            origin = headers.get("Origin")
             if origin is not None and urlsplit(origin).netloc not in (self._netloc(), f"localhost:{self.port}"):
                 return connection.respond(403, "cross-origin connection refused\n")
             return None  # the WebSocket handshake goes on
