@@ -246,36 +246,3 @@ def test_a_trial_does_not_depend_on_the_trials_before_it():
     world2, devices2 = rig()
     alone = run(b, devices2, world2)
     assert after_a.metrics == alone.metrics
-
-
-@pytest.mark.parametrize("how", ["ends", "raises"])
-def test_the_control_loop_runs_without_cyclic_gc_and_gives_it_back(monkeypatch, how):
-    """The trial's 1 kHz loop runs with the cyclic garbage collector off; it is on again after the trial,
-    whether the loop ends or raises (a watchdog), and it stays off where the caller had it off."""
-    import gc
-
-    method, ctx, world = make("ep")
-    seen = []
-    loop = ctx.control_loop
-
-    def watched(step, **kw):
-        seen.append(gc.isenabled())
-        if how == "raises":
-            raise RuntimeError("watchdog")
-        return loop(step, **kw)
-
-    monkeypatch.setattr(ctx, "control_loop", watched)
-    assert gc.isenabled()
-    if how == "raises":
-        with pytest.raises(RuntimeError, match="watchdog"):
-            method.run_trial(ctx)
-    else:
-        assert method.run_trial(ctx).success is True
-    assert seen == [False] and gc.isenabled()
-    gc.disable()
-    try:
-        method, ctx, world = make("ep")
-        method.run_trial(ctx)
-        assert not gc.isenabled()
-    finally:
-        gc.enable()

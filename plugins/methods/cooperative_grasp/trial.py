@@ -30,7 +30,6 @@ same cycle and ends the trial (:meth:`Trial.fault`).
 
 from __future__ import annotations
 
-import gc
 import math
 from typing import Any
 
@@ -310,16 +309,9 @@ class Trial:
     def run(self) -> TrialResult:
         o, ctx = self.o, self.ctx
         max_ticks = int(math.ceil(o.timeout_s * o.rate_hz))
-        # no cyclic garbage collection inside the 1 kHz loop (as real-time loops do): a cycle's garbage is
-        # tuples and arrays that reference counting frees, and a collection pass over the run's heap (the
-        # recorded rows, the engine's objects) every few hundred allocations is time the loop does not need
-        gc_was = gc.isenabled()
-        gc.disable()
         try:
             stats = ctx.control_loop(self.step, rate_hz=o.rate_hz, max_ticks=max_ticks)
         finally:
-            if gc_was:
-                gc.enable()
             # a fault the step does not catch (the loop's watchdog, an exception that is not a
             # DeviceFault) ends the trial here: the samples taken so far still reach the store
             self.buf.flush()
