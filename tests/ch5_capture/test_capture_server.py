@@ -55,6 +55,9 @@ def test_the_page_and_its_files_are_served_with_a_strict_policy(device):
     status, body, headers = get(device.server.port, "/")
     assert status == 200 and b"capture.js" in body
     assert "script-src 'self'" in headers["Content-Security-Policy"]
+    # the socket's own origin named besides 'self': WebKit (iOS) did not match ws:// to 'self' (bug 201591)
+    port = device.server.port
+    assert f"connect-src 'self' ws://127.0.0.1:{port} ws://localhost:{port};" in headers["Content-Security-Policy"]
     status, body, headers = get(device.server.port, "/capture.js")
     assert status == 200 and headers["Content-Type"].startswith("text/javascript") and b"getCoalescedEvents" in body
 
@@ -256,8 +259,9 @@ def test_lan_mode_serves_the_pages_own_script_and_style_to_the_page(tmp_path):
             c = http.client.HTTPSConnection("127.0.0.2", port, timeout=10, context=ctx)
             return get(port, path, host=f"127.0.0.2:{port}", conn=c)
 
-        status, body, _ = tls_get(urlsplit(d.url).path + "?" + urlsplit(d.url).query)
+        status, body, headers = tls_get(urlsplit(d.url).path + "?" + urlsplit(d.url).query)
         assert status == 200
+        assert f"connect-src 'self' wss://127.0.0.2:{port};" in headers["Content-Security-Policy"]
         refs = re.findall(r'(?:src|href)="([^"]+)"', body.decode())
         assert {urlsplit(r).path for r in refs} == {"capture.css", "capture.js"}
         for ref in refs:

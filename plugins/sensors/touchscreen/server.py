@@ -213,6 +213,13 @@ class CaptureServer:
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"{host}:{self.port}"
 
+    def _csp(self) -> str:
+        # 'self' covers the page's own ws(s):// in CSP 3, but WebKit (Safari, every iOS browser) long matched
+        # only the page's scheme (WebKit bug 201591): name the socket's origin too
+        ws = "wss" if self.ssl else "ws"
+        own = [f"{ws}://{self._netloc()}"] + ([f"{ws}://localhost:{self.port}"] if self.host == "127.0.0.1" else [])
+        return CSP.replace("connect-src 'self'", "connect-src 'self' " + " ".join(own))
+
     def _authorised(self, path: str) -> bool:
         if self.token is None:
             return True
@@ -245,7 +252,7 @@ class CaptureServer:
         resp.headers["Content-Type"] = self._types[path]
         resp.headers["Content-Length"] = str(len(body))
         resp.headers["Cache-Control"] = "no-store"
-        resp.headers["Content-Security-Policy"] = CSP
+        resp.headers["Content-Security-Policy"] = self._csp()
         resp.headers["X-Content-Type-Options"] = "nosniff"
         resp.headers["Referrer-Policy"] = "no-referrer"  # the token is in the URL
         resp.body = body
