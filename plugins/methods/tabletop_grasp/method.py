@@ -477,7 +477,6 @@ class _Trial:
         if why:
             self.e.unreachable = f"the descent was refused: {why}"
             return self.finish(t0)
-        here, Rw = self.wrist()
         self.metrics["trigger_force_n"] = self.force_last() if hit else 0.0
         above = contact_height(self.sim) if hit and self.sim is not None else None
         if above is not None:  # the hand met the object this high above the planned centre (§1.4.1's neck)
