@@ -335,3 +335,37 @@ def test_a_repeated_header_is_a_bad_request_not_a_server_error(device, twice):
     c.endheaders()
     assert c.getresponse().status == 400  # was 500: the header lookup raised inside the server
     assert get(port, "/")[0] == 200
+
+
+def test_a_page_on_another_device_is_timed_by_its_own_clock(device):
+    # the participant moves to a second device whose clock is 2 min ahead and answers the probes more slowly:
+    # the first device's offset (its round trip the shortest so far) must not time the second one's touches
+    clock = WallClock()
+    device.present({"figure": "ciao", "offset": (0.0, 0.0)}, clock)
+    first = FakePage(device.url)
+    task = first.handshake()
+    t0 = time.time() * 1000.0
+    first.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(2, t0) + [[t0 + 20, 110, 505,
+                                                                                           0.5, 10, 10, 7, 2]]})
+    first.expect("ack")
+    first.send({"type": "done", "trial": task["trial"], "seq": 1})
+    first.expect("wait")
+    device.poll()
+    first.close()
+    ahead = 120_000.0
+    second = FakePage(device.url)
+    while (m := second.recv())["type"] == "sync":
+        time.sleep(0.05)  # a slower link: a longer round trip than the first device's
+        second.send({"type": "sync", "n": m["n"], "page_ms": time.time() * 1000.0 + ahead})
+    device.present({"figure": "ciao", "offset": (0.0, 0.0)}, clock)
+    task = second.expect("task")
+    t1 = time.time() * 1000.0 + ahead
+    second.send({"type": "batch", "trial": task["trial"], "seq": 1, "samples": rows(3, t1)})
+    assert second.expect("ack")["seq"] == 1
+    got = []
+    end = time.monotonic() + 10
+    while len(got) < 3 and time.monotonic() < end:
+        got += device.poll()
+        time.sleep(0.01)
+    assert len(got) == 3 and abs(got[0]["t"] - clock.now()) < 5.0  # the touch is now, not 2 min from now
+    second.close()

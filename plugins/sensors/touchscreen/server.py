@@ -27,7 +27,8 @@ Timing
     (``sync``) and keeps the probe with the shortest round trip: page ms →
     ``time.monotonic()`` s, as NTP does, to within half that round trip. A
     trial keeps the offset it started with, so its times stay monotonic
-    across a reconnection.
+    across a reconnection; the next trial takes the offset of the page now
+    connected (another device's clock is not the last one's).
 """
 
 from __future__ import annotations
@@ -265,6 +266,8 @@ class CaptureServer:
             self._ever = True
             self.connections += 1
             old, self._conn = self._conn, conn
+            # this page's clock is probed afresh: it may be another device's, or a wall clock set since
+            self._offset = None
         if old is not None:
             await old.close(4001, "replaced by a newer page")
         refusals = 0
@@ -301,6 +304,7 @@ class CaptureServer:
         finally:
             with self._lock:  # one step: whoever sees the page gone sees the event and the time too
                 if self._conn is conn:
+                    self._offset = None  # a trial shown meanwhile takes the clock of the page that comes back
                     self._events.append(("page-lost", "participant's page lost its connection"))
                     self._lost_at = time.monotonic()
                     self._conn = None
