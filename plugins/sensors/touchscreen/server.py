@@ -106,11 +106,14 @@ class CaptureServer:
         self._stop: asyncio.Future | None = None
         self._thread = threading.Thread(target=self._main, name="touchscreen-capture", daemon=True)
         self._thread.start()
-        self._ready.wait(10.0)
+        # the thread sets _ready once it listens, or with _error when it cannot: wait for that, not for a fixed
+        # time (under load its first imports and the bind took over 10 s, and a server that came up after the
+        # constructor gave up was left running); only a thread that died without either ends the wait
+        while not self._ready.wait(0.5):
+            if not self._thread.is_alive():
+                raise OSError("the capture page's server stopped before it listened")
         if self._error is not None:
             raise self._error
-        if not self._ready.is_set():
-            raise OSError("the capture page's server did not start within 10 s")
         self.url = f"{'https' if ssl else 'http'}://{self._netloc()}/" + (f"?token={token}" if token else "")
 
     # -- the run's side (any thread) ----------------------------------------------------
