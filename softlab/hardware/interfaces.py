@@ -114,6 +114,11 @@ class DevicePlugin:
         raise NotImplementedError
 
     @classmethod
+    def backend_problem(cls, options: BaseModel, backend: str) -> tuple[str, str] | None:
+        """(what is wrong, what to do) when these options do not do for ``backend`` (checked at validation)."""
+        return None
+
+    @classmethod
     def endpoints(cls, options: BaseModel) -> list[Endpoint]:
         """What the real backend connects to with these options, for ``softlab doctor`` (none by default)."""
         return []

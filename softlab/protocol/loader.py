@@ -231,6 +231,10 @@ def _rig_from_source(src: Source, data: Any, prefix: tuple, chk: _Checker, backe
                     chk.problems.append(src.problem(
                         prefix + ("devices", role), f"device '{spec.get('plugin')}' has no '{b}' backend",
                         f"it offers: {', '.join(offered)}"))
+                check = getattr(cls, "backend_problem", None)
+                why = check(opts, b) if callable(check) and opts is not None and isinstance(b, str) else None
+                if why:  # an option this backend needs (the plugin's one line and hint)
+                    chk.problems.append(src.problem(prefix + ("devices", role), why[0], why[1]))
     return rig, device_options
 
 

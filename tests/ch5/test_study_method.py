@@ -111,7 +111,7 @@ def test_questionnaire_answers_are_valid_and_seeded():
 
 def test_the_real_backend_is_the_capture_page():
     # the browser capture page (tests/ch5_capture/); before it, --backend real was refused here
-    dev = Touchscreen.build(Touchscreen.Options(port=0, announce=False), "real", None, "screen")
+    dev = Touchscreen.build(Touchscreen.Options(port=0, announce=False, screen_width_mm=71.5), "real", None, "screen")
     try:
         assert dev.url.startswith("http://127.0.0.1:") and dev.operator_paced and dev.poll() == []
     finally:

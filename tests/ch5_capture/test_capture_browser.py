@@ -87,6 +87,49 @@ def write_word(page, geom, sx: float, sy: float) -> int:
     return n
 
 
+def test_the_same_physical_word_gives_the_same_mm_on_a_phone_and_a_tablet(browser):
+    # the word written 52 mm wide and 21 mm tall on a 71.5 mm phone at DPR 3 and on a 160 mm tablet at DPR 2:
+    # their figure px differ (0.183 and 0.195 mm each), the metrics in mm must not
+    from softlab_plugins.methods.fingerpen.metrics import mm_per_px_of, trial_metrics
+    from softlab_plugins.sensors.touchscreen.plugin import TouchscreenOptions
+    from softlab_plugins.sensors.touchscreen.real import RealTouchscreen
+
+    fig = figure("ciao")
+    bx, by, bw, bh = fig.box
+    c = np.array([bx + bw / 2, by + bh / 2])
+    pts = np.concatenate([s[::16] for s in fig.strokes])
+    unit = (pts - c) / (pts.max(0) - pts.min(0))  # the word's shape, 1 × 1 about its centre
+    want_mm = np.array([52.0, 21.0])
+    got: dict[str, dict] = {}
+    for size, width_mm in (("phone", 71.5), ("tablet", 160.0)):
+        device = RealTouchscreen(TouchscreenOptions(port=0, announce=False, reconnect_s=30,
+                                                    screen_width_mm=width_mm))
+        page = browser.new_page(size)
+        try:
+            page.goto(device.url)
+            device.present({"figure": "ciao", "offset": (0.0, 0.0)}, WallClock())
+            new_trial(page, "")
+            geom = canvas_geometry(page)
+            k = width_mm / min(page.viewport) * geom["scale"]  # mm per figure px on this screen
+            n = page.stroke([to_client(geom, x, y) for x, y in unit * want_mm / k + c])
+            press_done(page)
+            rows = collect(device, device.done)
+            assert len(rows) == n and device.server.refused == 0
+            touch = {key: np.array([r[key] for r in rows], float) for key in ("t", "x", "y", "stroke", "pointer")}
+            scr = device.screen
+            assert scr["mm_per_px"] == pytest.approx(k)
+            got[size] = {"px": trial_metrics(touch, "ciao"), "mm": trial_metrics(touch, "ciao", None,
+                                                                                mm_per_px_of(scr))}
+        finally:
+            page.close()
+            device.close()
+    phone, tablet = got["phone"], got["tablet"]
+    assert tablet["px"]["width"] < 0.97 * phone["px"]["width"]  # in figure px the two screens disagree
+    for m in (phone, tablet):  # in mm both are the word as written (a touch lands within 0.1 px)
+        assert m["mm"]["width"] == pytest.approx(want_mm[0], abs=0.05)
+        assert m["mm"]["height"] == pytest.approx(want_mm[1], abs=0.05)
+
+
 def real_protocol(tmp_path: Path) -> Path:
     data = yaml.safe_load((ROOT / "protocols" / "ch5_exp1_workspace.yaml").read_text())
     data["participants"] = {"kind": "human", "ids": ["P01", "P02", "P03"]}
@@ -142,6 +185,9 @@ def test_a_real_session_runs_and_compare_and_report_read_it(browser, tmp_path, c
         assert scr["device_pixel_ratio"] == 3.0 and scr["canvas_scale"] == 1.0 and scr["refused_messages"] == 0
         assert scr["mm_per_px"] == pytest.approx(71.5 / 390)  # the screen's 71.5 mm over its 390 CSS px
         assert "fingerpen" not in json.dumps(scr) and "ciao" not in json.dumps(scr)
+    for i in range(6):  # the method's metrics are in mm: the stored trace's box times the screen's mm_per_px
+        touch = rs.stream(rid, "touch", index=i)
+        assert df["m.width"].iloc[i] == pytest.approx((touch["x"].max() - touch["x"].min()) * 71.5 / 390, rel=1e-9)
     fp = df[df["level.posture"] == "fingerpen"]["m.width"].to_numpy()
     ff = df[df["level.posture"] == "freefinger"]["m.width"].to_numpy()
     assert fp.mean() < ff.mean()  # the scripted FingerPen writes smaller

@@ -37,7 +37,7 @@ def protocol(tmp_path, policy):
     data["participants"] = {"kind": "human", "ids": ["P01"]}
     data["faults"] = {"policy": policy, "retries": 1}
     data["rig"] = {"format": 1, "name": "phone_page", "backend": "real", "devices": {"screen": {
-        "plugin": "touchscreen", "options": {"port": 0, "announce": False, "url_file": str(tmp_path / "url"),
+        "plugin": "touchscreen", "options": {"port": 0, "announce": False, "screen_width_mm": 71.5, "url_file": str(tmp_path / "url"),
                                              "reconnect_s": 0.3}}}}
     return load_protocol(tmp_path / "p.yaml", text=yaml.safe_dump(data, sort_keys=False))
 

@@ -32,7 +32,7 @@ def protocol(tmp_path):
     data = yaml.safe_load((ROOT / "protocols" / "ch5_exp1_workspace.yaml").read_text())
     data["participants"] = {"kind": "human", "ids": ["P01"]}
     data["rig"] = {"format": 1, "name": "phone_page", "backend": "real", "devices": {"screen": {
-        "plugin": "touchscreen", "options": {"port": 0, "announce": False, "url_file": str(tmp_path / "url")}}}}
+        "plugin": "touchscreen", "options": {"port": 0, "announce": False, "screen_width_mm": 71.5, "url_file": str(tmp_path / "url")}}}}
     return load_protocol(tmp_path / "p.yaml", text=yaml.safe_dump(data, sort_keys=False))
 
 

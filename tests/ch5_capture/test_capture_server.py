@@ -8,7 +8,9 @@ import ssl
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from softlab.errors import DeviceFault, SoftlabError
@@ -224,11 +226,14 @@ def test_given_certificate_files_must_load(tmp_path):
                                            cert_file=str(bad)))
 
 
-def test_run_lan_sets_the_option_of_the_devices_that_have_it(capsys):
+def test_run_lan_sets_the_option_of_the_devices_that_have_it(capsys, tmp_path):
     from softlab.cli.run import _serve_on_lan
     from softlab.protocol.loader import load_protocol
 
-    loaded = load_protocol(ROOT / "protocols" / "ch5_exp1_workspace.yaml", backend="real")
+    data = yaml.safe_load((ROOT / "protocols" / "ch5_exp1_workspace.yaml").read_text())
+    data["rig"] = {"format": 1, "name": "phone_page", "backend": "real", "devices": {"screen": {
+        "plugin": "touchscreen", "options": {"port": 0, "announce": False, "screen_width_mm": 71.5}}}}
+    loaded = load_protocol(tmp_path / "p.yaml", text=yaml.safe_dump(data, sort_keys=False))
     assert loaded.device_options["screen"].lan is False
     _serve_on_lan(loaded)
     assert loaded.device_options["screen"].lan is True
@@ -369,3 +374,41 @@ def test_a_page_on_another_device_is_timed_by_its_own_clock(device):
         time.sleep(0.01)
     assert len(got) == 3 and abs(got[0]["t"] - clock.now()) < 5.0  # the touch is now, not 2 min from now
     second.close()
+
+
+def test_a_real_screen_without_its_size_is_one_clear_line_at_validation(capsys, tmp_path):
+    # a browser reports CSS px only: without the screen's physical width a real trial's metrics cannot be in mm
+    code, out, err = cli(capsys, "validate", ROOT / "protocols" / "ch5_exp1_workspace.yaml", "--backend", "real")
+    assert code == 2 and "screen_width_mm" in err and "ruler" in err and "Traceback" not in err + out
+    code, out, err = cli(capsys, "validate", ROOT / "protocols" / "ch5_exp1_workspace.yaml")
+    assert code == 0, err  # the virtual phone needs no size: its metrics stay in figure px
+    code, out, err = cli(capsys, "run", ROOT / "protocols" / "ch5_exp1_workspace.yaml", "--backend", "real",
+                         "--headless", "--store", str(tmp_path / "s.sqlite"))
+    assert code == 2 and "screen_width_mm" in err and "Traceback" not in err + out
+    from softlab_plugins.sensors.touchscreen.plugin import Touchscreen
+
+    with pytest.raises(SoftlabError, match="screen_width_mm"):  # a rig built without the loader checks too
+        Touchscreen.build(TouchscreenOptions(port=0, announce=False), "real", None, "screen")
+
+
+def test_lengths_are_mm_where_the_screen_says_its_size_and_the_virtual_phone_converts_alike():
+    from softlab_plugins.methods.fingerpen.metrics import mm_per_px_of, trial_metrics
+    from softlab_plugins.sensors.touchscreen.device import SimTouchscreen
+
+    rng = np.random.default_rng(1515)
+    x, y = rng.uniform(30.0, 360.0, 40), rng.uniform(60.0, 300.0, 40)
+    touch = {"t": np.linspace(0.0, 2.0, 40), "x": x, "y": y + 380.0, "stroke": np.zeros(40), "pointer": np.zeros(40)}
+    px = trial_metrics(touch, "triangle", (0.0, 380.0))
+    mm = trial_metrics(touch, "triangle", (0.0, 380.0), 0.25)
+    for k in ("mean_err", "max_err", "std_err"):
+        assert mm[k] == pytest.approx(px[k] * 0.25, rel=1e-9) and px[k] > 1.0
+    assert mm["time"] == px["time"] and mm["samples"] == px["samples"]
+    word = trial_metrics({**touch, "y": y}, "ciao", None, 0.25)
+    assert word["width"] == pytest.approx(0.25 * (x.max() - x.min()), rel=1e-9)
+    sim = SimTouchscreen(TouchscreenOptions(width_px=390, height_px=844, screen_width_mm=71.5))
+    assert sim.screen["mm_per_px"] == pytest.approx(71.5 / 390)
+    assert "mm_per_px" not in SimTouchscreen(TouchscreenOptions()).screen  # no size given: figure px
+    assert mm_per_px_of({}) is None
+    for bad in (float("nan"), float("inf"), 0.0, -1.0):
+        with pytest.raises(SoftlabError, match="mm_per_px"):
+            mm_per_px_of({"mm_per_px": bad})

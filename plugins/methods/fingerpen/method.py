@@ -7,6 +7,11 @@ done, and computes the metrics of ``metrics.trial_metrics``: the word's
 bounding box (Exp. 1) or the displaced copy's nearest-neighbour errors
 (Exp. 2), and the time from first touch to lift.
 
+Lengths are in mm when the trial's screen records ``mm_per_px`` (the touchscreen's
+``screen_width_mm``: required by the real backend, optional for the virtual
+phone), else in figure px; give a virtual rig the same screen to compare it
+with a real run in mm.
+
 Which stimulus and posture: the trial's levels of ``figure_variable`` and
 ``posture_variable`` (or the options' ``figure``/``posture`` when the
 protocol has no such variable). Virtual participants answer questionnaires
@@ -63,7 +68,7 @@ class FingerPenStudy(Method):
         import numpy as np
 
         from softlab_plugins.methods.fingerpen.figures import figure
-        from softlab_plugins.methods.fingerpen.metrics import trial_metrics
+        from softlab_plugins.methods.fingerpen.metrics import mm_per_px_of, trial_metrics
 
         o = self.options
         name, posture = self.stimulus(ctx)
@@ -103,7 +108,8 @@ class FingerPenStudy(Method):
                 "screen": dict(getattr(screen, "screen", {}))}
         if touch["t"].size == 0:
             return TrialResult(success=False, outcome="no touches", data=data)
-        metrics = trial_metrics(touch, fig.name, offset)
+        # a screen of known size (a real one must say it) gives lengths in mm, a virtual one without it figure px
+        metrics = trial_metrics(touch, fig.name, offset, mm_per_px_of(data["screen"]))
         finished = screen.done()
         ctx.state("done")
         return TrialResult(

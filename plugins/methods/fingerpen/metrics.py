@@ -60,8 +60,32 @@ def completion_time(t) -> float:
     return float(t.max() - t.min()) if t.size else float("nan")
 
 
-def trial_metrics(touch: Mapping[str, np.ndarray], figure_name: str, offset=None) -> dict[str, float]:
-    """All metrics of one trial: the word's box for words, the tracing errors for figures; time always."""
+#: the metrics that are lengths (figure px, or mm with the screen's mm_per_px)
+LENGTHS = ("width", "height", "mean_err", "max_err", "std_err")
+
+
+def mm_per_px_of(screen) -> float | None:
+    """The trial's recorded mm per figure px (``data.screen.mm_per_px``), None when its size was not given."""
+    v = screen.get("mm_per_px") if isinstance(screen, Mapping) else None
+    if v is None:
+        return None
+    v = float(v)
+    if not (np.isfinite(v) and 0.0 < v < 100.0):
+        from softlab.errors import SoftlabError
+
+        raise SoftlabError(f"a trial's screen records mm_per_px = {v!r}: not a finite, positive scale",
+                           hint="check the touchscreen's screen_width_mm")
+    return v
+
+
+def trial_metrics(touch: Mapping[str, np.ndarray], figure_name: str, offset=None,
+                  mm_per_px: float | None = None) -> dict[str, float]:
+    """All metrics of one trial: the word's box for words, the tracing errors for figures; time always.
+
+    With ``mm_per_px`` (the screen's physical size was given) the lengths are in mm: the touches and the
+    contour are both in figure px, so every box side and every nearest-neighbour distance scales by it.
+    Without it they stay in figure px, the virtual phone's CSS px.
+    """
     from softlab_plugins.methods.fingerpen.figures import DISPLACEMENT_PX, figure
 
     fig = figure(figure_name)
@@ -72,6 +96,8 @@ def trial_metrics(touch: Mapping[str, np.ndarray], figure_name: str, offset=None
     else:
         off = DISPLACEMENT_PX if offset is None else offset
         out.update(tracing_errors(touch["x"], touch["y"], _dense(fig.name), off))
+    if mm_per_px is not None:
+        out.update({k: out[k] * mm_per_px for k in LENGTHS if k in out})
     out["samples"] = float(len(touch["t"]))
     return out
 
@@ -103,7 +129,7 @@ class _TouchMetric(Metric):
         name = trial.levels.get("figure") or result.data.get("figure")
         if touch is None or name is None or len(touch.get("t", ())) == 0:
             return {}
-        m = trial_metrics(touch, str(name), result.data.get("offset"))
+        m = trial_metrics(touch, str(name), result.data.get("offset"), mm_per_px_of(result.data.get("screen")))
         return {k: m[k] for k in self.keys if k in m}
 
 

@@ -49,6 +49,9 @@ class SimTouchscreen:
             "pointer_type": "touch",
             "backend": "sim",
         }
+        if options.screen_width_mm:
+            # the virtual writer draws in figure px = the canvas's CSS px: its short side spans the width in mm
+            self.screen["mm_per_px"] = options.screen_width_mm / min(options.width_px, options.height_px)
         self._clock = None
         self._cols: dict[str, np.ndarray] | None = None
         self._next = 0

@@ -7,6 +7,7 @@ from typing import Any, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from softlab.errors import SoftlabError
 from softlab.hardware.interfaces import DevicePlugin
 
 
@@ -44,8 +45,8 @@ class TouchscreenOptions(BaseModel):
     announce: bool = Field(True, description="real: print the page's address on stderr when the rig is built")
     reconnect_s: float = Field(10.0, gt=0, le=3600, description="real: a page away longer than this in a trial "
                                                                 "is a device fault (s)")
-    screen_width_mm: Optional[float] = Field(None, gt=0, le=5000, description="real: the screen's physical width, "
-                                             "its short side (mm; recorded as mm_per_px with each trial)")
+    screen_width_mm: Optional[float] = Field(None, gt=0, le=5000, description="the screen's physical width, its "
+                                             "short side (mm): the metrics come out in mm (required by real)")
 
     @field_validator("host", "lan_host")
     @classmethod
@@ -77,8 +78,22 @@ class Touchscreen(DevicePlugin):
     backends = ("sim", "real")
 
     @classmethod
+    def backend_problem(cls, options: BaseModel, backend: str) -> tuple[str, str] | None:
+        # a browser reports CSS px, never the screen's size: without it a real trial's metrics could not be
+        # put in mm, and a real run would be compared in px with a virtual one in mm (or the reverse)
+        if backend == "real" and getattr(options, "screen_width_mm", None) is None:
+            return ("the touchscreen's real backend needs screen_width_mm, the screen's physical width (its short "
+                    "side, mm): browsers do not report it, and the metrics are in mm",
+                    "add screen_width_mm to the rig's screen options: the display area's short side from the "
+                    "maker's sheet, or measured with a ruler edge to edge of the lit area")
+        return None
+
+    @classmethod
     def build(cls, options: BaseModel, backend: str, world: Any | None, role: str):
         if backend == "real":
+            problem = cls.backend_problem(options, backend)
+            if problem is not None:
+                raise SoftlabError(problem[0], hint=problem[1])
             from softlab_plugins.sensors.touchscreen.real import RealTouchscreen
 
             return RealTouchscreen(options, role)
