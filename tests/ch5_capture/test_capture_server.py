@@ -176,12 +176,16 @@ def test_lan_mode_needs_the_token_and_serves_tls(tmp_path):
         ctx = ssl.create_default_context(cafile=str(tmp_path / "certs" / "capture-cert.pem"))
         port = d.server.port
 
-        def tls_get(path):
+        def tls_get(path, upgrade=False):
             c = http.client.HTTPSConnection("127.0.0.2", port, timeout=10, context=ctx)
             c.connect()  # the handshake verifies the certificate made on first use, for 127.0.0.2
             version = c.sock.version()
             c.putrequest("GET", path, skip_host=True)
             c.putheader("Host", f"127.0.0.2:{port}")
+            if upgrade:  # a WebSocket opening handshake, as a browser sends it
+                for k, v in (("Upgrade", "websocket"), ("Connection", "Upgrade"), ("Sec-WebSocket-Version", "13"),
+                             ("Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ==")):
+                    c.putheader(k, v)
             c.endheaders()
             r = c.getresponse()
             return r.status, r.read(), version
@@ -191,8 +195,12 @@ def test_lan_mode_needs_the_token_and_serves_tls(tmp_path):
         assert tls_get("/?token=" + "x" * len(token))[0] == 403
         status, body, version = tls_get("/?token=" + token)
         assert status == 200 and b"capture.js" in body and version.startswith("TLS")
-        with pytest.raises(InvalidStatus):
-            FakePage(f"https://127.0.0.2:{port}/", ssl=ctx)  # the socket needs the token too
+        # the socket needs the token too. Asked with http.client, not the websockets client: the server aborts a
+        # refused TLS handshake's connection after its 403 (no close_notify), and the sync client's reader thread
+        # then died on data after EOF now and then (1 in ~300), leaving the client waiting out open_timeout
+        assert tls_get("/ws", upgrade=True)[0] == 403
+        status, _, _ = tls_get("/ws?token=" + token, upgrade=True)
+        assert status == 101  # the same request with the token opens the socket
         page = FakePage(url.replace("https", "wss"), ssl=ctx)
         assert page.handshake()["type"] == "wait"
         page.close()
