@@ -112,9 +112,9 @@ class SoftlabApp(App):
         The engine's thread allocates a few objects per document, so it runs
         most of the process's garbage collections, and each one traverses every
         tracked object, the UI's too: a mounted Textual app holds tens of
-        thousands (widgets, styles, caches). bench_monitor.py measured the
-        engine's own CPU per document 10–15 % higher with the monitor attached,
-        and the same as headless with the collector off. Frozen objects are
+        thousands (widgets, styles, caches). With the monitor attached the
+        engine's own CPU per document rose (bench_monitor.py prints it by
+        thread), and with the collector off it did not. Frozen objects are
         still freed by reference counting; only cycles among them wait for
         ``gc.unfreeze`` when the app leaves. Done once, after the first full
         draws (most of what the app will ever hold exists by then).

@@ -4,9 +4,9 @@ The bus calls subscribers on the engine's thread, once per document (a 1 kHz
 stream recorded one row per tick is a thousand documents a second), and
 whatever a subscriber does there the engine waits for. So the subscriber
 :class:`LiveFeed` gives the bus is ``deque.append`` itself: one C call, no
-Python frame, no dictionary lookup (``bench_monitor.py`` measured the former
-Python subscriber, which decimated on the engine's thread, at 1.6 µs of the
-engine's ~25 µs per document; the append costs a few tens of ns). Everything
+Python frame, no dictionary lookup (the former Python subscriber, which
+decimated on the engine's thread, was a measurable share of the engine's CPU
+per document in ``bench_monitor.py``). Everything
 else happens on the UI thread, at its own pace: :meth:`LiveFeed.drain`
 takes the queued documents, hands the non-sample ones to the model in
 order, and passes each ``samples`` chunk to its stream's :class:`StreamTap`,
