@@ -144,3 +144,22 @@ def parse_op(raw: Any) -> dict:
     if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
         raise MalformedMessage("not a rosbridge op (an object with a string 'op')")
     return msg
+
+
+def receive_loop(ws: Any, stop: Any, on_message: Any) -> str | None:
+    """A subscriber's receiving thread: every message to ``on_message`` until ``stop`` is set.
+
+    Returns what ended the link (one line) when anything but ``stop`` did, so that the device
+    reports a dead link instead of going silent; None when it was stopped.
+    """
+    try:
+        while not stop.is_set():
+            try:
+                raw = ws.recv(timeout=0.1)
+            except TimeoutError:
+                continue
+            on_message(raw)
+    except BaseException as exc:  # anything that ends the thread is a dead link, never a silent one
+        if not stop.is_set():
+            return f"{type(exc).__name__}: {exc}"
+    return None

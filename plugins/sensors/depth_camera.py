@@ -37,7 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
-from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, connect, parse_op
+from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, receive_loop
 from softlab_plugins.simworld import need_sim
 
 ENCODINGS = {"32FC1": 4, "16UC1": 2}
@@ -227,16 +227,9 @@ class RosbridgeDepthCamera:
         self._thread.start()
 
     def _loop(self) -> None:
-        try:
-            while not self._stop.is_set():
-                try:
-                    raw = self.ws.recv(timeout=0.1)
-                except TimeoutError:
-                    continue
-                self.on_message(raw)
-        except BaseException as exc:  # anything that ends the thread is a dead link, never a silent one
-            if not self._stop.is_set():
-                self.error = f"{type(exc).__name__}: {exc}"
+        ended = receive_loop(self.ws, self._stop, self.on_message)
+        if ended is not None:
+            self.error = ended
 
     def on_message(self, raw: Any) -> None:
         self.received += 1

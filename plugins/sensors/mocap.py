@@ -28,7 +28,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
-from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message
+from softlab_plugins.rosbridge import (
+    MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message, receive_loop,
+)
 
 
 class SimMocap:
@@ -82,16 +84,9 @@ class RosbridgeMocap:
         self._thread.start()
 
     def _loop(self) -> None:
-        try:
-            while not self._stop.is_set():
-                try:
-                    raw = self.ws.recv(timeout=0.1)
-                except TimeoutError:
-                    continue
-                self.on_message(raw)
-        except BaseException as exc:  # anything that ends the thread is a dead link, never a silent one
-            if not self._stop.is_set():
-                self.error = f"{type(exc).__name__}: {exc}"
+        ended = receive_loop(self.ws, self._stop, self.on_message)
+        if ended is not None:
+            self.error = ended
 
     def on_message(self, raw: Any) -> None:
         """Take one websocket message: a pose on the topic becomes the latest, a malformed one is refused."""
