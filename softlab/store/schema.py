@@ -248,7 +248,7 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0,
             con.execute(f"PRAGMA user_version={int(version)}")
         finally:
             _rollback(con)
-        con.execute("PRAGMA journal_mode=WAL")
+        _set_wal(con, timeout)
         # Per-transaction durability is chosen by the writer: NORMAL for samples and
         # events (survives a process crash), FULL for a trial's result (survives power loss).
         con.execute("PRAGMA synchronous=NORMAL")
@@ -267,6 +267,29 @@ def connect(path: str, *, readonly: bool = False, timeout: float = 30.0,
         raise SoftlabError(f"store {path} has schema version {version}, this softlab writes {SCHEMA_VERSION}",
                            hint="use a new --store file")
     return con
+
+
+def _set_wal(con: sqlite3.Connection, timeout: float) -> None:
+    """Put the file in WAL mode, waiting while another writer holds its lock.
+
+    SQLite answers this pragma "database is locked" at once, without calling the busy
+    handler, while another connection holds a lock on a file not yet in WAL mode: two
+    writers opening one new store at the same moment (a campaign's thread executor) made
+    the second fail. So it is retried, with short sleeps, up to the connection's timeout.
+    """
+    import time
+
+    deadline = time.monotonic() + timeout
+    delay = 0.002
+    while True:
+        try:
+            con.execute("PRAGMA journal_mode=WAL")
+            return
+        except sqlite3.OperationalError as exc:
+            if "locked" not in str(exc) or time.monotonic() >= deadline:
+                raise
+        time.sleep(delay)
+        delay = min(2 * delay, 0.05)
 
 
 def _rollback(con: sqlite3.Connection) -> None:

@@ -384,3 +384,30 @@ def test_the_longest_protocol_name_into_a_long_store_name_runs(pm, tmp_path, cap
     assert code == 0, err
     code, out, err = cli(capsys, "show", out.strip().splitlines()[0], "--store", store)
     assert code == 0 and "n" * 64 in out
+
+
+def test_two_writers_opening_one_new_store_at_once_both_get_it(tmp_path):
+    """A campaign's thread executor opens one new store from two threads: SQLite refuses the WAL pragma at
+    once ("database is locked", no busy handler) while the other holds its lock; connect waits instead."""
+    import threading
+
+    from softlab.store.schema import connect
+
+    failures = []
+    for i in range(100):
+        path = str(tmp_path / f"s{i}.sqlite")
+        errs = []
+
+        def open_it():
+            try:
+                connect(path).close()
+            except Exception as exc:  # noqa: BLE001 - any failure is what the test counts
+                errs.append(exc)
+
+        threads = [threading.Thread(target=open_it) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        failures.extend(errs)
+    assert failures == []
