@@ -239,6 +239,42 @@ def plan_grasp(
         raise typer.Exit(1)
 
 
+@app.command("depth")
+def depth_export(
+    run_id: str = typer.Argument(..., metavar="RUN", help="a run of a ch. 1 tabletop protocol (its `depth` stream)"),
+    out: Path = typer.Option(..., "--out", help="directory for the files (created)"),
+    fmt: str = typer.Option("png", "--format", help="png (16-bit, millimetres) or npy (float32, metres)"),
+    trial: Optional[int] = typer.Option(None, "--trial", help="only this trial index (default: every trial)"),
+    store: Optional[Path] = typer.Option(None, "--store", help="store file (default $SOFTLAB_STORE or "
+                                         "./softlab-store.sqlite)"),
+) -> None:
+    """Write the depth images a tabletop run recorded, one file per attempt (trial-INDEX-ATTEMPT.png|npy),
+    e.g. for `softlab cs plan-grasp`."""
+    from softlab.errors import SoftlabError
+
+    if fmt not in ("png", "npy"):
+        raise SoftlabError(f"unknown --format '{fmt}'", hint="use --format png or --format npy")
+    if trial is not None and trial < 0:
+        raise SoftlabError(f"--trial must be a trial index (0 or more), got {trial}")
+    from softlab.store.read import read_store
+    from softlab_plugins.worlds.tabletop.depth import depth_from_rows, save_depth_npy, save_depth_png
+
+    with read_store(store) as r:
+        rid = r.resolve(run_id)
+        if "depth" not in r.streams(rid):
+            raise SoftlabError(f"run {rid} recorded no depth images (no `depth` stream)",
+                               hint="a ch. 1 tabletop protocol (method tabletop_grasp, record_depth: true) records them")
+        frame = r.stream(rid, "depth", index=trial)
+    if frame.empty:
+        raise SoftlabError(f"run {rid} has no depth image of trial {trial}")
+    out.mkdir(parents=True, exist_ok=True)
+    save = save_depth_png if fmt == "png" else save_depth_npy
+    for (index, attempt), rows in frame.groupby(["index", "attempt"], sort=True):
+        path = out / f"trial-{int(index):04d}-{int(attempt)}.{fmt}"
+        save(path, depth_from_rows(rows))
+        typer.echo(str(path))
+
+
 @app.command("models")
 def models(
     out: Path = typer.Option(Path("devices/hands"), "--out", help="directory for the MJCF files"),
