@@ -163,3 +163,22 @@ def receive_loop(ws: Any, stop: Any, on_message: Any) -> str | None:
         if not stop.is_set():
             return f"{type(exc).__name__}: {exc}"
     return None
+
+
+def close_link(ws: Any, stop: Any, thread: Any, ops: Any = (), send: Any = None) -> None:
+    """Close a device's rosbridge link: stop and join its thread, send the teardown ops (unsubscribe,
+    unadvertise), then close the socket. Each op is tried on its own: at closing, a socket that is
+    already dead is no error (the device has reported the lost link when it happened)."""
+    stop.set()
+    if thread is not None:
+        thread.join(timeout=2.0)
+    send = send or (lambda op: ws.send(json.dumps(op)))
+    for op in ops:
+        try:
+            send(op)
+        except Exception:
+            pass
+    try:
+        ws.close()
+    except Exception:
+        pass

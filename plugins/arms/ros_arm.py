@@ -35,7 +35,7 @@ from softlab.errors import DeviceFault
 from softlab_plugins.arms.cartesian import CartesianMove, check_path
 from softlab_plugins.arms.chain import Chain, check_pose, transform
 from softlab_plugins.arms.chain_arm import COMMANDS, QUERIES, check_speed
-from softlab_plugins.rosbridge import MalformedMessage, check_ws_url, connect, parse_op
+from softlab_plugins.rosbridge import MalformedMessage, check_ws_url, close_link, connect, parse_op
 
 #: a measured joint this far (rad) beyond its limit is a broken message (or another robot), not a state
 LIMIT_MARGIN = 0.1
@@ -264,15 +264,6 @@ class RosChainArm:
 
     def close(self) -> None:
         self.safe_state()
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        try:
-            for op in [{"op": "unsubscribe", "topic": self.joint_topic}, *self._teardown()]:
-                self.send(op)
-        except Exception:
-            pass
-        try:
-            self.ws.close()
-        except Exception:
-            pass
+        close_link(self.ws, self._stop, self._thread,
+                   [{"op": "unsubscribe", "topic": self.joint_topic}, *self._teardown()], send=self.send)
 

@@ -29,7 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
-    MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message, twist_message,
+    MalformedMessage, check_ros_name, check_ws_url, close_link, connect, parse_op, pose_from_message, twist_message,
 )
 from softlab_plugins.simworld import need_sim
 
@@ -223,18 +223,8 @@ class RosbridgeVelocityArm:
 
     def close(self) -> None:
         self.safe_state()
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        try:
-            if self.o.pose_topic:
-                self.ws.send(json.dumps({"op": "unsubscribe", "topic": self.o.pose_topic}))
-            self.ws.send(json.dumps({"op": "unadvertise", "topic": self.o.twist_topic}))
-        except Exception:
-            pass
-        try:
-            self.ws.close()
-        except Exception:
-            pass
+        ops = [{"op": "unsubscribe", "topic": self.o.pose_topic}] if self.o.pose_topic else []
+        close_link(self.ws, self._stop, self._thread, [*ops, {"op": "unadvertise", "topic": self.o.twist_topic}])
 
 
 class VelocityArmOptions(BaseModel):

@@ -37,7 +37,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
-from softlab_plugins.rosbridge import MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, receive_loop
+from softlab_plugins.rosbridge import (
+    MalformedMessage, check_ros_name, check_ws_url, close_link, connect, parse_op, receive_loop,
+)
 from softlab_plugins.simworld import need_sim
 
 ENCODINGS = {"32FC1": 4, "16UC1": 2}
@@ -304,17 +306,8 @@ class RosbridgeDepthCamera:
         pass
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        for topic in (self.o.image_topic, self.o.info_topic):
-            try:
-                self.ws.send(json.dumps({"op": "unsubscribe", "topic": topic}))
-            except Exception:
-                pass
-        try:
-            self.ws.close()
-        except Exception:
-            pass
+        close_link(self.ws, self._stop, self._thread,
+                   [{"op": "unsubscribe", "topic": t} for t in (self.o.image_topic, self.o.info_topic)])
 
 
 class DepthCameraOptions(BaseModel):

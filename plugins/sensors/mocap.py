@@ -29,7 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
-    MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, pose_from_message, receive_loop,
+    MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, close_link, pose_from_message, receive_loop,
 )
 
 
@@ -123,16 +123,7 @@ class RosbridgeMocap:
         pass
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        try:
-            self.ws.send(json.dumps({"op": "unsubscribe", "topic": self.o.topic}))
-        except Exception:
-            pass
-        try:
-            self.ws.close()
-        except Exception:
-            pass
+        close_link(self.ws, self._stop, self._thread, [{"op": "unsubscribe", "topic": self.o.topic}])
 
 
 class MocapOptions(BaseModel):
