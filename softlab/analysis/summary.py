@@ -205,7 +205,6 @@ def keep(store_path, run_id: str, pm=None) -> bool:
     Called when a run has ended; a failure here (a read-only store, a method
     whose summary fails) costs only speed: ``softlab show`` computes it then.
     """
-    import sqlite3
     from datetime import datetime, timezone
 
     from softlab.store.read import read_store
@@ -233,5 +232,5 @@ def keep(store_path, run_id: str, pm=None) -> bool:
                 con.execute("ROLLBACK")
             con.close()
         return True
-    except (Exception, sqlite3.Error):
+    except Exception:  # sqlite3.Error included: a store that cannot take the copy is only slower to show
         return False
