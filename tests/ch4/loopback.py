@@ -7,7 +7,8 @@ def wait_for(cond, cap=5.0):
     """Poll ``cond()`` every 2 ms until it holds or ``cap`` seconds pass; its last value."""
     end = time.monotonic() + cap
     while time.monotonic() < end:
-        if cond():
-            return True
+        v = cond()
+        if v:
+            return v
         time.sleep(0.002)
     return cond()

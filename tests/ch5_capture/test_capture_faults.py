@@ -3,6 +3,7 @@
 in headless Chromium too (the connection cut under a moving finger)."""
 
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -16,20 +17,15 @@ from softlab.store.read import read_store
 from softlab_plugins.methods.fingerpen.figures import figure
 from softlab_plugins.sensors.touchscreen.browser import canvas_geometry, to_client
 
+from tests.ch4 import loopback
+
 from .pageclient import FakePage, rows
 from .test_capture_browser import collect, new_trial, press_done
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def wait_for(cond, timeout=20.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.01)
-    return cond()
+wait_for = partial(loopback.wait_for, cap=20.0)  # a page's round trip under load takes seconds
 
 
 def protocol(tmp_path, policy):

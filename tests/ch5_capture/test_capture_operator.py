@@ -3,6 +3,7 @@ says so (the prompt answered from a second terminal, `softlab control RUN answer
 does), the page's connection events are recorded, and the page cannot answer for the operator."""
 
 import time
+from functools import partial
 from pathlib import Path
 
 import yaml
@@ -13,19 +14,14 @@ from softlab.engine.runner import start_run
 from softlab.protocol.loader import load_protocol
 from softlab.store.read import read_store
 
+from tests.ch4 import loopback
+
 from .pageclient import FakePage, rows
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def wait_for(cond, timeout=20.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.01)
-    return cond()
+wait_for = partial(loopback.wait_for, cap=20.0)  # a page's round trip under load takes seconds
 
 
 def protocol(tmp_path):

@@ -6,6 +6,7 @@ import http.client
 import json
 import ssl
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -21,19 +22,14 @@ from softlab_plugins.sensors.touchscreen.real import RealTouchscreen
 
 from cli_run import cli
 
+from tests.ch4 import loopback
+
 from .pageclient import FakePage, rows
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def wait_for(cond, timeout=10.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.01)
-    return cond()
+wait_for = partial(loopback.wait_for, cap=10.0)  # a page's round trip under load takes seconds
 
 
 def get(port, path, host=None, conn=None):
