@@ -137,9 +137,8 @@ def _method_module(reader, run_id: str, pm) -> str | None:
     """The module of the run's method class, from the plugin registry (the discovery cache: no import)."""
     import yaml
 
-    rows = reader._q("SELECT protocol_text FROM runs WHERE id=?", (run_id,), what=f"run {run_id}: its row")
     try:
-        doc = yaml.safe_load(rows[0][0]) if rows else None
+        doc = yaml.safe_load(reader.run(run_id, schedule=False)["protocol_text"])
         name = doc["method"]["plugin"]
     except Exception:
         return None
@@ -163,27 +162,15 @@ def summary_key(reader, run_id: str, pm=None) -> str | None:
     module = _method_module(reader, run_id, pm)
     if module is None:
         return None
-    h = hashlib.sha256()
-    h.update(json.dumps([FORMAT, __version__, plugin_cache.distributions_key(),
-                         plugin_cache.sources_key(["softlab", module])]).encode())
-    for table, order in (("runs", "id"), ("trials", "idx, attempt")):
-        for row in reader._iter(f"SELECT * FROM {table} WHERE {'id' if table == 'runs' else 'run'}=? "
-                                f"ORDER BY {order}", (run_id,), what=f"the {table} table"):
-            h.update(repr(row).encode())
-    for row in reader._iter("SELECT count(*), max(id) FROM events WHERE run=?", (run_id,), what="the events table"):
-        h.update(repr(row).encode())
-    return h.hexdigest()
+    code = json.dumps([FORMAT, __version__, plugin_cache.distributions_key(),
+                       plugin_cache.sources_key(["softlab", module])])
+    return hashlib.sha256((code + reader.record_digest(run_id)).encode()).hexdigest()
 
 
 def load(reader, run_id: str, pm=None) -> dict | None:
     """The stored `show` document of the run if it is still the one its record and code give, else None."""
-    import sqlite3
-
     before = len(reader.damage)
-    try:
-        got = reader._con.execute("SELECT key, body FROM summaries WHERE run=?", (run_id,)).fetchone()
-    except sqlite3.Error:  # no such table (never written, an older store) or unreadable: compute it
-        return None
+    got = reader.kept_summary(run_id)
     if not got:
         return None
     try:
@@ -205,10 +192,8 @@ def keep(store_path, run_id: str, pm=None) -> bool:
     Called when a run has ended; a failure here (a read-only store, a method
     whose summary fails) costs only speed: ``softlab show`` computes it then.
     """
-    from datetime import datetime, timezone
-
     from softlab.store.read import read_store
-    from softlab.store.schema import connect
+    from softlab.store.writer import keep_summary
 
     try:
         with read_store(store_path) as reader:
@@ -218,19 +203,7 @@ def keep(store_path, run_id: str, pm=None) -> bool:
             doc = summary(reader, run_id, pm)
             if reader.damage:
                 return False
-        body = json.dumps(_clean(doc), default=str)
-        con = connect(str(store_path))
-        try:
-            con.execute("BEGIN IMMEDIATE")
-            con.execute("CREATE TABLE IF NOT EXISTS summaries (run TEXT PRIMARY KEY, key TEXT NOT NULL, "
-                        "body TEXT NOT NULL, created TEXT NOT NULL)")
-            con.execute("INSERT OR REPLACE INTO summaries (run, key, body, created) VALUES (?, ?, ?, ?)",
-                        (run_id, key, body, datetime.now(timezone.utc).isoformat()))
-            con.execute("COMMIT")
-        finally:
-            if con.in_transaction:
-                con.execute("ROLLBACK")
-            con.close()
+        keep_summary(store_path, run_id, key, json.dumps(_clean(doc), default=str))
         return True
     except Exception:  # sqlite3.Error included: a store that cannot take the copy is only slower to show
         return False

@@ -416,6 +416,26 @@ class StoreReader:
                         "message": self._text(m, f"{where}: message"), "data": self._json(d, f"{where}: its data")})
         return out
 
+    # -- the kept `show` document (derived: softlab.analysis.summary) --------------------
+    def record_digest(self, run_id: str) -> str:
+        """sha256 of what a run's `show` document is computed from: its row, every trial row, and the
+        count and last id of its events (damage met on the way is noted, as on any read)."""
+        h = hashlib.sha256()
+        for sql, what in (("SELECT * FROM runs WHERE id=?", "the runs table"),
+                          ("SELECT * FROM trials WHERE run=? ORDER BY idx, attempt", "the trials table"),
+                          ("SELECT count(*), max(id) FROM events WHERE run=?", "the events table")):
+            for row in self._iter(sql, (run_id,), what=what):
+                h.update(repr(row).encode())
+        return h.hexdigest()
+
+    def kept_summary(self, run_id: str) -> tuple[str, str] | None:
+        """(key, body) of the run's kept `show` document; None when there is none (or no table for it)."""
+        try:
+            got = self._con.execute("SELECT key, body FROM summaries WHERE run=?", (run_id,)).fetchone()
+        except sqlite3.Error:  # never written (an older store, or none kept yet) or unreadable
+            return None
+        return (got[0], got[1]) if got else None
+
     # -- streams -------------------------------------------------------------
     def streams(self, run_id: str) -> list[str]:
         run_id = self.resolve(run_id)

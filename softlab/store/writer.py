@@ -422,3 +422,23 @@ class Store:
             finally:
                 self._closed = True
                 self._con.close()
+
+
+def keep_summary(path: str | Path, run_id: str, key: str, body: str) -> None:
+    """Write (or replace) a run's kept `show` document in the derived table ``summaries``, created on first use."""
+    from datetime import datetime, timezone
+
+    from softlab.store.schema import connect
+
+    con = connect(str(path))
+    try:
+        con.execute("BEGIN IMMEDIATE")
+        con.execute("CREATE TABLE IF NOT EXISTS summaries (run TEXT PRIMARY KEY, key TEXT NOT NULL, "
+                    "body TEXT NOT NULL, created TEXT NOT NULL)")
+        con.execute("INSERT OR REPLACE INTO summaries (run, key, body, created) VALUES (?, ?, ?, ?)",
+                    (run_id, key, body, datetime.now(timezone.utc).isoformat()))
+        con.execute("COMMIT")
+    finally:
+        if con.in_transaction:
+            con.execute("ROLLBACK")
+        con.close()
