@@ -175,27 +175,29 @@ class RosChainArm:
                 self._fail(f"the rosbridge thread died: {type(exc).__name__}: {exc}")
 
     def on_message(self, raw: Any) -> None:
-        self.received += 1
         try:
-            msg = parse_op(raw)
-            if msg["op"] == "publish" and msg.get("topic") == self.joint_topic:
-                q = joints_from_message(msg.get("msg"), self.names, self.chain.lower, self.chain.upper)
-                if q is not None:
-                    with self._lock:
-                        self._q, self._q_stamp = q, time.monotonic()
-            else:
-                self._on_op(msg)
-            self._malformed_run = 0
-        except MalformedMessage as exc:
-            self.malformed += 1
-            self._malformed_run += 1
-            self.last_malformed = str(exc)
-            if self.malformed == 1:
-                logging.getLogger(__name__).warning("%s over rosbridge %s: malformed message: %s", self.device,
-                                                    self.link.url, exc)
-            if self._malformed_run >= self.link.max_malformed:
-                self._fail(f"{self._malformed_run} malformed messages in a row from the robot "
-                           f"(last: {self.last_malformed})")
+            try:
+                msg = parse_op(raw)
+                if msg["op"] == "publish" and msg.get("topic") == self.joint_topic:
+                    q = joints_from_message(msg.get("msg"), self.names, self.chain.lower, self.chain.upper)
+                    if q is not None:
+                        with self._lock:
+                            self._q, self._q_stamp = q, time.monotonic()
+                else:
+                    self._on_op(msg)
+                self._malformed_run = 0
+            except MalformedMessage as exc:
+                self.malformed += 1
+                self._malformed_run += 1
+                self.last_malformed = str(exc)
+                if self.malformed == 1:
+                    logging.getLogger(__name__).warning("%s over rosbridge %s: malformed message: %s", self.device,
+                                                        self.link.url, exc)
+                if self._malformed_run >= self.link.max_malformed:
+                    self._fail(f"{self._malformed_run} malformed messages in a row from the robot "
+                               f"(last: {self.last_malformed})")
+        finally:  # counted once taken, so whoever waits on it sees its effect
+            self.received += 1
 
     def _check(self) -> None:
         if self.error is not None:

@@ -152,26 +152,28 @@ class RosbridgeVelocityArm:
 
     def on_message(self, raw: Any) -> None:
         """Take one websocket message from rosbridge: a pose on the pose topic, or count it malformed."""
-        self.received += 1
         try:
-            msg = parse_op(raw)
-            if msg["op"] == "publish" and self.o.pose_topic and msg.get("topic") == self.o.pose_topic:
-                T = pose_from_message(msg.get("msg"))
-                with self._lock:
-                    self._pose = T
-                    self._pose_stamp = time.monotonic()
-            self._malformed_run = 0
-        except MalformedMessage as exc:
-            self.malformed += 1
-            self._malformed_run += 1
-            self.last_malformed = str(exc)
-            if self.malformed == 1:
-                import logging
+            try:
+                msg = parse_op(raw)
+                if msg["op"] == "publish" and self.o.pose_topic and msg.get("topic") == self.o.pose_topic:
+                    T = pose_from_message(msg.get("msg"))
+                    with self._lock:
+                        self._pose = T
+                        self._pose_stamp = time.monotonic()
+                self._malformed_run = 0
+            except MalformedMessage as exc:
+                self.malformed += 1
+                self._malformed_run += 1
+                self.last_malformed = str(exc)
+                if self.malformed == 1:
+                    import logging
 
-                logging.getLogger(__name__).warning("rosbridge %s: malformed message: %s", self.o.url, exc)
-            if self._malformed_run >= self.o.max_malformed:
-                self.error = (f"{self._malformed_run} malformed messages in a row from the robot "
-                              f"(last: {self.last_malformed})")
+                    logging.getLogger(__name__).warning("rosbridge %s: malformed message: %s", self.o.url, exc)
+                if self._malformed_run >= self.o.max_malformed:
+                    self.error = (f"{self._malformed_run} malformed messages in a row from the robot "
+                                  f"(last: {self.last_malformed})")
+        finally:  # counted once taken, so whoever waits on it sees its effect
+            self.received += 1
 
     def _check(self) -> None:
         if self.error:

@@ -234,33 +234,35 @@ class RosbridgeDepthCamera:
             self.error = ended
 
     def on_message(self, raw: Any) -> None:
-        self.received += 1
         try:
-            msg = parse_op(raw)
-            if msg["op"] != "publish":
+            try:
+                msg = parse_op(raw)
+                if msg["op"] != "publish":
+                    return
+                topic = msg.get("topic")
+            except MalformedMessage as exc:
+                self.malformed += 1
+                with self._lock:
+                    self._bad_topic["link"] = str(exc)
                 return
-            topic = msg.get("topic")
-        except MalformedMessage as exc:
-            self.malformed += 1
-            with self._lock:
-                self._bad_topic["link"] = str(exc)
-            return
-        try:
-            if topic == self.o.image_topic:
-                depth = depth_from_image(msg.get("msg"), max_depth=self.o.max_depth_m, nonfinite=self.o.nonfinite)
+            try:
+                if topic == self.o.image_topic:
+                    depth = depth_from_image(msg.get("msg"), max_depth=self.o.max_depth_m, nonfinite=self.o.nonfinite)
+                    with self._lock:
+                        self._depth, self._stamp = depth, time.monotonic()
+                        self._bad_topic.pop(topic, None)
+                        self._bad_topic.pop("link", None)
+                elif topic == self.o.info_topic:
+                    K = intrinsics_from_info(msg.get("msg"))
+                    with self._lock:
+                        self._K = K
+                        self._bad_topic.pop(topic, None)
+            except MalformedMessage as exc:
+                self.malformed += 1
                 with self._lock:
-                    self._depth, self._stamp = depth, time.monotonic()
-                    self._bad_topic.pop(topic, None)
-                    self._bad_topic.pop("link", None)
-            elif topic == self.o.info_topic:
-                K = intrinsics_from_info(msg.get("msg"))
-                with self._lock:
-                    self._K = K
-                    self._bad_topic.pop(topic, None)
-        except MalformedMessage as exc:
-            self.malformed += 1
-            with self._lock:
-                self._bad_topic[topic] = str(exc)
+                    self._bad_topic[topic] = str(exc)
+        finally:  # counted once taken, so whoever waits on it sees its effect
+            self.received += 1
 
     @property
     def _bad(self) -> str | None:

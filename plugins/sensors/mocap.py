@@ -90,19 +90,21 @@ class RosbridgeMocap:
 
     def on_message(self, raw: Any) -> None:
         """Take one websocket message: a pose on the topic becomes the latest, a malformed one is refused."""
-        self.received += 1
         try:
-            msg = parse_op(raw)
-            if msg["op"] != "publish" or msg.get("topic") != self.o.topic:
-                return  # status replies, other topics: not ours
-            T = pose_from_message(msg.get("msg"))
-        except MalformedMessage as exc:
-            self.malformed += 1
+            try:
+                msg = parse_op(raw)
+                if msg["op"] != "publish" or msg.get("topic") != self.o.topic:
+                    return  # status replies, other topics: not ours
+                T = pose_from_message(msg.get("msg"))
+            except MalformedMessage as exc:
+                self.malformed += 1
+                with self._lock:
+                    self._bad = str(exc)
+                return
             with self._lock:
-                self._bad = str(exc)
-            return
-        with self._lock:
-            self._pose, self._stamp, self._bad = T, time.monotonic(), None
+                self._pose, self._stamp, self._bad = T, time.monotonic(), None
+        finally:  # counted once taken, so whoever waits on it sees its effect
+            self.received += 1
 
     def pose(self) -> np.ndarray:
         if self.error:

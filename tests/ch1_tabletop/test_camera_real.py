@@ -66,6 +66,7 @@ def test_it_subscribes_to_image_and_info_and_reads_both_encodings(camera):
     depth = rng.uniform(0.4, 0.8, (3, 4)).astype(np.float32)
     depth[0, 0] = 0.0
     srv.publish(INFO, info_msg())
+    assert wait_for(lambda: dev._K is not None)  # else the info message could be the one the loop's wait sees
     for enc, big, pad, as_list in (("32FC1", False, 0, False), ("32FC1", True, 4, False), ("16UC1", False, 2, False),
                                    ("16UC1", True, 0, True)):
         n = dev.received
