@@ -153,12 +153,16 @@ class TrialContext:
         duration: float | None = None,
         max_ticks: int | None = None,
         on_fault: Callable[[Exception], None] | None = None,
+        batch: Callable[[Tick, float], int] | None = None,
     ) -> LoopStats:
         """Drive ``step(tick)`` at a fixed rate until it returns False, or duration / max_ticks pass.
 
         In simulation each tick is followed by one world step of 1/rate_hz;
         on a real rig a timing thread measures deadlines and a watchdog puts
         the rig in its safe state on repeated misses or a device fault.
+        ``batch`` (simulation only, ignored on a real rig): ``batch(tick,
+        n_left)`` runs whole cycles itself, world steps included, and returns
+        how many (0: the loop runs ``step``); see softlab.hardware.loops.
         """
         raise NotImplementedError
 

@@ -65,13 +65,21 @@ class FakeTrialContext(TrialContext):
     def record(self, stream: str, samples: Any, t: Any = None) -> None:
         self.recorded.setdefault(stream, []).append((t if t is not None else self.clock.now(), samples))
 
-    def control_loop(self, step: Callable[[Tick], Any], rate_hz: float, duration=None, max_ticks=None, on_fault=None):
+    def control_loop(self, step: Callable[[Tick], Any], rate_hz: float, duration=None, max_ticks=None, on_fault=None,
+                     batch=None):
         dt = 1.0 / rate_hz
         stats = LoopStats()
         limit = max_ticks if max_ticks is not None else (int(round(duration * rate_hz)) if duration else None)
         i = 0
         while limit is None or i < limit:
-            out = step(Tick(index=i, t=self.clock.now(), dt=dt))
+            tick = Tick(index=i, t=self.clock.now(), dt=dt)
+            if batch is not None:  # whole cycles run by the caller, world steps included (softlab.hardware.loops)
+                k = batch(tick, (limit if limit is not None else float("inf")) - i)
+                if k:
+                    self.clock.advance_ticks(k, dt)
+                    i += k
+                    continue
+            out = step(tick)
             self.clock.advance(dt)
             i += 1
             if out is False:

@@ -70,6 +70,15 @@ class SimFTOptions(BaseModel):
     seed: int = Field(0, ge=0, description="noise seed (combined with the world's)")
 
 
+_BY_SIM = None  # sim -> the SimNetFT last built on it (weak keys)
+
+
+def sim_sensor(sim: Any) -> "SimNetFT | None":
+    """The SimNetFT last built on ``sim`` (None: none): a compiled batch of control cycles that computes
+    its samples itself checks that the method's F/T device is this one behind at most a plain guard."""
+    return None if _BY_SIM is None else _BY_SIM.get(sim)
+
+
 class SimNetFT:
     """The world's plate wrench as a ForceTorqueSensor."""
 
@@ -86,11 +95,22 @@ class SimNetFT:
         self._stall = o.stall_at_s
         self._draw_noise()
         self._bias_minus_offset = (self.bias - self.offset).tolist()
+        # found by a compiled batch of cycles through its sim (sim_sensor), never through the method
+        from weakref import WeakKeyDictionary
+
+        global _BY_SIM
+        if _BY_SIM is None:
+            _BY_SIM = WeakKeyDictionary()
+        try:
+            _BY_SIM[sim] = self
+        except TypeError:  # a sim that takes no weak reference: no batch finds this sensor
+            pass
 
     def _draw_noise(self) -> None:
         """The next 4096 samples of white noise, scaled by the channels' sigma, as rows of Python floats."""
         self._noise = self.rng.standard_normal((4096, 6))
-        self._rows = (self._noise * self.sigma).tolist()
+        self._scaled = self._noise * self.sigma  # C-ordered float64: a compiled batch of cycles reads it
+        self._rows = self._scaled.tolist()
         self._k = 0
 
     def read(self) -> tuple[np.ndarray, float]:

@@ -103,8 +103,10 @@ class EngineTrialContext(TrialContext):
         duration: float | None = None,
         max_ticks: int | None = None,
         on_fault: Callable[[Exception], None] | None = None,
+        batch: Callable[[Tick, float], int] | None = None,
     ) -> LoopStats:
-        return self._engine.control_loop(step, rate_hz, duration=duration, max_ticks=max_ticks, on_fault=on_fault)
+        return self._engine.control_loop(step, rate_hz, duration=duration, max_ticks=max_ticks, on_fault=on_fault,
+                                         batch=batch)
 
     def state(self, name: str) -> None:
         self._engine.emit_state(self.trial.index, self._attempt_no, name)

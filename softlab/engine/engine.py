@@ -251,13 +251,14 @@ class Engine(OperatorControl):
                        data={"device": role, "fault_kind": fault.kind, "fault": number, "call": call}))
 
     # -- control loops ------------------------------------------------------------
-    def control_loop(self, step, rate_hz, *, duration=None, max_ticks=None, on_fault=None):
+    def control_loop(self, step, rate_hz, *, duration=None, max_ticks=None, on_fault=None, batch=None):
         from softlab.hardware.loops import RealtimeLoop, run_sim_loop
 
         if getattr(self.clock, "virtual", False):
             return run_sim_loop(step, rate_hz, self.clock, duration=duration, max_ticks=max_ticks,
                                 checkpoint=self.checkpoint, on_fault=on_fault, safe_state=self.rig.safe_state,
-                                miss_limit=self.miss_limit)
+                                miss_limit=self.miss_limit, batch=batch)
+        # a wall clock: every cycle is step(tick) (a batch is for virtual time only)
         loop = RealtimeLoop(self.clock, safe_state=self.rig.safe_state, miss_limit=self.miss_limit,
                             should_stop=self._interrupt)
         try:

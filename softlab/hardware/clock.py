@@ -41,6 +41,21 @@ class VirtualClock:
             self._step(dt)
         self._t += dt
 
+    def advance_ticks(self, k: int, dt: float) -> None:
+        """Advance by k ticks of dt *without* stepping the world: for a caller that stepped the world itself
+        through those ticks (a batch of control cycles, softlab.hardware.loops). The same k additions as k
+        :meth:`advance` calls, so the time is the same double."""
+        t = self._t
+        for _ in range(k):
+            t += dt
+        self._t = t
+
+    @property
+    def stepper(self) -> Callable[[float], None] | None:
+        """What :meth:`advance` steps (the world's stepper, or None): a batch that steps the world itself
+        checks it is this."""
+        return self._step
+
     def sleep(self, dt: float) -> None:
         remaining = float(dt)
         while remaining > 1e-12:

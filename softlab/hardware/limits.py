@@ -22,6 +22,13 @@ applied)``, which the engine turns into an event of kind "limit". After an
 emergency stop the guards are latched: any command raises EmergencyStop and
 reaches no device until the next trial.
 
+A compiled caller (a sim's batch of control cycles) may run N commands or
+readings through a guard's numbers (:meth:`LimitGuard.numbers`): holding its
+``lock``, reading the e-stop flag (``estop_address``, set by ``latch`` before
+it waits for the lock) before each command, passing on only what the guard
+would pass unchanged (its float operations), and handing the guard any command
+it would change or refuse, so limit events are recorded as without the batch.
+
 The proxy is deny-by-default. The core knows the interface methods of
 ``softlab.hardware.interfaces`` (:data:`STANDARD_COMMANDS`,
 :data:`STANDARD_QUERIES`); a device class declares any other method in its
@@ -149,6 +156,10 @@ class LimitGuard:
         self.on_limit = on_limit
         self.counts: Counter = Counter()
         self.latched = False
+        # the e-stop flag a compiled caller reads (estop_address): latch() sets it before it waits for the lock
+        from array import array
+
+        self._estop = array("i", [0])
         # held while a command is checked and sent, so that once latch() returns no command
         # that passed the check can still be on its way to the device
         self.lock = threading.RLock()
@@ -175,6 +186,7 @@ class LimitGuard:
     def latch(self, timeout: float = 0.05) -> None:
         """Refuse every further command. Waits briefly for a command in flight; never blocks for long
         (a device stuck in a write must not delay the safe state)."""
+        self._estop[0] = 1  # first: a command (or a compiled batch of them) holding the lock sees it
         got = self.lock.acquire(timeout=timeout)
         try:
             self.latched = True
@@ -187,6 +199,23 @@ class LimitGuard:
         self._v_last = (0.0, 0.0, 0.0)
         self._t_last = self.clock.now() if self.clock is not None else 0.0
         self.latched = False
+        self._estop[0] = 0
+
+    @property
+    def estop_address(self) -> int:
+        """The address of the e-stop flag, a C ``int``: non-zero from the moment :meth:`latch` is called."""
+        return self._estop.buffer_info()[0]
+
+    def numbers(self) -> tuple:
+        """``(vmax, wmax, amax, box, fmax, mmax, v_last, t_last)``: the limits as floats or None, the box as
+        (lo, hi) or None, the last linear command and its time (held under :attr:`lock` until committed)."""
+        return (self._vmax, self._wmax, self._amax, self._box, self._fmax, self._mmax, self._v_last,
+                self._t_last)
+
+    def commit_command(self, v_last: tuple, t_last: float) -> None:
+        """The last command a caller passed through :meth:`numbers` unchanged (its linear part, its time)."""
+        self._v_last = (float(v_last[0]), float(v_last[1]), float(v_last[2]))
+        self._t_last = float(t_last)
 
     def _hit(self, limit: str, requested: Any, applied: Any) -> None:
         self.counts[limit] += 1
@@ -194,7 +223,7 @@ class LimitGuard:
             self.on_limit(self.role, limit, requested, applied)
 
     def _check_latch(self) -> None:
-        if self.latched:
+        if self.latched or self._estop[0]:
             from softlab.api import EmergencyStop
 
             raise EmergencyStop(f"emergency stop: command to '{self.role}' refused")
@@ -206,7 +235,7 @@ class LimitGuard:
 
     def _command_twist(self, twist: Any) -> None:
         np = _np or _numpy()
-        if self.latched:
+        if self.latched or self._estop[0]:
             self._check_latch()
         tw = _floats(twist)
         if len(tw) != 6:
@@ -524,6 +553,17 @@ def guard_device(device: Any, role: str, limits, clock: Any, on_limit: OnLimit |
     proxy = object.__new__(cls)
     object.__setattr__(proxy, "_guard", guard)
     return proxy
+
+
+def plain_guard(proxy: Any, is_device: Callable[[Any], bool]) -> tuple[bool, LimitGuard | None]:
+    """(True, guard or None) when ``proxy`` is a device with ``is_device(device)``, itself or behind exactly
+    one plain guard (:func:`guard_device`; no fault injector or other wrapper), else (False, None)."""
+    if isinstance(proxy, GuardedDevice):
+        guard = object.__getattribute__(proxy, "_guard")
+        if type(guard) is not LimitGuard or type(proxy).__bases__ != (GuardedDevice,):
+            return False, None
+        return (True, guard) if is_device(guard.device) else (False, None)
+    return (True, None) if is_device(proxy) else (False, None)
 
 
 def _refusing(guard: LimitGuard, name: str):

@@ -7,8 +7,16 @@
   time (a device with injected latency waits on the clock) shortens the
   advance to the next tick; one that spends more than a period is a missed
   deadline, and ``miss_limit`` in a row trip the watchdog as in a real loop.
-- :class:`RealtimeLoop`: a real rig. ``step`` runs on a timing thread at
-  wall-clock deadlines ``t0 + k/rate``; every cycle's lateness (start − its
+  ``batch`` (optional, sim only): at each tick, after the checkpoint, the
+  loop calls ``batch(tick, n_left)`` (``n_left``: ticks before the loop's
+  end, ``math.inf`` without one); it returns how many whole cycles it ran
+  itself, the world's steps included. 0: the loop runs ``step(tick)`` and
+  advances the clock as without it; k > 0: the loop advances the virtual
+  clock by k ticks without stepping the world (``VirtualClock.advance_ticks``,
+  the same k additions), counts them and goes on (one checkpoint per batch).
+  A batch's cycles spend no virtual time (they are not missed deadlines).
+- :class:`RealtimeLoop`: a real rig (it takes no ``batch``: every cycle is
+  ``step``). ``step`` runs on a timing thread at wall-clock deadlines ``t0 + k/rate``; every cycle's lateness (start − its
   deadline) is recorded and a cycle that ends after the next deadline is a
   miss. After a miss the loop re-anchors on the next free slot (one hiccup is
   one miss, not a cascade). The watchdog puts the rig in its safe state and
@@ -67,8 +75,10 @@ def run_sim_loop(
     on_fault: Callable[[Exception], None] | None = None,
     safe_state: Callable[[], Any] | None = None,
     miss_limit: int = DEFAULT_MISS_LIMIT,
+    batch: Callable[[Tick, float], int] | None = None,
 ) -> LoopStats:
-    """Drive ``step`` in virtual time; each tick is followed by one world step of 1/rate_hz."""
+    """Drive ``step`` in virtual time; each tick is followed by one world step of 1/rate_hz (``batch``: the
+    module docstring)."""
     if rate_hz <= 0 or not math.isfinite(rate_hz):
         raise ValueError(f"control loop rate must be a positive number of Hz, got {rate_hz}")
     dt = 1.0 / rate_hz
@@ -83,8 +93,18 @@ def run_sim_loop(
         if checkpoint is not None:
             checkpoint()
         t_tick = now()
+        tick = Tick(n, t_tick, dt)
         try:
-            r = step(Tick(n, t_tick, dt))
+            if batch is not None:
+                k = batch(tick, end - n)
+                if k:
+                    if not 0 < k <= end - n:
+                        raise ValueError(f"a batch ran {k!r} cycles with {end - n} left")
+                    n += k
+                    clock.advance_ticks(k, dt)
+                    consecutive = 0
+                    continue
+            r = step(tick)
             spent = now() - t_tick
             if spent > 0.0:  # the step waited on the clock: its cycle overran by that much
                 if spent > dt * (1.0 + 1e-9):

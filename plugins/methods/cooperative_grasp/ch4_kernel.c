@@ -626,3 +626,185 @@ int softlab_ch4_control_smoothed(double *K, void *smoother, softlab_ch4_smooth_f
     if (softlab_ch4_control(K)) return 1;
     return 2 * smooth(smoother, K + K_TG, K + K_AM, K + K_JM, K + K_V, K + K_A);
 }
+
+/* ---- many whole control cycles in one call (the trial's batch: trial.py Trial.batch) ----
+ * One cycle is what the per-cycle path does between two ticks of the control loop, in its order:
+ *   the sim F/T sample (netft.py SimNetFT._sample: the plate's wrench + bias - offset + noise row k),
+ *   the arm's pose, the F/T guard's reading checks (limits.py LimitGuard.read), the controller's stamp
+ *   check and fused step (fast_control.py ControlKernel.step_floats: softlab_ch4_control_smoothed),
+ *   the twist into the base frame (Trial.step: R [v w]), the arm guard's checks (LimitGuard._command_twist)
+ *   and the command into S[CMD], the trial phase's test, then the loop's clock tick: the world's
+ *   substeps with the operator's hand (softlab_ch4_step), the operator's after_step arithmetic
+ *   (operator.py Operator.after_step up to the plan) and the virtual clock's t += dt.
+ * A cycle that needs Python is not started ("stop before": nothing of it is changed) when what it needs is
+ * known at its start: the e-stop flag, a record tick, the current phase's operator test, the end of the
+ * noise rows, a reading the guards would refuse, a stamp that did not advance, a sample the controller
+ * refuses (it changes nothing then). Two things are known only after the controller has stepped: the
+ * arm guard would change the twist, or the approach phase ends (f_n >= contact_force); the call then
+ * returns a partial cycle (B_STAGE 1: the twist not yet commanded; 2: commanded) and Python completes
+ * it through the per-cycle path from that point (Trial._finish). A cycle whose operator plan is due
+ * (after its world step) is whole here, and Python runs the plan before the next cycle (Operator.plan).
+ * Layout of B: the B_* offsets below and in fast_kernel.py. */
+#define B_TC 0          /* in/out: the virtual clock's time at the next cycle */
+#define B_TICK 1        /* in/out: the next cycle's tick index */
+#define B_VLAST 2       /* in/out: the arm guard's last linear command (3) and its time */
+#define B_TLAST 5
+#define B_HSTAMP 6      /* in/out: the controller has a last stamp, and the stamp */
+#define B_STAMP 7
+#define B_NK 8          /* in/out: the F/T's next noise row */
+#define B_STARTED 9     /* in/out: the operator's started, contact_time, t_start, since_plan */
+#define B_CTIME 10
+#define B_TSTART 11
+#define B_SINCE 12
+#define B_FALLBACK 13   /* out: the controller's fallback and clip flags counted */
+#define B_CLIP 14
+#define B_DONE 15       /* out: whole cycles run, why the call returned */
+#define B_REASON 16
+#define B_POSE 17       /* out: the last pose read: rotation (9), position (3) */
+#define B_PW 29         /* out: a partial cycle's F/T sample (6) and base-frame twist (6) */
+#define B_PCMD 35
+#define B_STAGE 41      /* out: 0 none, 1 partial before the command, 2 partial after it */
+#define B_NCTRL 42      /* out: controller steps run (whole and partial cycles) */
+#define B_NCMD 43       /* out: commands written into S[CMD] */
+#define B_NMAX 44       /* in: at most this many whole cycles */
+#define B_PHASE 45      /* in: 0 approach, 1 contact, 2 transport, 3 place */
+#define B_BMO 46        /* in: the F/T's bias minus offset (6) */
+#define B_NN 52         /* in: noise rows */
+#define B_DT 53         /* constants: the loop's dt, record_every, substeps, contact force */
+#define B_RE 54
+#define B_NSUB 55
+#define B_CF 56
+#define B_REACT 57      /* the operator's reaction time and planning period */
+#define B_PLAN 58
+#define B_AG 59         /* the arm guard: present; has/value of vmax, wmax, amax; has a box, lo (3), hi (3) */
+#define B_HV 60
+#define B_VMAX 61
+#define B_HW 62
+#define B_WMAX 63
+#define B_HA 64
+#define B_AMAX 65
+#define B_HBOX 66
+#define B_LO 67
+#define B_HI 70
+#define B_FG 73         /* the F/T guard: present; has/value of max_force, max_torque */
+#define B_HF 74
+#define B_FMAX 75
+#define B_HM 76
+#define B_MMAX 77
+#define NB 78
+
+enum { R_MAX = 1, R_ESTOP, R_RECORD, R_PHASE, R_NOISE, R_READING, R_STALE, R_CONTROL, R_PLAN, R_GUARD, R_CONTACT };
+
+int softlab_ch4_cycles_layout(void) { return NB; }
+
+int softlab_ch4_cycles(double *S, const double *P, double *O, double *K, void *smoother,
+                       softlab_ch4_smooth_fn smooth, double *B, const double *noise, const volatile int *estop) {
+    double tc = B[B_TC];
+    long tick = (long)B[B_TICK];
+    double l0 = B[B_VLAST], l1 = B[B_VLAST + 1], l2 = B[B_VLAST + 2], t_last = B[B_TLAST];
+    int have_stamp = B[B_HSTAMP] != 0.0;
+    double last_stamp = B[B_STAMP];
+    long k = (long)B[B_NK], nn = (long)B[B_NN];
+    int started = B[B_STARTED] != 0.0;
+    double ctime = B[B_CTIME], t_start = B[B_TSTART], since = B[B_SINCE];
+    const long n_max = (long)B[B_NMAX], re = (long)B[B_RE];
+    const int phase = (int)B[B_PHASE], nsub = (int)B[B_NSUB];
+    const double dt = B[B_DT], react = B[B_REACT], plan_dt = B[B_PLAN], cf = B[B_CF];
+    const int ag = B[B_AG] != 0.0, fg = B[B_FG] != 0.0;
+    const double *bmo = B + B_BMO;
+    long done = 0, nctrl = 0, ncmd = 0;
+    int reason = 0, stage = 0;
+    double fallback = 0.0, clip = 0.0;
+    double *pose = B + B_POSE;
+    for (;;) {
+        /* -- stop before the cycle: what is known at its start -- */
+        if (done >= n_max) { reason = R_MAX; break; }
+        if (*estop) { reason = R_ESTOP; break; }
+        if (tick % re == 0) { reason = R_RECORD; break; }
+        if (phase == 1 && started) { reason = R_PHASE; break; }  /* contact -> transport at this cycle */
+        if (k >= nn) { reason = R_NOISE; break; }
+        const double *R = S + RP, *X = S + XP;
+        double r0 = R[0], r1 = R[1], r2 = R[2], r3 = R[3], r4 = R[4], r5 = R[5], r6 = R[6], r7 = R[7], r8 = R[8];
+        double px = X[0], py = X[1], pz = X[2];
+        /* the pose reading (the arm guard's check; without a guard Python sees it too): every number finite */
+        if (r0 * 0.0 + r1 * 0.0 + r2 * 0.0 + px * 0.0 + r3 * 0.0 + r4 * 0.0 + r5 * 0.0 + py * 0.0
+                  + r6 * 0.0 + r7 * 0.0 + r8 * 0.0 + pz * 0.0 != 0.0) { reason = R_READING; break; }
+        const double *nz = noise + 6 * k;
+        double w0 = S[WR] + bmo[0] + nz[0], w1 = S[WR + 1] + bmo[1] + nz[1], w2 = S[WR + 2] + bmo[2] + nz[2];
+        double w3 = S[WR + 3] + bmo[3] + nz[3], w4 = S[WR + 4] + bmo[4] + nz[4], w5 = S[WR + 5] + bmo[5] + nz[5];
+        double stamp = S[TT];
+        if (fg) {  /* LimitGuard.read: the sum's finiteness, then the norms */
+            double s = 0.0;
+            s += w0; s += w1; s += w2; s += w3; s += w4; s += w5;
+            if (s - s != 0.0 || stamp - stamp != 0.0) { reason = R_READING; break; }
+            if (B[B_HF] != 0.0 && sqrt(w0 * w0 + w1 * w1 + w2 * w2) > B[B_FMAX]) { reason = R_READING; break; }
+            if (B[B_HM] != 0.0 && sqrt(w3 * w3 + w4 * w4 + w5 * w5) > B[B_MMAX]) { reason = R_READING; break; }
+        }
+        if (have_stamp && stamp <= last_stamp) { reason = R_STALE; break; }
+        /* -- the controller (changes K and the smoother: from here on the cycle is under way) -- */
+        K[K_W] = w0; K[K_W + 1] = w1; K[K_W + 2] = w2; K[K_W + 3] = w3; K[K_W + 4] = w4; K[K_W + 5] = w5;
+        int r = softlab_ch4_control_smoothed(K, smoother, smooth);
+        if (r & 1) { reason = R_CONTROL; break; }  /* the sample is refused and nothing changed */
+        nctrl++;
+        k++;
+        have_stamp = 1;
+        last_stamp = stamp;
+        fallback += (double)((r >> 1) & 1);
+        clip += (double)((r >> 2) & 1);
+        pose[0] = r0; pose[1] = r1; pose[2] = r2; pose[3] = r3; pose[4] = r4; pose[5] = r5;
+        pose[6] = r6; pose[7] = r7; pose[8] = r8; pose[9] = px; pose[10] = py; pose[11] = pz;
+        const double *tw = K + K_V;
+        double v0 = tw[0], v1 = tw[1], v2 = tw[2], a0 = tw[3], a1 = tw[4], a2 = tw[5];
+        double c0 = r0 * v0 + r1 * v1 + r2 * v2, c1 = r3 * v0 + r4 * v1 + r5 * v2, c2 = r6 * v0 + r7 * v1 + r8 * v2;
+        double c3 = r0 * a0 + r1 * a1 + r2 * a2, c4 = r3 * a0 + r4 * a1 + r5 * a2, c5 = r6 * a0 + r7 * a1 + r8 * a2;
+        double *pw = B + B_PW, *pc = B + B_PCMD;
+        pw[0] = w0; pw[1] = w1; pw[2] = w2; pw[3] = w3; pw[4] = w4; pw[5] = w5;
+        pc[0] = c0; pc[1] = c1; pc[2] = c2; pc[3] = c3; pc[4] = c4; pc[5] = c5;
+        if (ag) {  /* LimitGuard._command_twist would pass this twist unchanged (its operations, its order) */
+            int bind = c0 * 0.0 + c1 * 0.0 + c2 * 0.0 + c3 * 0.0 + c4 * 0.0 + c5 * 0.0 != 0.0;
+            if (!bind && B[B_HV] != 0.0 && sqrt(c0 * c0 + c1 * c1 + c2 * c2) > B[B_VMAX]) bind = 1;
+            if (!bind && B[B_HW] != 0.0 && sqrt(c3 * c3 + c4 * c4 + c5 * c5) > B[B_WMAX]) bind = 1;
+            if (!bind && B[B_HA] != 0.0) {
+                double h = tc - t_last;
+                if (h < 0.0) h = 0.0;
+                double d0 = c0 - l0, d1 = c1 - l1, d2 = c2 - l2;
+                if (sqrt(d0 * d0 + d1 * d1 + d2 * d2) > B[B_AMAX] * h + 1e-12) bind = 1;
+            }
+            if (!bind && B[B_HBOX] != 0.0) {
+                double t = px + py + pz;
+                if (t - t != 0.0) bind = 1;
+                const double *lo = B + B_LO, *hi = B + B_HI;
+                double p[3] = {px, py, pz}, v[3] = {c0, c1, c2};
+                for (int i = 0; i < 3 && !bind; i++)
+                    if ((p[i] <= lo[i] && v[i] < 0) || (p[i] >= hi[i] && v[i] > 0)) bind = 1;
+            }
+            if (bind) { reason = R_GUARD; stage = 1; break; }
+            l0 = c0; l1 = c1; l2 = c2;
+            t_last = tc;
+        }
+        S[CMD] = c0; S[CMD + 1] = c1; S[CMD + 2] = c2; S[CMD + 3] = c3; S[CMD + 4] = c4; S[CMD + 5] = c5;
+        ncmd++;
+        if (phase == 0 && K[K_FN] >= cf) { reason = R_CONTACT; stage = 2; break; }  /* approach -> contact */
+        /* -- the loop's tick: the world's step (Compiled.step), the operator's after_step, the clock -- */
+        O[O_TAU] = since;
+        softlab_ch4_step(S, P, O, nsub);
+        if (!started && S[NF] > 0.0) {
+            ctime += dt;
+            if (ctime >= react) { started = 1; t_start = S[TT]; }
+        }
+        since += dt;
+        tc += dt;
+        tick++;
+        done++;
+        if (!(since + 1e-12 < plan_dt)) { reason = R_PLAN; break; }
+    }
+    B[B_TC] = tc; B[B_TICK] = (double)tick;
+    B[B_VLAST] = l0; B[B_VLAST + 1] = l1; B[B_VLAST + 2] = l2; B[B_TLAST] = t_last;
+    B[B_HSTAMP] = have_stamp ? 1.0 : 0.0; B[B_STAMP] = last_stamp;
+    B[B_NK] = (double)k;
+    B[B_STARTED] = started ? 1.0 : 0.0; B[B_CTIME] = ctime; B[B_TSTART] = t_start; B[B_SINCE] = since;
+    B[B_FALLBACK] = fallback; B[B_CLIP] = clip;
+    B[B_DONE] = (double)done; B[B_REASON] = (double)reason; B[B_STAGE] = (double)stage;
+    B[B_NCTRL] = (double)nctrl; B[B_NCMD] = (double)ncmd;
+    return (int)done;
+}

@@ -9,6 +9,9 @@ so that they give the same doubles bit for bit (tests/ch4/test_fast_kernel.py):
 - ch4_kernel.c (C): the world's substep with the virtual operator's hand
   impedance, and the controller's arithmetic (tare, filter, Alg. 1/2,
   target bounds, axis limits); a quick build;
+- ch4_kernel.c also runs many whole control cycles of a trial in one call
+  (``softlab_ch4_cycles``: the sim F/T, the controller, the guards'
+  predicates, the world; :mod:`.batch`);
 - ch4_smoother.cpp (C++) with ruckig's own sources (vendor/ruckig, the
   version of the wheel the reference calls): the controller's jerk-limited
   step and norm clip, called from the C kernel through a pointer; a longer
@@ -391,6 +394,11 @@ class Compiled:
         self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
         self._step.restype = None
         self._args = (ctypes.addressof(self.S), ctypes.addressof(P), ctypes.addressof(self.O))
+        # many whole control cycles in one call (softlab_ch4_cycles; the trial's batch, batch.py)
+        self._cycles = lib.softlab_ch4_cycles
+        self._cycles.argtypes = [ctypes.c_void_p] * 9
+        self._cycles.restype = ctypes.c_int
+        self.cycles_layout = lib.softlab_ch4_cycles_layout()
         self._op = None  # the operator whose parameters O holds, and after how many of its plans
         self._op_plans = -1
         from .operator import Operator

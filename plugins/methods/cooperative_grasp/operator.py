@@ -365,6 +365,12 @@ class Operator:
         self._since_plan += dt
         if self._since_plan + 1e-12 < self._plan_dt:
             return
+        self.plan_due(sim)
+
+    def plan_due(self, sim: Any) -> None:
+        """The rest of :meth:`after_step` once a plan is due: progress or placement, then the plan (the
+        compiled batch of cycles, trial.py, runs the part before it in C and calls this)."""
+        p = self.p
         step = self._since_plan
         if self.started and self.phase < 1.0:
             # progress along the path: slower when the box lags the reference, when it is seen

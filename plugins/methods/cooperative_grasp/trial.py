@@ -25,7 +25,10 @@ path): read the plate's pose and the F/T sensor, call
 command the twist rotated into the base frame R [v w], then the current
 phase's method decides whether the state changes; one row in ``record_every``
 cycles is recorded. A DeviceFault in a cycle commands a zero twist in that
-same cycle and ends the trial (:meth:`Trial.fault`).
+same cycle and ends the trial (:meth:`Trial.fault`). In simulation, where it
+is exactly this path, the cycles between records run many at a time in C
+(:mod:`.batch`; ``SOFTLAB_CH4_BATCH=0`` switches it off); a cycle a batch
+began and left to Python is finished by :meth:`Trial._finish`.
 """
 
 from __future__ import annotations
@@ -161,6 +164,10 @@ class Trial:
         self.state = ""
         self._phase = self.approach
         self._enter("approach", self.approach)
+        # a cycle a batch (batch.py) began and left to step(): (stage, rot, pos, wrench, base-frame twist)
+        self._pending: tuple | None = None
+        self.batch: Any = None
+        self.batch_why_not = ""
 
     def _enter(self, name: str, phase: Any) -> None:
         self.state = name
@@ -170,6 +177,8 @@ class Trial:
     # -- the hot path ------------------------------------------------------------------
     def step(self, tick: Any) -> bool:
         """One control cycle; False ends the loop."""
+        if self._pending is not None:
+            return self._finish(tick)
         t = tick.t
         pose, read, control, normal, command = self._hot
         try:
@@ -189,6 +198,25 @@ class Trial:
         f_n = self.diag.f_n
         if self.p0 is None:
             self.p0 = pos
+        self._phase(t, pos, cmd_t, f_n)
+        if tick.index % self.record_every == 0 or self.done:
+            self.record(t, rot, pos, wrench, cmd_t, f_n, tick)
+        return not self.done
+
+    def _finish(self, tick: Any) -> bool:
+        """The rest of a cycle a batch began (batch.py): from the command through the guard (stage 1) or
+        from the phase test (stage 2) on, as :meth:`step` goes on from there."""
+        stage, rot, pos, wrench, cmd_t = self._pending
+        self._pending = None
+        t = tick.t
+        if stage == 1:
+            try:
+                self._hot[4](np.array(cmd_t))
+            except DeviceFault as exc:
+                self.fault(exc, tick)
+                rot, pos = self.last
+                wrench, cmd_t = self.zero, _ZERO_TWIST
+        f_n = self.diag.f_n
         self._phase(t, pos, cmd_t, f_n)
         if tick.index % self.record_every == 0 or self.done:
             self.record(t, rot, pos, wrench, cmd_t, f_n, tick)
@@ -309,8 +337,17 @@ class Trial:
     def run(self) -> TrialResult:
         o, ctx = self.o, self.ctx
         max_ticks = int(math.ceil(o.timeout_s * o.rate_hz))
+        kw = {}
+        if self.controller.kernel == "fast":  # many cycles a call in C where that is the per-cycle trial exactly
+            from .batch import offer
+
+            self.batch, self.batch_why_not = offer(self)
+            if self.batch is not None:
+                kw["batch"] = self.batch
+        else:
+            self.batch_why_not = "the reference kernel"
         try:
-            stats = ctx.control_loop(self.step, rate_hz=o.rate_hz, max_ticks=max_ticks)
+            stats = ctx.control_loop(self.step, rate_hz=o.rate_hz, max_ticks=max_ticks, **kw)
         finally:
             # a fault the step does not catch (the loop's watchdog, an exception that is not a
             # DeviceFault) ends the trial here: the samples taken so far still reach the store
