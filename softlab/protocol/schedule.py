@@ -24,8 +24,9 @@ docs/protocols.md; in short:
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 from softlab.api import TrialSpec
 from softlab.errors import ProtocolError
@@ -92,6 +93,44 @@ def auto_codes(levels: list, seed: int, stream: int) -> dict[str, str]:
     return {str(lv): pool[int(i)] for lv, i in zip(levels, picks)}
 
 
+class BlindCodes(Mapping):
+    """The blinded variables' codes, ``variable -> {level text: code}``, each variable's drawn when first read.
+
+    A mapping like the dict it stands for (iteration, ``in``, ``len`` and
+    equality need no draw); the draw is :func:`auto_codes` with the same
+    seed and stream as always, so the codes are those an eager expansion
+    gives. Lazy because counting a schedule's trials (``softlab validate``)
+    needs no code, and the draw would import numpy for nothing.
+    """
+
+    def __init__(self, given: dict[str, dict[str, str]], auto: dict[str, tuple[list, int, int]]):
+        self._given = given  # codes written in the protocol
+        self._auto = auto  # variable -> (levels, seed, stream), drawn on first use
+        self._drawn: dict[str, dict[str, str]] = {}
+        self._order = [*given, *auto]
+
+    def __getitem__(self, var: str) -> dict[str, str]:
+        if var in self._given:
+            return self._given[var]
+        got = self._drawn.get(var)
+        if got is None:
+            levels, seed, stream = self._auto[var]  # KeyError for any other name, as a dict's
+            got = self._drawn[var] = auto_codes(levels, seed, stream)
+        return got
+
+    def __contains__(self, var: object) -> bool:
+        return var in self._given or var in self._auto
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._order)
+
+    def __len__(self) -> int:
+        return len(self._order)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
 def gate_satisfied(gate: Gate, outcomes: list[bool | None], operator_ready: bool) -> bool:
     """Whether a gated phase may end for a participant.
 
@@ -142,7 +181,7 @@ class Schedule:
 
     trials: Sequence[TrialSpec]
     participants: list[str]
-    codes: dict[str, dict[str, str]]  # blinded variable -> level (as text) -> code
+    codes: Mapping[str, dict[str, str]]  # blinded variable -> level (as text) -> code
     seed: int = 0
     assignments: list[Assignment] = field(default_factory=list)
 
@@ -263,14 +302,16 @@ def expand(protocol: Protocol, seed: int | None = None) -> Schedule:
         raise ProtocolError(problems)
     seed = protocol.seed if seed is None else int(seed)
     assignments = assign(protocol, seed)
-    codes: dict[str, dict[str, str]] = {}
+    given: dict[str, dict[str, str]] = {}
+    auto: dict[str, tuple[list, int, int]] = {}
     if protocol.blinding is not None:
         for j, v in enumerate(protocol.blinding.variables):
             levels = protocol.variables[v].levels
             if protocol.blinding.codes == "auto":
-                codes[v] = auto_codes(levels, seed, j)
+                auto[v] = (levels, seed, j)
             else:
-                codes[v] = {str(lv): protocol.blinding.codes[str(lv)] for lv in levels}
+                given[v] = {str(lv): protocol.blinding.codes[str(lv)] for lv in levels}
+    codes = BlindCodes(given, auto) if auto else given
     from softlab.protocol.trials import DesignTrials
 
     # the trials are computed on demand, block by (participant, phase), from _phase_trials

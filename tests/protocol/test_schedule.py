@@ -210,6 +210,23 @@ def test_trials_carry_the_codes_of_blinded_variables():
     assert set(auto.codes["method"]) == {"EP", "SP"}
 
 
+def test_auto_codes_are_drawn_when_first_read_and_are_the_eager_draw(monkeypatch):
+    """Counting trials draws no code (``softlab validate`` needs none); reading gives auto_codes' own draw."""
+    from softlab.protocol import schedule as sched
+
+    calls = []
+    real = sched.auto_codes
+    monkeypatch.setattr(sched, "auto_codes", lambda *a: calls.append(a) or real(*a))
+    s = expand(make(blinding={"variables": ["method"]}), seed=11)
+    assert len(s.trials) > 0 and list(s.codes) == ["method"] and "method" in s.codes and not calls
+    assert s.codes["method"] == real(["EP", "SP"], 11, 0)
+    assert s.trials[0].codes == {"method": real(["EP", "SP"], 11, 0)[s.trials[0].levels["method"]]}
+    assert len(calls) == 1  # drawn once, then kept
+    assert s.codes == {"method": real(["EP", "SP"], 11, 0)} and dict(s.codes) == s.codes
+    with pytest.raises(KeyError):
+        s.codes["speed"]
+
+
 # -- gates ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("gate, outcomes, ready, expected", [
