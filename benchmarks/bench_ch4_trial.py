@@ -3,16 +3,19 @@
 Runs the cooperative_transport method (SP and EP) on the transport world with
 the ch. 4 rig's sim devices (arm, F/T, box mocap, operator, patch corners)
 through softlab.testing's FakeTrialContext (virtual clock, in-memory records:
-no store, no limit guards), once with the pure-Python reference kernels and
-once with the compiled ones (``SOFTLAB_CH4_KERNEL=reference`` / ``fast``: the
-world's substep and the operator's hand, the controller's arithmetic and
-ruckig's step), interleaved,
+no store, no limit guards), with the pure-Python reference kernels, with the
+compiled ones one cycle a call (``SOFTLAB_CH4_KERNEL=reference`` / ``fast``
+with ``SOFTLAB_CH4_BATCH=0``: the world's substep and the operator's hand, the
+controller's arithmetic and ruckig's step) and with the compiled ones many
+cycles a call (``batched``: ``SOFTLAB_CH4_BATCH=1``, the trial's batch of
+whole cycles in C between records and operator plans), interleaved,
 ``--repeat`` times. It prints simulated seconds per wall second and per CPU
 second of this process (the CPU figure is the one that does not depend on
 what else the machine runs), the CPU time of one whole 1 ms cycle split into
 the world (physics and the virtual operator), the controller and the rest
 (method, devices, loop, recording), medians and ranges over the repetitions,
-the fast-to-reference ratios, whether both kernels gave the same trial, and
+the fast-to-reference and batched-to-fast ratios, whether the kernels gave the same trial (the same
+metrics; the batched and fast trials are the same bit for bit, tests/ch4/test_batch.py), and
 the one-off build times of the compiled kernel and smoother. (Commit f909324, where the
 trial became a state machine, kept the closure method it replaced
 importable and timed the two side by side: check it out to rerun that
@@ -30,8 +33,16 @@ import time
 
 import numpy as np
 
-KERNELS = ("reference", "fast")
+KERNELS = ("reference", "fast", "batched")
 ENV = "SOFTLAB_CH4_KERNEL"
+BATCH_ENV = "SOFTLAB_CH4_BATCH"
+
+
+def _set_kernel(kernel: str) -> str:
+    """Set the environment for ``kernel`` (read when the world and the trial are built); the world's kernel."""
+    os.environ[ENV] = "fast" if kernel == "batched" else kernel
+    os.environ[BATCH_ENV] = "1" if kernel == "batched" else "0"
+    return os.environ[ENV]
 
 
 def build(controller: str, seed: int = 3):
@@ -53,9 +64,9 @@ def build(controller: str, seed: int = 3):
 
 
 def run_trial(controller: str, kernel: str = "fast") -> tuple[float, float, float, dict, int]:
-    os.environ[ENV] = kernel  # read when the world is built
+    want = _set_kernel(kernel)
     method, ctx, world = build(controller)
-    assert world.sim.kernel == kernel, (world.sim.kernel, kernel)
+    assert world.sim.kernel == want, (world.sim.kernel, kernel)
     t0, c0 = time.perf_counter(), time.process_time()
     result = method.run_trial(ctx)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -66,7 +77,7 @@ def parts(kernel: str = "fast", n: int = 3000) -> dict[str, float]:
     """Microseconds per 1 ms cycle of the world step and of the controller step, measured on their own (CPU time)."""
     from softlab_plugins.methods.cooperative_grasp.controller import ControllerOptions, ForceController
 
-    os.environ[ENV] = kernel
+    _set_kernel(kernel)
     method, ctx, world = build("ep")
     from softlab_plugins.methods.cooperative_grasp.operator import TaskPath
 
@@ -119,14 +130,14 @@ def main() -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=3, help="interleaved repetitions of each kernel (default 3)")
-    ap.add_argument("--profile", action="store_true", help="profile one EP trial (cProfile, fast kernel) instead")
+    ap.add_argument("--profile", action="store_true", help="profile one EP trial (cProfile, batched kernel) instead")
     args = ap.parse_args()
     if args.profile:
         import cProfile
         import pstats
 
         path = os.path.join(tempfile.gettempdir(), "bench_ch4.prof")
-        cProfile.run("run_trial('ep')", path)
+        cProfile.run("run_trial('ep', 'batched')", path)
         pstats.Stats(path).sort_stats("tottime").print_stats(15)
         return
     if args.repeat < 1:
@@ -154,7 +165,7 @@ def main() -> None:
                 rt_cpu[kernel, ctrl].append(sim_t / cpu)
                 cyc[kernel, ctrl].append(cpu / ticks * 1e6)
                 metrics.setdefault((kernel, ctrl), m)
-        for kernel in KERNELS:
+        for kernel in KERNELS[:2]:  # the batched kernel's world and controller steps are the fast ones
             for key, value in parts(kernel).items():
                 split[kernel][key].append(value)
     for ctrl in ("sp", "ep"):
@@ -168,7 +179,12 @@ def main() -> None:
         ratio = [f / r for f, r in zip(rt_cpu["fast", ctrl], rt_cpu["reference", ctrl])]
         print(f"  {ctrl} fast / reference: {_span(ratio, '4.2f')}x by CPU time; same trial metrics: "
               f"{'yes' if same else 'NO'}")
-    for kernel in KERNELS:
+        same = metrics["batched", ctrl] == metrics["fast", ctrl]
+        ratio = [b / f for b, f in zip(rt_cpu["batched", ctrl], rt_cpu["fast", ctrl])]
+        wall = [b / f for b, f in zip(rt_wall["batched", ctrl], rt_wall["fast", ctrl])]
+        print(f"  {ctrl} batched / fast: {_span(ratio, '4.2f')}x by CPU time, {_span(wall, '4.2f')}x by the wall "
+              f"clock; same trial metrics: {'yes' if same else 'NO'}")
+    for kernel in KERNELS[:2]:
         w, c = split[kernel]["world_us"], split[kernel]["controller_us"]
         rest = [t - a - b for t, a, b in zip(cyc[kernel, "ep"], w, c)]
         print(f"  one EP cycle, {kernel:9s}: world {_span(w)} us, controller {_span(c)} us, "

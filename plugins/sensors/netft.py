@@ -110,7 +110,10 @@ class SimNetFT:
         """The next 4096 samples of white noise, scaled by the channels' sigma, as rows of Python floats."""
         self._noise = self.rng.standard_normal((4096, 6))
         self._scaled = self._noise * self.sigma  # C-ordered float64: a compiled batch of cycles reads it
-        self._rows = self._scaled.tolist()
+        # as Python floats once reads go through Python (a compiled batch of cycles reads _scaled itself):
+        # the first few rows one at a time, the whole block from the 16th read of this draw on
+        self._rows = None
+        self._reads = 0
         self._k = 0
 
     def read(self) -> tuple[np.ndarray, float]:
@@ -127,7 +130,17 @@ class SimNetFT:
         if k >= 4096:
             self._draw_noise()
             k = 0
-        n0, n1, n2, n3, n4, n5 = self._rows[k]
+        rows = self._rows
+        if rows is None:
+            self._reads += 1
+            if self._reads < 16:
+                row = self._scaled[k].tolist()
+            else:
+                self._rows = rows = self._scaled.tolist()
+                row = rows[k]
+        else:
+            row = rows[k]
+        n0, n1, n2, n3, n4, n5 = row
         self._k = k + 1
         # plain floats: six numbers are cheaper in Python than through numpy's per-call overhead
         w0, w1, w2, w3, w4, w5 = self.sim._wrench if self._wrist_wrench is None else self._wrist_wrench()

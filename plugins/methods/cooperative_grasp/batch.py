@@ -15,18 +15,19 @@ then advances the clock without stepping the world.
 What stops a batch, and why the result is the per-cycle one bit for bit:
 
 - *before* a cycle, nothing of it done: the e-stop flag (the arm guard's,
-  read before every cycle), a record tick, the current phase's operator
-  test (contact: the operator started; transport and place: tested here,
+  read before every cycle), the current phase's operator test (contact: the operator started; transport and place: tested here,
   they change only at a plan), the end of the F/T's noise rows, a reading a
   guard would refuse (a pose or sample that is not finite, a force or torque
   beyond the limit), a stamp that did not advance, a sample the controller
   refuses, ``n_left``; Python then runs that cycle through the per-cycle path;
 - *partial*, after the controller stepped: the arm guard would change the
   twist (a velocity, acceleration or workspace limit binds, or a twist that
-  is not finite), or the approach ends (f_n >= contact_force). The cycle is
-  handed to :meth:`.trial.Trial.step` as pending and completed there from
-  the command (through the guard, which records the limit event) or from
-  the phase test on, exactly as the per-cycle code goes on from that point;
+  is not finite), the approach ends (f_n >= contact_force), or the cycle is
+  a record tick. The cycle is handed to :meth:`.trial.Trial.step` as
+  pending and completed there from the command (through the guard, which
+  records the limit event) or from the phase test on (the phase, the
+  record; then the loop's world step), as the per-cycle code goes on from
+  that point;
 - *after* a whole cycle: the operator's plan is due (every 10 ms);
   :meth:`.operator.Operator.plan_due` runs it before the call returns.
 
@@ -56,7 +57,7 @@ from softlab.errors import SoftlabError
 ENV = "SOFTLAB_CH4_BATCH"
 
 # the batch block B (offsets: the B_* #defines of ch4_kernel.c)
-B_NMAX, B_CONST, B_AG, B_FG, N_BATCH = 44, 53, 59, 73, 78
+B_SINCE, B_NMAX, B_CONST, B_AG, B_FG, N_BATCH = 12, 44, 53, 59, 73, 78
 R_PLAN = 9  # the call's reason: a whole cycle whose operator plan is due
 _PHASES = {"approach": 0, "contact": 1, "transport": 2, "place": 3}
 _MAX_RUN = 1 << 30  # cycles per call at most (n_left may be infinite)
@@ -180,18 +181,13 @@ class Batch:
 
     def __call__(self, tick: Any, n_left: float) -> int:
         tr = self.trial
-        index = tick.index
-        if index % tr.record_every == 0 or tr._pending is not None or tr.done:
+        if tr._pending is not None or tr.done:
             return 0
         op = self.op
         state = tr.state
-        # the phase tests that only a plan changes (Trial.transport, Trial.place), and the operator's start
-        if (state == "contact" and op.t_start is not None) or (state == "transport" and op.phase >= 1.0) or \
-                (state == "place" and op.t_done is not None):
-            return 0
         phase = _PHASES.get(state)
         c, ck, ft = self.c, self.ck, self.ft
-        if phase is None or c._faulted or ck._normal_in is not tr.normal or ft._k >= 4096:
+        if phase is None or self._planned(state) or c._faulted or ck._normal_in is not tr.normal or ft._k >= 4096:
             return 0
         # what ControlKernel.step and Compiled.step bring up to date before their C calls
         if c._kstale:
@@ -201,12 +197,11 @@ class Batch:
         sim, fast = self.sim, self.fast
         if sim._stale:
             fast.push()
-        if op is not fast._op or op.plans != fast._op_plans:
-            fast.push_operator(op)
         noise = ft._scaled
         if noise is not self._noise:
             self._noise, self._noise_at = noise, noise.ctypes.data
         B, ga = self.B, self.arm_guard
+        total = nctrl = ncmd = fallback = clip = 0
         with self.lock:
             if ga is not None:
                 if ga.latched:
@@ -218,46 +213,65 @@ class Batch:
             if self._limits_seen != (ga and ga.limits, gf and gf.limits):
                 self._pack_limits()
             last = c._last_stamp
-            self._state(B, 0, tick.t, float(index), *v_last, t_last, last is not None, last or 0.0, float(ft._k),
-                        op.started, op.contact_time, op.t_start or 0.0, op._since_plan, 0.0, 0.0)
+            self._state(B, 0, tick.t, float(tick.index), *v_last, t_last, last is not None, last or 0.0,
+                        float(ft._k), op.started, op.contact_time, op.t_start or 0.0, op._since_plan, 0.0, 0.0)
             self._inputs(B, B_NMAX * 8, n_left if n_left < _MAX_RUN else _MAX_RUN, float(phase),
-                         *ft._bias_minus_offset, float(len(ft._rows)))
+                         *ft._bias_minus_offset, 4096.0)
             S = fast.S
             fast._hh_in(S, self._hh_at, self.h)
             sim._h = self.h
-            self._call(*self._head, self._noise_at, self._estop_at)
-            o = self._out(B)
-            done, nctrl, ncmd = int(o[15]), int(o[42]), int(o[43])
+            while True:
+                if op is not fast._op or op.plans != fast._op_plans:
+                    fast.push_operator(op)
+                self._call(*self._head, self._noise_at, self._estop_at)
+                o = self._out(B)
+                done = int(o[15])
+                total += done
+                nctrl += int(o[42])
+                ncmd += int(o[43])
+                fallback += int(o[13])
+                clip += int(o[14])
+                if done:  # the world's state (Compiled.step), the operator's after_step up to its plan
+                    sim._T = T = fast._state_hand_out(S)
+                    sim._xp, sim._Rp, sim._wrench, sim.t, sim.normal_force = T[22:25], T[35:44], T[51:57], T[48], T[49]
+                    fast.have_fields = True
+                    op.contact_time, op._since_plan = o[10], o[12]
+                    if o[9] and not op.started:
+                        op.started, op.t_start = True, o[11]
+                if int(o[16]) != R_PLAN:
+                    break
+                op.plan_due(sim)  # then on, unless the plan ends the phase or the cycles run out
+                if self._planned(state) or total >= n_left:
+                    break
+                B[B_NMAX] = n_left - total if n_left - total < _MAX_RUN else _MAX_RUN
+                B[B_SINCE] = op._since_plan
             if nctrl:  # what the controller's and the F/T's Python keep (ControlKernel.step_floats, SimNetFT)
                 ft._k = int(o[8])
                 c._same = 0
                 c._last_stamp = o[7]
-                if o[13]:
-                    c.fallback_count += int(o[13])
-                if o[14]:
-                    c.clip_count += int(o[14])
+                if fallback:
+                    c.fallback_count += fallback
+                if clip:
+                    c.clip_count += clip
                 T = ck._fused_out(ck.K, 6 * 8)
                 d = c.last
                 d._wrench, d._e_c, d._xi_d, d._twist = T[12:18], T[18:24], T[24:30], T[0:6]
                 d.p_min, d.f_n, d.f_t, d.m_n = T[51], T[48], T[49], T[50]
                 tr.last = (o[17:26], o[26:29])
-            if done or ncmd:  # the world's state (Compiled.step), the last command (command_twist)
+            if ncmd:  # the last command (command_twist, the arm guard's last), perhaps after the last world step
                 sim._T = T = fast._state_hand_out(S)
                 sim._cmd = T[self._cmd_at:self._cmd_at + 6]
-                if done:
-                    sim._xp, sim._Rp, sim._wrench, sim.t, sim.normal_force = T[22:25], T[35:44], T[51:57], T[48], T[49]
-                    fast.have_fields = True
-                if ncmd and ga is not None:
+                if ga is not None:
                     ga.commit_command(o[2:5], o[5])
-        if done:  # the operator's after_step up to its plan, and the plan when due
-            op.contact_time, op._since_plan = o[10], o[12]
-            if o[9] and not op.started:
-                op.started, op.t_start = True, o[11]
-            if int(o[16]) == R_PLAN:
-                op.plan_due(sim)
         stage = int(o[41])
         if stage:
             tr._pending = (stage, o[17:26], o[26:29], o[29:35], o[35:41])
-        self.cycles += done
+        self.cycles += total
         self.calls += 1
-        return done
+        return total
+
+    def _planned(self, state: str) -> bool:
+        """The current phase's test holds at the next cycle (Trial.contact_phase, transport, place): Python's."""
+        op = self.op
+        return (state == "contact" and op.t_start is not None) or (state == "transport" and op.phase >= 1.0) or \
+            (state == "place" and op.t_done is not None)

@@ -637,12 +637,13 @@ int softlab_ch4_control_smoothed(double *K, void *smoother, softlab_ch4_smooth_f
  *   substeps with the operator's hand (softlab_ch4_step), the operator's after_step arithmetic
  *   (operator.py Operator.after_step up to the plan) and the virtual clock's t += dt.
  * A cycle that needs Python is not started ("stop before": nothing of it is changed) when what it needs is
- * known at its start: the e-stop flag, a record tick, the current phase's operator test, the end of the
- * noise rows, a reading the guards would refuse, a stamp that did not advance, a sample the controller
- * refuses (it changes nothing then). Two things are known only after the controller has stepped: the
- * arm guard would change the twist, or the approach phase ends (f_n >= contact_force); the call then
- * returns a partial cycle (B_STAGE 1: the twist not yet commanded; 2: commanded) and Python completes
- * it through the per-cycle path from that point (Trial._finish). A cycle whose operator plan is due
+ * known at its start: the e-stop flag, the current phase's operator test, the end of the noise rows, a
+ * reading the guards would refuse, a stamp that did not advance, a sample the controller refuses (it
+ * changes nothing then). Three things are known only after the controller has stepped: the arm guard
+ * would change the twist, the approach phase ends (f_n >= contact_force), or the cycle is a record tick
+ * (then Python records it); the call then returns a partial cycle (B_STAGE 1: the twist not yet
+ * commanded; 2: commanded) and Python completes it through the per-cycle path from that point
+ * (Trial._finish: the command, the phase test, the record; the loop's world step). A cycle whose operator plan is due
  * (after its world step) is whole here, and Python runs the plan before the next cycle (Operator.plan).
  * Layout of B: the B_* offsets below and in fast_kernel.py. */
 #define B_TC 0          /* in/out: the virtual clock's time at the next cycle */
@@ -720,7 +721,7 @@ int softlab_ch4_cycles(double *S, const double *P, double *O, double *K, void *s
         /* -- stop before the cycle: what is known at its start -- */
         if (done >= n_max) { reason = R_MAX; break; }
         if (*estop) { reason = R_ESTOP; break; }
-        if (tick % re == 0) { reason = R_RECORD; break; }
+        int record = tick % re == 0;  /* a record tick: run up to its command, Python records it */
         if (phase == 1 && started) { reason = R_PHASE; break; }  /* contact -> transport at this cycle */
         if (k >= nn) { reason = R_NOISE; break; }
         const double *R = S + RP, *X = S + XP;
@@ -784,6 +785,7 @@ int softlab_ch4_cycles(double *S, const double *P, double *O, double *K, void *s
         }
         S[CMD] = c0; S[CMD + 1] = c1; S[CMD + 2] = c2; S[CMD + 3] = c3; S[CMD + 4] = c4; S[CMD + 5] = c5;
         ncmd++;
+        if (record) { reason = R_RECORD; stage = 2; break; }
         if (phase == 0 && K[K_FN] >= cf) { reason = R_CONTACT; stage = 2; break; }  /* approach -> contact */
         /* -- the loop's tick: the world's step (Compiled.step), the operator's after_step, the clock -- */
         O[O_TAU] = since;
