@@ -15,7 +15,9 @@ import math
 import re
 from typing import Any
 
-import numpy as np
+from softlab.lazyimport import module
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 # ROS graph resource names: a leading slash, then letters, digits, underscores and slashes
 _ROS_NAME = re.compile(r"/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*")

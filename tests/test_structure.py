@@ -90,7 +90,7 @@ def test_a_module_over_600_lines_states_why(path):
 
 # the core's layers, lowest first: a module may import from its own layer and those below it
 LAYERS = [
-    {"errors", "api", "hookspecs", "states"},
+    {"errors", "api", "hookspecs", "states", "lazyimport"},
     {"plugins", "plugin_cache", "protocol", "hardware", "store", "analysis"},
     {"engine"},
     {"cli", "tui", "report", "reproduce", "testing", "testing_net", "scaffold", "__main__"},

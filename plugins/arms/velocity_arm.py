@@ -23,15 +23,17 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
     MalformedMessage, check_ros_name, check_ws_url, close_link, connect, parse_op, pose_from_message, twist_message,
 )
 from softlab_plugins.simworld import need_sim
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 # -- arm -----------------------------------------------------------------------------

@@ -23,14 +23,16 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
     MalformedMessage, check_ros_name, check_ws_url, connect, parse_op, close_link, pose_from_message, receive_loop,
 )
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 class SimMocap:

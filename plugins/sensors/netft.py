@@ -29,12 +29,14 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.simworld import need_sim
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 RDT_REQUEST = struct.Struct("!HHI")
 RDT_RECORD = struct.Struct("!3I6i")

@@ -37,8 +37,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
+from softlab.lazyimport import module
 from softlab.errors import SoftlabError
 from softlab_plugins.methods.cooperative_grasp.contact import (
     TANGENTIAL_EPS,
@@ -48,6 +48,8 @@ from softlab_plugins.methods.cooperative_grasp.contact import (
     section_modulus,
     unit_normal,
 )
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 @dataclass(frozen=True)

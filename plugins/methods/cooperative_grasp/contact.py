@@ -34,9 +34,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
+from softlab.lazyimport import module
 from softlab.errors import SoftlabError
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 #: below this magnitude (N or N·m) a tangential component has no direction
 TANGENTIAL_EPS = 1e-9

@@ -27,9 +27,9 @@ import math
 from functools import lru_cache
 from typing import Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab_plugins.methods.cooperative_grasp.algorithms import _ep_kernel, patch_kernel_data
 from softlab_plugins.methods.cooperative_grasp.contact import (
@@ -38,6 +38,8 @@ from softlab_plugins.methods.cooperative_grasp.contact import (
     section_modulus,
     torsional_friction_length,
 )
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 Method = Literal["sp", "ep"]
 _ZERO6 = (0.0,) * 6

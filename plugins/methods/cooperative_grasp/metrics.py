@@ -21,9 +21,11 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-import numpy as np
 
+from softlab.lazyimport import module
 from softlab.api import Metric, TrialResult, TrialSpec
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 AXES = ("x", "y", "z")
 # every name transport_metrics can return (validate checks a criterion's metric against them)

@@ -35,9 +35,11 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-import numpy as np
+from softlab.lazyimport import module
 
 from .rotations import rotation_angle
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 SKILLS = ("skilled", "naive")
 

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
+from softlab.lazyimport import module
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 def rotvec9(r0: float, r1: float, r2: float, r3: float, r4: float, r5: float,

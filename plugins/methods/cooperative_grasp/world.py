@@ -41,14 +41,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from softlab.lazyimport import module
 from softlab.api import World
 
 from .contact import clip_polygon, polygon_moments  # noqa: F401 (the contact region's geometry, re-exported)
 from .operator import Operator, OperatorParams, TaskPath, operator_params
 from .rotations import detachment_angles  # noqa: F401 (re-exported)
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 G = 9.81
 
