@@ -41,7 +41,8 @@ A batch is offered only where this is exactly the per-cycle path
 (:func:`offer` says why not otherwise): the compiled world, controller and
 smoother; the loop's virtual clock stepping this world; the arm and F/T the
 world's own sim devices behind at most a plain limit guard (no fault
-injector, no ``stall_at_s``); the world's own virtual operator.
+injector, no ``stall_at_s``); no injected faults in any device of the rig;
+the world's own virtual operator.
 ``SOFTLAB_CH4_BATCH=0`` switches it off (the per-cycle path, for comparison).
 """
 
@@ -116,6 +117,10 @@ def offer(trial: Any) -> tuple["Batch | None", str]:
         return None, "the F/T sensor is not this world's sim sensor behind at most a plain limit guard"
     if ft._stall is not None or ft._wrist_wrench is not None:
         return None, "the sim F/T sensor stalls (stall_at_s)"
+    from softlab.hardware.faults import FaultyDevice
+
+    if any(not plain_guard(dev, lambda d: not isinstance(d, FaultyDevice))[0] for dev in ctx.devices.values()):
+        return None, "a device of the rig has injected faults"
     if arm_guard is not None and arm_guard.clock is not clock:
         return None, "the arm guard's clock is not the loop's"
     if fast.cycles_layout != N_BATCH:
