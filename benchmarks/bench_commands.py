@@ -13,7 +13,11 @@ manipulability`` searches a posture: it is listed, with no goal).
 - ``softlab show RUN`` of a small run recorded first (protocols/templates/minimal.yaml, sim);
 - ``softlab hand manipulability`` (a FingerPen posture search; a computation, no goal).
 
-Before timing, each command runs once (file cache, plugin discovery cache).
+Before timing, each command runs once (file cache, plugin discovery cache,
+Python's bytecode cache: the commands run with ``PYTHONDONTWRITEBYTECODE``
+unset, as on a user's machine, where a module is compiled once, not at every
+start). The floor line, ``import typer, pydantic, yaml``, is what any
+command that validates a protocol imports at least: no goal, a reference.
 With ``--importtime`` it also prints, per command, the slowest top-level
 imports (``python -X importtime``).
 
@@ -23,6 +27,7 @@ imports (``python -X importtime``).
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import statistics
 import subprocess
@@ -33,11 +38,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = 2.5
+# a user's Python writes bytecode caches; a shell that forbids them would recompile every module at every start
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def timed(cmd: list[str]) -> float:
     t0 = time.perf_counter()
-    res = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    res = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=ENV)
     dt = time.perf_counter() - t0
     if res.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[2:])} failed ({res.returncode}): {res.stderr[-1500:]}")
@@ -45,7 +52,7 @@ def timed(cmd: list[str]) -> float:
 
 
 def top_imports(cmd: list[str], n: int = 6) -> list[tuple[int, str]]:
-    res = subprocess.run([cmd[0], "-X", "importtime", *cmd[1:]], capture_output=True, text=True, cwd=ROOT)
+    res = subprocess.run([cmd[0], "-X", "importtime", *cmd[1:]], capture_output=True, text=True, cwd=ROOT, env=ENV)
     out = []
     for line in res.stderr.splitlines():
         parts = line.split("|")
@@ -68,7 +75,7 @@ def main() -> int:
     try:
         store = tmp / "store.sqlite"
         rec = subprocess.run([py, "-m", "softlab", "run", "protocols/templates/minimal.yaml", "--store", str(store),
-                              "--headless"], capture_output=True, text=True, cwd=ROOT)
+                              "--headless"], capture_output=True, text=True, cwd=ROOT, env=ENV)
         if rec.returncode != 0:
             raise SystemExit(f"could not record a run to show: {rec.stderr[-1500:]}")
         runs = subprocess.run([py, "-m", "softlab", "runs", "--store", str(store)], capture_output=True, text=True,
@@ -76,6 +83,7 @@ def main() -> int:
         run_id = runs.stdout.splitlines()[1].split()[0]
         cmds: dict[str, tuple[list[str], bool]] = {
             "python -c 'import typer'": ([py, "-c", "import typer"], False),
+            "floor: import typer, pydantic, yaml": ([py, "-c", "import typer, pydantic, yaml"], False),
             "softlab plugins": ([py, "-m", "softlab", "plugins"], True),
             "softlab validate (ch4 characterization)": (
                 [py, "-m", "softlab", "validate", "protocols/ch4_characterization.yaml"], True),
@@ -101,11 +109,13 @@ def main() -> int:
             if goal:
                 verdict = f"  goal ≤ {GOAL}×: {'met' if ratio <= GOAL else 'NOT met'}"
                 met_all &= ratio <= GOAL
+            elif k.startswith("floor"):
+                verdict = "  (a reference: no goal)"
             elif k != "python -c 'import typer'":
                 verdict = "  (computes: no goal)"
             print(f"{k:<42} median {med * 1000:7.0f} ms (range {min(times[k]) * 1000:.0f}–"
                   f"{max(times[k]) * 1000:.0f})  {ratio:5.2f}×{verdict}")
-            if a.importtime and k != "python -c 'import typer'":
+            if a.importtime and k.startswith("softlab"):
                 tops = ", ".join(f"{name} {us / 1000:.0f}" for us, name in top_imports(cmd))
                 print(f"    slowest imports (ms): {tops}")
         print(f"every command without a computation within {GOAL}×: {'yes' if met_all else 'no'}")
