@@ -160,6 +160,7 @@ class Batch:
         self._arm_limits = struct.Struct("14d").pack_into
         self._ft_limits = struct.Struct("5d").pack_into
         self._out = struct.Struct("44d").unpack_from
+        self._cmd_out = struct.Struct("6d").unpack_from
         self._hh_at = (S_CMD + 13) * 8
         self._cmd_at = S_CMD
         ck_args = self.ck._fused_args  # K, the smoother, its step function
@@ -264,8 +265,7 @@ class Batch:
                 d.p_min, d.f_n, d.f_t, d.m_n = T[51], T[48], T[49], T[50]
                 tr.last = (o[17:26], o[26:29])
             if ncmd:  # the last command (command_twist, the arm guard's last), perhaps after the last world step
-                sim._T = T = fast._state_hand_out(S)
-                sim._cmd = T[self._cmd_at:self._cmd_at + 6]
+                sim._cmd = self._cmd_out(S, self._cmd_at * 8)
                 if ga is not None:
                     ga.commit_command(o[2:5], o[5])
         stage = int(o[41])

@@ -287,8 +287,12 @@ class Operator:
             Q = (t * ax * ax + c, t * ax * ay - sn * az, t * ax * az + sn * ay,
                  t * ax * ay + sn * az, t * ay * ay + c, t * ay * az - sn * ax,
                  t * ax * az - sn * ay, t * ay * az + sn * ax, t * az * az + c)
-            R = tuple(Q[3 * i] * R0[j] + Q[3 * i + 1] * R0[3 + j] + Q[3 * i + 2] * R0[6 + j]
-                      for i in range(3) for j in range(3))
+            q0, q1, q2, q3, q4, q5, q6, q7, q8 = Q
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = R0
+            # Q R0, row i of Q . column j of R0 (unrolled: a generator here cost a tenth of the plan)
+            R = (q0 * r0 + q1 * r3 + q2 * r6, q0 * r1 + q1 * r4 + q2 * r7, q0 * r2 + q1 * r5 + q2 * r8,
+                 q3 * r0 + q4 * r3 + q5 * r6, q3 * r1 + q4 * r4 + q5 * r7, q3 * r2 + q4 * r5 + q5 * r8,
+                 q6 * r0 + q7 * r3 + q8 * r6, q6 * r1 + q7 * r4 + q8 * r7, q6 * r2 + q7 * r5 + q8 * r8)
         else:
             R = R0
         k = ds * self.phase_rate
