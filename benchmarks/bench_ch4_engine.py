@@ -10,9 +10,12 @@ run's process (user + system, from the children's resource usage: the figure
 that depends least on what else the machine runs), the simulated seconds per
 wall and per CPU second, the batched-to-per-cycle ratios, and whether both
 runs stored the same trials (outcomes and metrics, compared exactly: the
-batched trial is the per-cycle trial bit for bit). Run:
+batched trial is the per-cycle trial bit for bit). ``--fixed`` also runs the
+same trials cut to 50 ms each (the process's start-up, the imports, each
+trial's set-up, metrics and store) and prints the CPU per simulated 1 ms
+cycle beyond that. Run:
 
-    python benchmarks/bench_ch4_engine.py [--repeat N] [--protocol FILE]
+    python benchmarks/bench_ch4_engine.py [--repeat N] [--protocol FILE] [--fixed]
 """
 
 from __future__ import annotations
@@ -54,6 +57,20 @@ def run_once(protocol: Path, mode: str, folder: Path) -> tuple[float, float, lis
     return wall, cpu, trials, (sum(ticks) / 1000.0 if ticks else sim_s)
 
 
+def short_protocol(protocol: Path, folder: Path) -> Path:
+    """The same protocol with every trial cut to 50 ms (timeout_s), its rig by absolute path."""
+    import yaml
+
+    data = yaml.safe_load(protocol.read_text())
+    rig = data.get("rig")
+    if isinstance(rig, str) and not rig.endswith((".yaml", ".yml")) and (ROOT / "devices" / "rigs" / f"{rig}.yaml").is_file():
+        data["rig"] = str(ROOT / "devices" / "rigs" / f"{rig}.yaml")
+    data.setdefault("method", {}).setdefault("options", {})["timeout_s"] = 0.05
+    out = folder / "short.yaml"
+    out.write_text(yaml.safe_dump(data, sort_keys=False))
+    return out
+
+
 def _span(xs: list[float], fmt: str = "6.2f") -> str:
     return f"{statistics.median(xs):{fmt}} ({min(xs):{fmt}}-{max(xs):{fmt}})" if len(xs) > 1 else f"{xs[0]:{fmt}}"
 
@@ -65,20 +82,26 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1, help="interleaved repetitions of each mode (default 1)")
     ap.add_argument("--protocol", type=Path, default=ROOT / "protocols" / "ch4_characterization.yaml",
                     help="the protocol to run (default protocols/ch4_characterization.yaml)")
+    ap.add_argument("--fixed", action="store_true", help="also time the same trials cut to 50 ms (fixed costs)")
     args = ap.parse_args()
     if args.repeat < 1:
         ap.error("--repeat must be at least 1")
     wall: dict = {m: [] for m in MODES}
     cpu: dict = {m: [] for m in MODES}
     stored: dict = {}
-    sim_s = 0.0
+    sim_s = short_s = 0.0
+    fixed: dict = {m: [] for m in MODES}
     with tempfile.TemporaryDirectory() as tmp:
+        short = short_protocol(args.protocol, Path(tmp)) if args.fixed else None
         for _ in range(args.repeat):
             for mode in MODES:
                 w, c, trials, sim_s = run_once(args.protocol, mode, Path(tmp))
                 wall[mode].append(w)
                 cpu[mode].append(c)
                 stored.setdefault(mode, trials)
+                if short is not None:
+                    _, c, _, short_s = run_once(short, mode, Path(tmp))
+                    fixed[mode].append(c)
     n = len(stored["batched"])
     print(f"softlab run {args.protocol.name} --headless: {n} trials, {sim_s:.1f} s simulated, into a fresh store; "
           f"median (range) of {args.repeat} interleaved run(s) per mode, the whole process (start-up included)")
@@ -86,6 +109,11 @@ def main() -> None:
         print(f"  {mode:9s}: {_span(wall[mode])} s wall, {_span(cpu[mode])} s CPU; "
               f"{_span([sim_s / w for w in wall[mode]], '6.1f')}x real time by the wall clock, "
               f"{_span([sim_s / c for c in cpu[mode]], '6.1f')}x by CPU time")
+    if args.fixed:
+        for mode in MODES:
+            per = [(c - f) / ((sim_s - short_s) * 1000.0) * 1e6 for c, f in zip(cpu[mode], fixed[mode])]
+            print(f"  {mode:9s}: the same trials cut to 50 ms ({short_s:.2f} s simulated) take {_span(fixed[mode])} s "
+                  f"CPU; beyond that {_span(per, '5.1f')} us CPU per simulated 1 ms cycle")
     ratio_cpu = [p / b for p, b in zip(cpu["per-cycle"], cpu["batched"])]
     ratio_wall = [p / b for p, b in zip(wall["per-cycle"], wall["batched"])]
     same = stored["batched"] == stored["per-cycle"]
