@@ -63,8 +63,9 @@ def short_protocol(protocol: Path, folder: Path) -> Path:
 
     data = yaml.safe_load(protocol.read_text())
     rig = data.get("rig")
-    if isinstance(rig, str) and not rig.endswith((".yaml", ".yml")) and (ROOT / "devices" / "rigs" / f"{rig}.yaml").is_file():
-        data["rig"] = str(ROOT / "devices" / "rigs" / f"{rig}.yaml")
+    named = ROOT / "devices" / "rigs" / f"{rig}.yaml"
+    if isinstance(rig, str) and not rig.endswith((".yaml", ".yml")) and named.is_file():
+        data["rig"] = str(named)
     data.setdefault("method", {}).setdefault("options", {})["timeout_s"] = 0.05
     out = folder / "short.yaml"
     out.write_text(yaml.safe_dump(data, sort_keys=False))

@@ -16,8 +16,8 @@
   the same k additions), counts them and goes on (one checkpoint per batch).
   A batch's cycles spend no virtual time (they are not missed deadlines).
 - :class:`RealtimeLoop`: a real rig (it takes no ``batch``: every cycle is
-  ``step``). ``step`` runs on a timing thread at wall-clock deadlines ``t0 + k/rate``; every cycle's lateness (start − its
-  deadline) is recorded and a cycle that ends after the next deadline is a
+  ``step``). ``step`` runs on a timing thread at wall-clock deadlines
+  ``t0 + k/rate``; every cycle's lateness (start − its deadline) is recorded and a cycle that ends after the next deadline is a
   miss. After a miss the loop re-anchors on the next free slot (one hiccup is
   one miss, not a cascade). The watchdog puts the rig in its safe state and
   ends the loop with ``DeviceFault(kind="watchdog")`` when ``miss_limit``

@@ -151,7 +151,8 @@ def test_an_estop_from_another_thread_stops_the_batch_within_a_cycle(monkeypatch
     for stream, parts in ctx.recorded.items():
         got = np.concatenate([p[0] for p in parts])
         want = np.concatenate([p[0] for p in ctx_ref.recorded[stream]])[:len(got)]
-        assert np.array_equal(got, want) and 0 < len(got) < len(np.concatenate([p[0] for p in ctx_ref.recorded[stream]]))
+        whole = len(np.concatenate([p[0] for p in ctx_ref.recorded[stream]]))
+        assert np.array_equal(got, want) and 0 < len(got) < whole
         for col in parts[0][1]:
             g = np.concatenate([p[1][col] for p in parts])
             w = np.concatenate([p[1][col] for p in ctx_ref.recorded[stream]])[:len(g)]

@@ -15,8 +15,9 @@ then advances the clock without stepping the world.
 What stops a batch, and why the result is the per-cycle one bit for bit:
 
 - *before* a cycle, nothing of it done: the e-stop flag (the arm guard's,
-  read before every cycle), the current phase's operator test (contact: the operator started; transport and place: tested here,
-  they change only at a plan), the end of the F/T's noise rows, a reading a
+  read before every cycle), the current phase's operator test (contact: the
+  operator started; transport and place: tested here, they change only at a
+  plan), the end of the F/T's noise rows, a reading a
   guard would refuse (a pose or sample that is not finite, a force or torque
   beyond the limit), a stamp that did not advance, a sample the controller
   refuses, ``n_left``; Python then runs that cycle through the per-cycle path;
@@ -102,7 +103,7 @@ def offer(trial: Any) -> tuple["Batch | None", str]:
     op = world.operator
     if type(op) is not Operator or sim.operator is not op or trial.operator is None:
         return None, "no virtual operator of this world"
-    if not plain_guard(trial.operator, lambda d: type(d) is SimOperator and d._world is world)[0]:
+    if not plain_guard(trial.operator, lambda d: type(d) is SimOperator and d._world is world and d._op is op)[0]:
         return None, "the operator role is not this world's virtual operator"
     ctrl = trial.controller
     ck = ctrl._ck
@@ -148,8 +149,8 @@ class Batch:
         n = sim._substeps
         dt = trial.dt
         self.h = dt if n == 1 else dt / n
-        B[B_CONST:B_CONST + 6] = (dt, float(trial.record_every), float(n), float(trial.contact_force), float(op.p.reaction),
-                    float(op._plan_dt))
+        B[B_CONST:B_CONST + 6] = (dt, float(trial.record_every), float(n), float(trial.contact_force),
+                                  float(op.p.reaction), float(op._plan_dt))
         self._estop = (ctypes.c_int * 1)() if arm_guard is None else None  # never set: no guard, no latch
         self._estop_at = ctypes.addressof(self._estop) if arm_guard is None else arm_guard.estop_address
         self._limits_seen = (None, None)
