@@ -364,3 +364,42 @@ def test_through_the_engine_an_injected_fault_runs_per_cycle_with_todays_result(
     assert all("F/T" in why for _, why in batched[3])
     assert per_cycle[0][0][1] != "completed" or "fault" in str(per_cycle[0][0][2])
     _same_run(per_cycle, batched)
+
+
+def test_through_the_engine_an_emergency_stop_mid_trial_stops_the_batched_arm(tmp_path, monkeypatch):
+    """The operator's e-stop from another thread while the batch runs: the latch waits for the batch (it
+    holds the guard's lock), the flag stops it within a cycle, the rig goes to its safe state and no
+    command reaches the world after that; the trial ends aborted."""
+    from softlab.engine.runner import start_run
+    from softlab.protocol.loader import load_protocol
+    from softlab.store.read import read_store
+
+    monkeypatch.setenv(batch_mod.ENV, "1")
+    offered = []
+    monkeypatch.setattr(batch_mod, "offer", lambda trial: offered.append(_OFFER(trial)) or offered[-1])
+    d = tmp_path / "estop"
+    d.mkdir()
+    store = d / "s.sqlite"
+    box = {}
+
+    def obs(doc):
+        # on the engine's thread: the e-stop comes from another one, at some point of the batched trial
+        if doc["type"] == "samples" and doc.get("index") == 0 and "estop" not in box and doc["t"] >= 0.5:
+            box["estop"] = threading.Thread(target=lambda: box.setdefault("said", box["h"].emergency_stop()))
+            box["estop"].start()
+        if doc["type"] == "event" and doc.get("kind") == "pause":
+            threading.Thread(target=box["h"].stop).start()
+
+    h = start_run(load_protocol(_protocol(d)), store=store, observers=[obs])
+    box["h"] = h
+    assert h.wait(60) == "stopped"
+    box["estop"].join()
+    assert box["said"] == "emergency stop: rig in its safe state"
+    assert offered and offered[0][0] is not None and offered[0][0].cycles > 0
+    sim = h.world.sim
+    assert sim._fast.S[fk.S_CMD:fk.S_CMD + 6] == [0.0] * 6 and sim._cmd == (0.0,) * 6  # the safe state held
+    reader = read_store(store)
+    rows = {r["index"]: r["status"] for r in reader.trial_rows(h.run_id)}
+    kinds = [e["kind"] for e in reader.events(h.run_id)]
+    reader.close()
+    assert rows[0] == "aborted" and "estop" in kinds
