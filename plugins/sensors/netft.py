@@ -28,6 +28,7 @@ import struct
 import threading
 import time
 from typing import Any
+from weakref import WeakKeyDictionary
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -72,13 +73,13 @@ class SimFTOptions(BaseModel):
     seed: int = Field(0, ge=0, description="noise seed (combined with the world's)")
 
 
-_BY_SIM = None  # sim -> the SimNetFT last built on it (weak keys)
+_BY_SIM: WeakKeyDictionary = WeakKeyDictionary()  # sim -> the SimNetFT last built on it
 
 
 def sim_sensor(sim: Any) -> "SimNetFT | None":
     """The SimNetFT last built on ``sim`` (None: none): a compiled batch of control cycles that computes
     its samples itself checks that the method's F/T device is this one behind at most a plain guard."""
-    return None if _BY_SIM is None else _BY_SIM.get(sim)
+    return _BY_SIM.get(sim)
 
 
 class SimNetFT:
@@ -98,11 +99,6 @@ class SimNetFT:
         self._draw_noise()
         self._bias_minus_offset = (self.bias - self.offset).tolist()
         # found by a compiled batch of cycles through its sim (sim_sensor), never through the method
-        from weakref import WeakKeyDictionary
-
-        global _BY_SIM
-        if _BY_SIM is None:
-            _BY_SIM = WeakKeyDictionary()
         try:
             _BY_SIM[sim] = self
         except TypeError:  # a sim that takes no weak reference: no batch finds this sensor

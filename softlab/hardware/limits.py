@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 import threading
+from array import array
 from collections import Counter
 from typing import Any, Callable
 
@@ -157,8 +158,6 @@ class LimitGuard:
         self.counts: Counter = Counter()
         self.latched = False
         # the e-stop flag a compiled caller reads (estop_address): latch() sets it before it waits for the lock
-        from array import array
-
         self._estop = array("i", [0])
         # held while a command is checked and sent, so that once latch() returns no command
         # that passed the check can still be on its way to the device
