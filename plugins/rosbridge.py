@@ -73,6 +73,22 @@ class MalformedMessage(ValueError):
 _MAX_POSITION_M = 100.0
 
 
+def count_malformed(dev: Any, exc: Exception, limit: int, link: str) -> str | None:
+    """Count a malformed message on a device's link (``dev.malformed``, and ``dev._malformed_run`` in a row,
+    which the device resets on a good one); log the first; the link's failure message once ``limit`` come in
+    a row (else None): a robot that keeps sending garbage is a dead link, one bad message is not."""
+    dev.malformed += 1
+    dev._malformed_run += 1
+    dev.last_malformed = str(exc)
+    if dev.malformed == 1:
+        import logging
+
+        logging.getLogger(type(dev).__module__).warning("%s: malformed message: %s", link, exc)
+    if dev._malformed_run >= limit:
+        return f"{dev._malformed_run} malformed messages in a row from the robot (last: {dev.last_malformed})"
+    return None
+
+
 def _number(d: Any, key: str, where: str) -> float:
     if not isinstance(d, dict):
         raise MalformedMessage(f"{where} is not an object")

@@ -23,7 +23,6 @@ from the measured joints before anything is sent; the subclass then sends it
 from __future__ import annotations
 
 import json
-import logging
 import threading
 import time
 from typing import Any
@@ -35,7 +34,7 @@ from softlab.errors import DeviceFault
 from softlab_plugins.arms.cartesian import CartesianMove, check_path
 from softlab_plugins.arms.chain import Chain, check_pose, transform
 from softlab_plugins.arms.chain_arm import COMMANDS, QUERIES, check_speed
-from softlab_plugins.rosbridge import MalformedMessage, check_ws_url, close_link, connect, parse_op
+from softlab_plugins.rosbridge import MalformedMessage, check_ws_url, close_link, connect, count_malformed, parse_op
 
 #: a measured joint this far (rad) beyond its limit is a broken message (or another robot), not a state
 LIMIT_MARGIN = 0.1
@@ -187,15 +186,9 @@ class RosChainArm:
                     self._on_op(msg)
                 self._malformed_run = 0
             except MalformedMessage as exc:
-                self.malformed += 1
-                self._malformed_run += 1
-                self.last_malformed = str(exc)
-                if self.malformed == 1:
-                    logging.getLogger(__name__).warning("%s over rosbridge %s: malformed message: %s", self.device,
-                                                        self.link.url, exc)
-                if self._malformed_run >= self.link.max_malformed:
-                    self._fail(f"{self._malformed_run} malformed messages in a row from the robot "
-                               f"(last: {self.last_malformed})")
+                dead = count_malformed(self, exc, self.link.max_malformed, f"{self.device} over rosbridge {self.link.url}")
+                if dead:
+                    self._fail(dead)
         finally:  # counted once taken, so whoever waits on it sees its effect
             self.received += 1
 

@@ -29,7 +29,8 @@ from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
-    MalformedMessage, check_ros_name, check_ws_url, close_link, connect, parse_op, pose_from_message, twist_message,
+    MalformedMessage, check_ros_name, check_ws_url, close_link, connect, count_malformed, parse_op, pose_from_message,
+    twist_message,
 )
 from softlab_plugins.simworld import need_sim
 
@@ -164,16 +165,9 @@ class RosbridgeVelocityArm:
                         self._pose_stamp = time.monotonic()
                 self._malformed_run = 0
             except MalformedMessage as exc:
-                self.malformed += 1
-                self._malformed_run += 1
-                self.last_malformed = str(exc)
-                if self.malformed == 1:
-                    import logging
-
-                    logging.getLogger(__name__).warning("rosbridge %s: malformed message: %s", self.o.url, exc)
-                if self._malformed_run >= self.o.max_malformed:
-                    self.error = (f"{self._malformed_run} malformed messages in a row from the robot "
-                                  f"(last: {self.last_malformed})")
+                dead = count_malformed(self, exc, self.o.max_malformed, f"rosbridge {self.o.url}")
+                if dead:
+                    self.error = dead
         finally:  # counted once taken, so whoever waits on it sees its effect
             self.received += 1
 
