@@ -68,6 +68,7 @@ static int clip(const double *px, const double *py, int n, double c0, double cx,
     double vals[MAXV];
     int i, m = 0;
     *same = 0;
+    if (n <= 0) return 0; /* nothing left to clip (the reference's min() of nothing is never asked for) */
     for (i = 0; i < n; i++) vals[i] = c0 + cx * px[i] + cy * py[i];
     /* Python's min and max: the first item, replaced by a later one strictly below (above) it */
     double lo = vals[0], hi = vals[0];
