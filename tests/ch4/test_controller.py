@@ -295,3 +295,24 @@ def test_float_step_equals_the_array_step_and_the_normal_is_never_stale():
         np.testing.assert_array_equal(a.last.twist, ta)
         np.testing.assert_array_equal(b.last.wrench, a.last.wrench)
     assert isinstance(a.last.e_c, np.ndarray) and a.last.e_c.shape == (6,)
+
+
+def test_reset_clears_ruckigs_unused_target_position(monkeypatch):
+    """ruckig's InputParameter constructor leaves target_position unset; the velocity interface ignores it, but
+    ruckig compares whole inputs to decide whether to recompute, and a NaN never equals itself. Garbage there
+    made trials differ from run to run (the pinned ch. 4 digest, about one run in fifteen). reset() zeroes it,
+    so a poisoned one changes nothing (without the zeroing, 196 of these 600 twists differ)."""
+    monkeypatch.setenv("SOFTLAB_CH4_KERNEL", "reference")  # the wheel's InputParameter (the compiled one: its C++)
+
+    def twists(poison: bool) -> list:
+        c = ForceController(ControllerOptions(), "ep", rate_hz=1000)
+        if poison:
+            c._inp.target_position = [math.nan] * 6
+            c.reset()
+        out = []
+        for k in range(600):  # at rest, then a constant push: ruckig continues a trajectory or recomputes it
+            w = (0.0,) * 6 if k < 300 else (0.3, 0.0, 6.0, 0.0, 0.0, 0.0)
+            out.append(tuple(c.step_floats(w, (0.0, 0.0, 1.0), k * 1e-3 + 1.0)))
+        return out
+
+    assert twists(True) == twists(False)

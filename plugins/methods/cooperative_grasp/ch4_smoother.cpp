@@ -49,6 +49,10 @@ void *softlab_ch4_smoother_new(const double *c) {
         s->amax = c[1]; s->aamax = c[2]; s->jmax = c[3]; s->jjmax = c[4]; s->vmax = c[5]; s->wmax = c[6];
         s->inp.control_interface = ControlInterface::Velocity;
         for (int i = 0; i < 6; i++) {
+            /* ruckig's InputParameter leaves target_position unset (unused by the velocity interface) but
+             * compares it to decide whether to recompute: garbage there (a NaN never equals itself) made the
+             * trajectory depend on the heap's contents */
+            s->inp.target_position[i] = 0.0;
             s->inp.current_position[i] = 0.0;
             s->inp.current_velocity[i] = 0.0;
             s->inp.current_acceleration[i] = 0.0;

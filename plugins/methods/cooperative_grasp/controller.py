@@ -284,6 +284,9 @@ class ForceController:
         self.clip_count = 0  # cycles where the smoothed twist was clipped back onto a norm bound
         inp = self._inp
         inp.current_position = [0.0] * 6
+        # unused by the velocity interface, but ruckig compares it to decide whether to recompute, and its
+        # constructor leaves it unset: memory garbage (a NaN never equals itself) changed the trajectory
+        inp.target_position = [0.0] * 6
         inp.current_velocity = [0.0] * 6
         inp.current_acceleration = [0.0] * 6
         inp.target_acceleration = [0.0] * 6
