@@ -16,8 +16,12 @@ manipulability`` searches a posture: it is listed, with no goal).
 Before timing, each command runs once (file cache, plugin discovery cache,
 Python's bytecode cache: the commands run with ``PYTHONDONTWRITEBYTECODE``
 unset, as on a user's machine, where a module is compiled once, not at every
-start). The floor line, ``import typer, pydantic, yaml``, is what any
-command that validates a protocol imports at least: no goal, a reference.
+start). The floor lines are references, with no goal: ``import typer,
+pydantic, yaml`` is what any command that validates a protocol imports at
+least, and, since ``import pydantic`` defers its model machinery to first
+use, the second floor line also builds one one-field pydantic model and
+validates one value with it: the least any command that validates with
+pydantic costs.
 With ``--importtime`` it also prints, per command, the slowest top-level
 imports (``python -X importtime``).
 
@@ -38,6 +42,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = 2.5
+# `import pydantic` defers BaseModel's machinery to first use; this is the least any pydantic validation costs
+ONE_MODEL = ("import typer, yaml\nfrom pydantic import BaseModel\n"
+             "class M(BaseModel):\n    x: int\nM.model_validate({'x': 1})")
 # a user's Python writes bytecode caches; a shell that forbids them would recompile every module at every start
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
@@ -84,6 +91,7 @@ def main() -> int:
         cmds: dict[str, tuple[list[str], bool]] = {
             "python -c 'import typer'": ([py, "-c", "import typer"], False),
             "floor: import typer, pydantic, yaml": ([py, "-c", "import typer, pydantic, yaml"], False),
+            "floor: + one pydantic model built, used": ([py, "-c", ONE_MODEL], False),
             "softlab plugins": ([py, "-m", "softlab", "plugins"], True),
             "softlab validate (ch4 characterization)": (
                 [py, "-m", "softlab", "validate", "protocols/ch4_characterization.yaml"], True),

@@ -14,6 +14,15 @@ stays a string), ``010`` is the integer 10, ``1:30`` is a string and dates are
 strings. Keys are always the literal text written in the file. Allowed
 explicit tags are the core ones (``!!str``, ``!!int``, ``!!float``, ``!!bool``,
 ``!!null``, ``!!map``, ``!!seq``); any other tag is an error.
+
+Two loaders compose the same nodes: libyaml's C parser under PyYAML's Python
+composer (the fast path, used when PyYAML was built with libyaml, as its
+wheels are), and PyYAML's pure-Python parser, the reference, which also
+parses again every text the fast one refuses so that each syntax error is
+worded and placed as it always was (libyaml places a bad character in bytes,
+not characters). tests/protocol/test_yaml_fast_path.py reads every YAML file
+of the project and a set of hostile texts through both and compares data,
+marks and problems.
 """
 
 from __future__ import annotations
@@ -49,14 +58,23 @@ class _TooDeep(Exception):
         self.mark = mark
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 core scalars and a depth cap while composing."""
+class _Resolver(yaml.resolver.BaseResolver):
+    """The YAML 1.2 core schema's implicit scalars (both loaders resolve with it)."""
 
     yaml_implicit_resolvers: dict = {}
 
-    def __init__(self, stream):
-        super().__init__(stream)
-        self._depth = 0
+
+_Resolver.add_implicit_resolver(_T + "bool", _BOOL, list("tTfF"))
+_Resolver.add_implicit_resolver(_T + "int", _INT, list("-+0123456789"))
+_Resolver.add_implicit_resolver(_T + "float", _FLOAT, list("-+0123456789."))
+_Resolver.add_implicit_resolver(_T + "null", _NULL, ["~", "n", "N", ""])
+_Resolver.add_implicit_resolver(_T + "merge", _MERGE, ["<"])
+
+
+class _DepthCap:
+    """Composer hook: refuse nesting deeper than MAX_DEPTH while composing, before Python's recursion limit."""
+
+    _depth = 0
 
     def compose_node(self, parent, index):  # noqa: D102 - PyYAML hook
         self._depth += 1
@@ -68,11 +86,55 @@ class _Loader(yaml.SafeLoader):
             self._depth -= 1
 
 
-_Loader.add_implicit_resolver(_T + "bool", _BOOL, list("tTfF"))
-_Loader.add_implicit_resolver(_T + "int", _INT, list("-+0123456789"))
-_Loader.add_implicit_resolver(_T + "float", _FLOAT, list("-+0123456789."))
-_Loader.add_implicit_resolver(_T + "null", _NULL, ["~", "n", "N", ""])
-_Loader.add_implicit_resolver(_T + "merge", _MERGE, ["<"])
+class _Loader(_DepthCap, yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser, yaml.composer.Composer,
+              _Resolver):
+    """PyYAML's pure-Python reader, scanner and parser; the reference, and the one that words every error."""
+
+    def __init__(self, stream):
+        yaml.reader.Reader.__init__(self, stream)
+        yaml.scanner.Scanner.__init__(self)
+        yaml.parser.Parser.__init__(self)
+        yaml.composer.Composer.__init__(self)
+        _Resolver.__init__(self)
+
+
+try:
+    from yaml.cyaml import CParser as _CParser  # PyYAML's binding of libyaml; absent from a build without it
+except ImportError:
+    _CParser = None
+_CLoader = None
+if _CParser is not None:
+    class _CLoader(_DepthCap, yaml.composer.Composer, _CParser, _Resolver):  # type: ignore[no-redef]
+        """libyaml's scanner and parser (C) with PyYAML's composer (Python) on top.
+
+        The events come from C, about ten times faster than the pure-Python
+        parser; composing stays in Python, so the depth cap and the marks
+        are the same code as the reference loader's. Only a sound document
+        is taken from it: on any YAML error the text is parsed again by
+        ``_Loader``, so every syntax error is worded (and placed) as before.
+        """
+
+        def __init__(self, stream):
+            _CParser.__init__(self, stream)
+            yaml.composer.Composer.__init__(self)
+            _Resolver.__init__(self)
+
+
+def _compose(text: str):
+    """The document's root node (None when empty); the fast loader first, the reference one for any error."""
+    if _CLoader is not None:
+        loader = _CLoader(text)
+        try:
+            return loader.get_single_node()
+        except yaml.YAMLError:
+            pass  # worded by the reference parser below (libyaml counts a reader error's place in bytes)
+        finally:
+            loader.dispose()
+    loader = _Loader(text)
+    try:
+        return loader.get_single_node()
+    finally:
+        loader.dispose()
 
 
 @dataclass
@@ -277,11 +339,7 @@ def parse(text: str, file: str | None = None) -> tuple[Source, list[Problem]]:
     if len(text) > MAX_BYTES:
         return src, [Problem(f"text is {len(text)} characters; the limit is {MAX_BYTES}", Location(file))]
     try:
-        loader = _Loader(text)
-        try:
-            root = loader.get_single_node()
-        finally:
-            loader.dispose()
+        root = _compose(text)
     except _TooDeep as exc:
         line, col = _mark(exc.mark)
         return src, [Problem(f"nesting deeper than {MAX_DEPTH} levels", Location(file, line, col),
