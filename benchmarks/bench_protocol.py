@@ -30,6 +30,7 @@ def main() -> None:
     from softlab.protocol.schedule import expand
     from softlab.protocol.schema import Protocol
     from softlab.protocol.seeds import trial_seed, trial_seeds
+    from softlab.protocol import yamlsrc
     from softlab.protocol.yamlsrc import parse
 
     files = sorted((ROOT / "protocols").rglob("*.yaml"), key=lambda p: p.stat().st_size)
@@ -40,7 +41,13 @@ def main() -> None:
     t_ours = best(lambda: parse(text, "p.yaml"), number=20)
     t_py = best(lambda: yaml.load(text, Loader=yaml.SafeLoader), number=20)
     c_loader = getattr(yaml, "CSafeLoader", None)
-    print(f"parse with line/column map     {t_ours * 1e3:8.2f} ms")
+    fast, yamlsrc._CLoader = yamlsrc._CLoader, None  # softlab's reference path: PyYAML's pure-Python parser
+    try:
+        t_ref = best(lambda: parse(text, "p.yaml"), number=20)
+    finally:
+        yamlsrc._CLoader = fast
+    print(f"parse with line/column map     {t_ours * 1e3:8.2f} ms   ({'libyaml events' if fast else 'pure Python'})")
+    print(f"the same, pure-Python parser   {t_ref * 1e3:8.2f} ms   speed-up = {t_ref / t_ours:.1f}x")
     print(f"yaml.safe_load (pure Python)   {t_py * 1e3:8.2f} ms   ratio ours/pure = {t_ours / t_py:.2f}")
     if c_loader is not None:
         t_c = best(lambda: yaml.load(text, Loader=c_loader), number=20)
