@@ -13,7 +13,7 @@ import sys
 if not sys.flags.safe_path and sys.path and sys.path[0] in ("", os.getcwd()):
     del sys.path[0]
 
-from softlab.cli.app import main  # noqa: E402  (after the path is made safe)
+from softlab.cli.app import entry  # noqa: E402  (after the path is made safe)
 
 if __name__ == "__main__":
-    main()
+    entry()

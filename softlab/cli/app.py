@@ -12,6 +12,7 @@ input, 1 for a failed or stopped run); no traceback reaches a user for bad input
 
 from __future__ import annotations
 
+import gc
 import sys
 
 import typer
@@ -220,3 +221,25 @@ def main(argv: list[str] | None = None) -> None:
     except BrokenPipeError:
         code = 0
     sys.exit(code)
+
+
+def entry() -> None:
+    """The process's entry (the ``softlab`` console script, ``python -m softlab``): `main`, then a quick exit.
+
+    When the command is done, the interpreter's teardown ends with a garbage
+    collection that walks every object still alive: some 37 000 after
+    pydantic's models and the plugins, about 25 ms, a tenth of ``softlab
+    validate`` (``python benchmarks/bench_commands.py``). ``gc.freeze()``
+    puts them out of its reach. They are still freed by reference counting
+    as the modules are cleared, and ``atexit`` handlers (``weakref.finalize``
+    among them) still run; only objects caught in reference cycles are left
+    to the operating system, which Python never promised to finalize at exit.
+    Nothing softlab writes waits on one: files are closed by the code that
+    opens them, and the store commits each trial itself (it is crash-safe).
+    Not called by ``main``: an in-process caller (a test) keeps a normal
+    collector.
+    """
+    try:
+        main()
+    finally:
+        gc.freeze()
