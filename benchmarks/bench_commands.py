@@ -8,7 +8,10 @@ every command that does not simulate or compute at length (``hand
 manipulability`` searches a posture: it is listed, with no goal).
 
 - ``softlab plugins``: the installed plugins' classes;
-- ``softlab validate protocols/ch4_characterization.yaml``;
+- ``softlab validate protocols/ch4_characterization.yaml``, and the same
+  through ``main()`` rather than the process entry, so with the interpreter's
+  last garbage collection at exit (a reference: what ``entry``'s
+  ``gc.freeze()`` saves);
 - ``softlab contact pressure --wrench 0,0,10,0,0,0`` (Eq. 4.9 at the plate's corners);
 - ``softlab show RUN`` of a small run recorded first (protocols/templates/minimal.yaml, sim);
 - ``softlab hand manipulability`` (a FingerPen posture search; a computation, no goal).
@@ -95,6 +98,9 @@ def main() -> int:
             "softlab plugins": ([py, "-m", "softlab", "plugins"], True),
             "softlab validate (ch4 characterization)": (
                 [py, "-m", "softlab", "validate", "protocols/ch4_characterization.yaml"], True),
+            "validate, teardown's collection kept": (
+                [py, "-c", "from softlab.cli.app import main; main()", "validate",
+                 "protocols/ch4_characterization.yaml"], False),
             "softlab contact pressure": ([py, "-m", "softlab", "contact", "pressure", "--wrench", "0,0,10,0,0,0"],
                                          True),
             "softlab show RUN": ([py, "-m", "softlab", "show", run_id, "--store", str(store)], True),
@@ -117,7 +123,7 @@ def main() -> int:
             if goal:
                 verdict = f"  goal ≤ {GOAL}×: {'met' if ratio <= GOAL else 'NOT met'}"
                 met_all &= ratio <= GOAL
-            elif k.startswith("floor"):
+            elif k.startswith(("floor", "validate,")):
                 verdict = "  (a reference: no goal)"
             elif k != "python -c 'import typer'":
                 verdict = "  (computes: no goal)"

@@ -227,10 +227,9 @@ def entry() -> None:
     """The process's entry (the ``softlab`` console script, ``python -m softlab``): `main`, then a quick exit.
 
     When the command is done, the interpreter's teardown ends with a garbage
-    collection that walks every object still alive: some 37 000 after
-    pydantic's models and the plugins, about 25 ms, a tenth of ``softlab
-    validate`` (``python benchmarks/bench_commands.py``). ``gc.freeze()``
-    puts them out of its reach. They are still freed by reference counting
+    collection that walks every object still alive, tens of thousands after
+    pydantic's models and the plugins (``python benchmarks/bench_commands.py``
+    times ``validate`` both ways). ``gc.freeze()`` puts them out of its reach. They are still freed by reference counting
     as the modules are cleared, and ``atexit`` handlers (``weakref.finalize``
     among them) still run; only objects caught in reference cycles are left
     to the operating system, which Python never promised to finalize at exit.
