@@ -21,10 +21,13 @@ Python's bytecode cache: the commands run with ``PYTHONDONTWRITEBYTECODE``
 unset, as on a user's machine, where a module is compiled once, not at every
 start). The floor lines are references, with no goal: ``import typer,
 pydantic, yaml`` is what any command that validates a protocol imports at
-least, and, since ``import pydantic`` defers its model machinery to first
-use, the second floor line also builds one one-field pydantic model and
-validates one value with it: the least any command that validates with
-pydantic costs.
+least; since ``import pydantic`` defers its model machinery to first use,
+the second also builds one one-field pydantic model and validates one value
+with it (the least any command that validates with pydantic costs), and the
+third imports softlab's protocol schema (its pydantic models) and validates
+one minimal protocol with it, no plugin, no file (the least ``validate``
+costs). These two end as softlab's process entry does (``gc.freeze()``, a
+quick exit).
 With ``--importtime`` it also prints, per command, the slowest top-level
 imports (``python -X importtime``).
 
@@ -45,9 +48,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = 2.5
-# `import pydantic` defers BaseModel's machinery to first use; this is the least any pydantic validation costs
-ONE_MODEL = ("import typer, yaml\nfrom pydantic import BaseModel\n"
-             "class M(BaseModel):\n    x: int\nM.model_validate({'x': 1})")
+# `import pydantic` defers BaseModel's machinery to first use: the least any pydantic validation costs, and
+# the least softlab's protocol language costs; both end as softlab's process entry does (gc.freeze, a quick exit)
+ONE_MODEL = ("import gc, typer, yaml\nfrom pydantic import BaseModel\n"
+             "class M(BaseModel):\n    x: int\nM.model_validate({'x': 1})\ngc.freeze()")
+SCHEMA = ("import gc, typer, yaml\nfrom softlab.protocol.schema import Protocol\n"
+          "Protocol.model_validate({'format': 1, 'name': 'n', 'rig': {'devices': {}}, 'method': {'plugin': 'm'},"
+          " 'phases': [{'name': 'p', 'repetitions': 1}]})\ngc.freeze()")
 # a user's Python writes bytecode caches; a shell that forbids them would recompile every module at every start
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
@@ -95,6 +102,7 @@ def main() -> int:
             "python -c 'import typer'": ([py, "-c", "import typer"], False),
             "floor: import typer, pydantic, yaml": ([py, "-c", "import typer, pydantic, yaml"], False),
             "floor: + one pydantic model built, used": ([py, "-c", ONE_MODEL], False),
+            "floor: + the protocol schema, one protocol": ([py, "-c", SCHEMA], False),
             "softlab plugins": ([py, "-m", "softlab", "plugins"], True),
             "softlab validate (ch4 characterization)": (
                 [py, "-m", "softlab", "validate", "protocols/ch4_characterization.yaml"], True),
