@@ -8,6 +8,8 @@ every command that does not simulate or compute at length (``hand
 manipulability`` searches a posture: it is listed, with no goal).
 
 - ``softlab plugins``: the installed plugins' classes;
+- ``softlab validate protocols/ch1_exp1_softhand.yaml`` (ch. 1's tabletop grasps: a Sawyer arm, the
+  SoftHand, a depth camera, an F/T sensor, the tabletop world and method);
 - ``softlab validate protocols/ch4_characterization.yaml``, and the same
   through ``main()`` rather than the process entry, so with the interpreter's
   last garbage collection at exit (a reference: what ``entry``'s
@@ -106,6 +108,8 @@ def main() -> int:
             "softlab plugins": ([py, "-m", "softlab", "plugins"], True),
             "softlab validate (ch4 characterization)": (
                 [py, "-m", "softlab", "validate", "protocols/ch4_characterization.yaml"], True),
+            "softlab validate (ch1 exp1, tabletop)": (
+                [py, "-m", "softlab", "validate", "protocols/ch1_exp1_softhand.yaml"], True),
             "validate, teardown's collection kept": (
                 [py, "-c", "from softlab.cli.app import main; main()", "validate",
                  "protocols/ch4_characterization.yaml"], False),

@@ -78,12 +78,15 @@ def test_a_missing_name_is_an_attribute_error_and_dunder_probes_import_nothing(t
     assert out.splitlines() == ["False False", "AttributeError True"]
 
 
-def test_validating_the_main_protocol_imports_no_numpy(tmp_path):
-    """The ch. 4 characterization's devices, world and method are checked from their classes' modules, none of
-    which needs numpy to be defined (bench_commands.py measures what that saves)."""
+def test_validating_every_chapters_protocol_imports_no_numpy(tmp_path):
+    """The thesis protocols' devices, worlds, methods and metrics are checked from their classes' modules, none
+    of which needs numpy to be defined (bench_commands.py measures what that saves). All of protocols/*.yaml in
+    one process: what one of them imports, the process keeps."""
+    files = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "protocols").glob("ch*.yaml"))
+    assert len(files) >= 15 and "protocols/ch4_characterization.yaml" in files
     code = (
         "import sys, runpy\n"
-        "sys.argv = ['softlab', 'validate', 'protocols/ch4_characterization.yaml']\ncode = 0\n"
+        f"sys.argv = ['softlab', 'validate', *{files!r}]\ncode = 0\n"
         "try:\n    runpy.run_module('softlab', run_name='__main__')\nexcept SystemExit as e:\n    code = e.code\n"
         "print('numpy' in sys.modules, code)\n"
     )

@@ -27,9 +27,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
+from softlab.lazyimport import module
 from softlab_plugins.arms.chain import Chain, transform
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,10 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, Location, SoftlabError
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 DATA_DIR = Path(__file__).resolve().parents[2] / "devices" / "arms"
 #: arm name -> data file in ``devices/arms``

@@ -28,14 +28,16 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin
 from softlab_plugins.arms.cartesian import CartesianLimits, CartesianMove, check_path
 from softlab_plugins.arms.chain import Chain, base_transform, check_pose, load_spec, transform
 from softlab_plugins.simworld import need_sim
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 Coord = Annotated[float, Field(ge=-5.0, le=5.0, allow_inf_nan=False)]
 Offset = Annotated[float, Field(ge=-0.5, le=0.5, allow_inf_nan=False)]

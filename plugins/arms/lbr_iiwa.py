@@ -39,15 +39,17 @@ import threading
 import time
 from typing import Any, ClassVar
 
-import numpy as np
 from pydantic import Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault
 from softlab_plugins.arms.cartesian import CartesianMove, quat_angle
 from softlab_plugins.arms.chain import Chain, mat_to_quat, transform
 from softlab_plugins.arms.chain_arm import ArmOptions, ChainArmPlugin
 from softlab_plugins.arms.ros_arm import LIMIT_MARGIN, RosChainArm, RosLinkOptions, pose_message, stamp
 from softlab_plugins.rosbridge import check_ros_name
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 SUCCEEDED, PREEMPTED = 3, 2  # actionlib_msgs/GoalStatus
 MIN_FRACTION = 0.999

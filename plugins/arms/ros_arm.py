@@ -27,14 +27,16 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault
 from softlab_plugins.arms.cartesian import CartesianMove, check_path
 from softlab_plugins.arms.chain import Chain, check_pose, transform
 from softlab_plugins.arms.chain_arm import COMMANDS, QUERIES, check_speed
 from softlab_plugins.rosbridge import MalformedMessage, check_ws_url, close_link, connect, count_malformed, parse_op
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 #: a measured joint this far (rad) beyond its limit is a broken message (or another robot), not a state
 LIMIT_MARGIN = 0.1

@@ -26,13 +26,15 @@ import threading
 import time
 from typing import Any, ClassVar
 
-import numpy as np
 from pydantic import Field, field_validator
 
+from softlab.lazyimport import module
 from softlab_plugins.arms.chain import Chain, transform
 from softlab_plugins.arms.chain_arm import ArmOptions, ChainArmPlugin
 from softlab_plugins.arms.ros_arm import RosChainArm, RosLinkOptions, stamp
 from softlab_plugins.rosbridge import check_ros_name
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 POSITION_MODE = 1  # intera_core_msgs/JointCommand
 

@@ -32,15 +32,17 @@ import threading
 import time
 from typing import Any, Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from softlab.lazyimport import module
 from softlab.errors import DeviceFault, SoftlabError
 from softlab.hardware.interfaces import DevicePlugin, Endpoint
 from softlab_plugins.rosbridge import (
     MalformedMessage, check_ros_name, check_ws_url, close_link, connect, parse_op, receive_loop,
 )
 from softlab_plugins.simworld import need_sim
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 ENCODINGS = {"32FC1": 4, "16UC1": 2}
 MAX_PIXELS = 8192

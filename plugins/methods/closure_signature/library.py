@@ -21,11 +21,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from softlab.lazyimport import module
 from softlab.errors import SoftlabError, did_you_mean
 
 from .model import ClosureSignature
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 #: Table 1.1 of the thesis: object -> (dimensions in m, mass in kg). Cylinders as (d, d, h).
 OBJECTS: dict[str, tuple[tuple[float, ...], float]] = {

@@ -28,9 +28,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from softlab.lazyimport import module
 from softlab.errors import SoftlabError
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 #: initial points whose smallest spread is below this fraction of the largest count as coplanar
 COPLANAR_RTOL = 1e-3

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from softlab.lazyimport import module
 from softlab.api import World
 
 from .simulate import hand_module, load_model
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 class MujocoHand:

@@ -24,11 +24,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
+from softlab.lazyimport import module
 from softlab.errors import SoftlabError, did_you_mean
 
 from .model import ClosureSignature, closure_signature, line_angle
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 DEVICES_DIR = Path(__file__).resolve().parents[3] / "devices" / "hands"
 

@@ -23,7 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
+from softlab.lazyimport import module
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 #: canvas of the virtual phone (CSS px): 390 × 844 is a common phone viewport
 CANVAS_PX = (390.0, 844.0)

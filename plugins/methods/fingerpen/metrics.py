@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-import numpy as np
-
+from softlab.lazyimport import module
 from softlab.api import Metric, NoOptions, TrialResult, TrialSpec
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 def bbox_size(x, y) -> tuple[float, float]:

@@ -48,10 +48,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from softlab.lazyimport import module
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 class PostureParams(BaseModel):

@@ -63,13 +63,15 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from softlab.lazyimport import module
 from softlab.api import World
 from softlab.errors import SoftlabError
 
 from .objects import OBJECTS
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 # the garments of Table 3.2: (mass kg, thickness m)
 GARMENTS = {"tshirt": (0.125, 0.0004), "pullover": (0.266, 0.0007), "bib": (0.043, 0.0013),

@@ -42,7 +42,9 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
+from softlab.lazyimport import module
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 SEGMENTS = 6
 PALM_NODE4 = (0.032, 0.010, -0.008)  # m, wrist frame: node 4 of the palm

@@ -31,9 +31,13 @@ bear's proportions) are assumptions written below, not measurements.
 from __future__ import annotations
 
 import math
+import threading
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 
-import numpy as np
+from softlab.lazyimport import module
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 BOX, SPHERE, CAPSULE, CYLINDER, ELLIPSOID = "box", "sphere", "capsule", "cylinder", "ellipsoid"
 
@@ -332,48 +336,82 @@ def _duplo() -> list[Prim]:
             _cyl_z(0.0047, 0.0255, 0.030, x=0.0105), _cyl_z(0.0047, 0.0255, 0.030, x=-0.0105)]
 
 
-def _spec(name, label, size, size_text, mass, prims, approximation, *, lying=False, hollow=False, soft=False,
-          ycb=False) -> ObjectSpec:
-    centred, ext = _centred(list(prims))
-    return ObjectSpec(name, label, tuple(size), size_text, mass, lying, ext, approximation, centred, hollow, soft, ycb)
+def _spec(name, label, size, size_text, mass, prims: Callable[[], list[Prim]], approximation, *, lying=False,
+          hollow=False, soft=False, ycb=False) -> tuple[str, Callable[[], ObjectSpec]]:
+    """(name, a maker of the object's spec): the primitives are built and centred when first asked for."""
+    def make() -> ObjectSpec:
+        centred, ext = _centred(list(prims()))
+        return ObjectSpec(name, label, tuple(size), size_text, mass, lying, ext, approximation, centred, hollow, soft,
+                          ycb)
+
+    return name, make
 
 
-OBJECTS: dict[str, ObjectSpec] = {s.name: s for s in [
+class _Catalogue(Mapping):
+    """Table 1.1 by name. The names are known at import; each object's primitives (numpy) are built at its
+    first lookup, so a command that only checks a name (``softlab validate``) imports no numpy."""
+
+    def __init__(self, makers: list[tuple[str, Callable[[], ObjectSpec]]]):
+        self._makers = dict(makers)
+        self._built: dict[str, ObjectSpec] = {}
+        self._lock = threading.Lock()  # one spec per object even when two threads ask first at once
+
+    def __getitem__(self, name: str) -> ObjectSpec:
+        got = self._built.get(name)
+        if got is None:
+            make = self._makers[name]  # a KeyError for an unknown name, as a dict's
+            with self._lock:
+                got = self._built.get(name)
+                if got is None:
+                    got = self._built[name] = make()
+        return got
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._makers)
+
+    def __len__(self) -> int:
+        return len(self._makers)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._makers
+
+
+OBJECTS: Mapping[str, ObjectSpec] = _Catalogue([
     _spec("chips_can", "chips can", (0.075, 0.250), "d = 75, h = 250", 0.205,
-          [_cyl_x(0.0375, -0.125, 0.125)], "solid cylinder, lying (footnote 3)", lying=True, ycb=True),
+          lambda: [_cyl_x(0.0375, -0.125, 0.125)], "solid cylinder, lying (footnote 3)", lying=True, ycb=True),
     _spec("cuboid_box", "cuboid box", (0.200, 0.100, 0.040), "200 × 100 × 40", 0.051,
-          [Prim(BOX, (0.100, 0.050, 0.020))], "box on its largest face"),
+          lambda: [Prim(BOX, (0.100, 0.050, 0.020))], "box on its largest face"),
     _spec("sugar_box", "sugar box", (0.175, 0.089, 0.038), "175 × 89 × 38", 0.514,
-          [Prim(BOX, (0.0875, 0.0445, 0.019))], "box on its largest face", ycb=True),
+          lambda: [Prim(BOX, (0.0875, 0.0445, 0.019))], "box on its largest face", ycb=True),
     _spec("pudding_box", "pudding box", (0.110, 0.089, 0.035), "110 × 89 × 35", 0.187,
-          [Prim(BOX, (0.055, 0.0445, 0.0175))], "box on its largest face", ycb=True),
-    _spec("funnel", "funnel", (0.140, 0.140), "d = 140, h = 140", 0.045, _funnel(),
+          lambda: [Prim(BOX, (0.055, 0.0445, 0.0175))], "box on its largest face", ycb=True),
+    _spec("funnel", "funnel", (0.140, 0.140), "d = 140, h = 140", 0.045, _funnel,
           "16-stave cone shell (3 mm) + capsule rim + solid spout (r 12 × 55 mm assumed), lying (footnote 3)",
           lying=True, hollow=True),
-    _spec("bowling_pin", "bowling pin", (0.170,), "h = 170", 0.017, _bowling_pin(),
+    _spec("bowling_pin", "bowling pin", (0.170,), "h = 170", 0.017, _bowling_pin,
           "capsules + head sphere (diameters assumed: belly 52, neck 22, head 34 mm), lying (footnote 3)",
           lying=True),
-    _spec("big_funnel", "big funnel", (0.150, 0.070), "d = 150, h = 70", 0.096, _big_funnel(),
+    _spec("big_funnel", "big funnel", (0.150, 0.070), "d = 150, h = 70", 0.096, _big_funnel,
           "16-stave cone shell (3 mm) + capsule rim, standing rim up on a solid spout foot (r 20 × 15 mm assumed)",
           hollow=True),
-    _spec("plastic_bowl", "plastic bowl", (0.200, 0.075), "d = 200, h = 75", 0.084, _bowl(),
+    _spec("plastic_bowl", "plastic bowl", (0.200, 0.075), "d = 200, h = 75", 0.084, _bowl,
           "16-stave wall (3 mm, r 50 → 100 mm) + capsule rim + bottom disc", hollow=True),
-    _spec("hollow_box", "hollow box", (0.220, 0.165, 0.045), "220 × 165 × 45", 0.052, _hollow_box(),
+    _spec("hollow_box", "hollow box", (0.220, 0.165, 0.045), "220 × 165 × 45", 0.052, _hollow_box,
           "open-top box: 3 mm bottom and four 3 mm walls", hollow=True),
-    _spec("plastic_toy", "plastic toy", (0.090,), "h = 90", 0.066, _toy(),
+    _spec("plastic_toy", "plastic toy", (0.090,), "h = 90", 0.066, _toy,
           "figure of primitives: ellipsoid torso, sphere head, capsule arms, box feet (proportions assumed)"),
-    _spec("teddy_bear", "teddy bear", (0.170,), "h = 170", 0.111, _teddy(),
+    _spec("teddy_bear", "teddy bear", (0.170,), "h = 170", 0.111, _teddy,
           "sitting figure of primitives (ellipsoid body, spheres, capsules); compliance as a soft contact",
           soft=True),
-    _spec("small_cube", "small cube", (0.025,), "h = 25", 0.008, [Prim(BOX, (0.0125, 0.0125, 0.0125))],
+    _spec("small_cube", "small cube", (0.025,), "h = 25", 0.008, lambda: [Prim(BOX, (0.0125, 0.0125, 0.0125))],
           "cube", ycb=True),
-    _spec("lego_duplo", "Lego Duplo piece", (0.042, 0.030, 0.030), "42 × 30 × 30", 0.013, _duplo(),
+    _spec("lego_duplo", "Lego Duplo piece", (0.042, 0.030, 0.030), "42 × 30 × 30", 0.013, _duplo,
           "box + two studs (the 30 mm height includes them)", ycb=True),
     _spec("strawberry", "strawberry", (0.055, 0.0438), "55 × 43.8", 0.018,
-          [Prim(ELLIPSOID, (0.0275, 0.0219, 0.0219))], "ellipsoid 55 × 43.8 × 43.8 mm on its side", ycb=True),
-    _spec("small_vial", "small vial", (0.020, 0.050), "d_max = 20, h = 50", 0.015, _vial(),
+          lambda: [Prim(ELLIPSOID, (0.0275, 0.0219, 0.0219))], "ellipsoid 55 × 43.8 × 43.8 mm on its side", ycb=True),
+    _spec("small_vial", "small vial", (0.020, 0.050), "d_max = 20, h = 50", 0.015, _vial,
           "two cylinders: body r 8.5 mm, cap r 10 mm × 12 mm (assumed)"),
-]}
+])
 
 #: Table 1.1's order (Exp. 1 uses the first 11)
 TABLE_1_1 = tuple(OBJECTS)

@@ -23,13 +23,15 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from softlab.lazyimport import module
 from softlab.api import World
 from softlab.errors import SoftlabError, did_you_mean
 
 from .objects import OBJECTS
+
+np = module("numpy")  # imported on first use: validating a protocol needs this module's classes, not numpy
 
 
 class TabletopOptions(BaseModel):
