@@ -39,9 +39,15 @@ class _Deferred(types.ModuleType):
         real = importlib.import_module(self.__name__)
         own = self.__dict__
         for key, value in real.__dict__.items():
-            if key not in ("__name__", "__spec__", "__loader__"):
+            # not the module's own __getattr__ (PEP 562): a module object would call it for every missing name
+            # and bypass this method, so a name it makes on demand would never be kept here
+            if key not in ("__name__", "__spec__", "__loader__", "__getattr__"):
                 own.setdefault(key, value)
-        return getattr(real, attr)  # names the module makes on demand (its own __getattr__) included
+        value = getattr(real, attr)  # names the module makes on demand (its own __getattr__) included
+        if isinstance(value, types.ModuleType):
+            # a submodule handed out on demand (np.random, np.fft): kept, so the next np.random is a lookup
+            own.setdefault(attr, value)
+        return value
 
     def __repr__(self) -> str:
         state = "imported" if self.__name__ in sys.modules else "not imported yet"

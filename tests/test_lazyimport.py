@@ -78,6 +78,34 @@ def test_a_missing_name_is_an_attribute_error_and_dunder_probes_import_nothing(t
     assert out.splitlines() == ["False False", "AttributeError True"]
 
 
+def test_a_submodule_the_module_hands_out_on_demand_is_kept_after_its_first_use(tmp_path):
+    # numpy makes np.random, np.fft ... in its own __getattr__ (PEP 562); copied into the stand-in, that function
+    # would be called for every later np.random, by-passing the stand-in, which then never keeps the submodule
+    pkg = tmp_path / "ondemand"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(
+        "import importlib\nCALLS = []\nPLAIN = 1\n"
+        "def __getattr__(name):\n    CALLS.append(name)\n"
+        "    if name == 'sub':\n        return importlib.import_module('ondemand.sub')\n"
+        "    raise AttributeError(name)\n")
+    (pkg / "sub.py").write_text("VALUE = 7\n")
+    out = run("""
+        from softlab.lazyimport import module
+        import importlib
+        m = module("ondemand")
+        first = m.PLAIN
+        a = m.sub
+        b = m.sub
+        real = importlib.import_module("ondemand")
+        print(first, a.VALUE, a is b is importlib.import_module("ondemand.sub"), "sub" in vars(m), real.CALLS)
+        try:
+            m.missing
+        except AttributeError:
+            print("AttributeError")
+    """, tmp_path)
+    assert out.splitlines() == ["1 7 True True ['sub']", "AttributeError"]
+
+
 def test_validating_every_chapters_protocol_imports_no_numpy(tmp_path):
     """The thesis protocols' devices, worlds, methods and metrics are checked from their classes' modules, none
     of which needs numpy to be defined (bench_commands.py measures what that saves). All of protocols/*.yaml in
