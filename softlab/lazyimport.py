@@ -8,9 +8,15 @@ methods the command never calls. In such a module,
     from softlab.lazyimport import module
     np = module("numpy")
 
-binds a stand-in that imports numpy at its first attribute access and then
-holds numpy's namespace itself, so later ``np.array`` lookups cost what
-they cost on numpy (no proxy call on a 1 kHz path). ``type(x) is
+binds a stand-in that imports numpy at its first attribute access, then
+takes numpy's namespace and becomes a plain module object (its class is
+switched to ``types.ModuleType``), so later ``np.array`` lookups cost what
+they cost on numpy itself. While it is a stand-in, its class's
+``__getattr__`` makes every lookup several times slower (CPython's slot
+for a class-level ``__getattr__``), which a 1 kHz path would pay for ever.
+A name numpy makes on demand (its own module ``__getattr__``, PEP 562:
+``np.fft`` before ``numpy.fft`` is imported) is fetched from numpy by the
+plain module's ``__getattr__`` and kept when it is a submodule. ``type(x) is
 np.ndarray`` and the like see numpy's own objects.
 
 Why not importlib.util.LazyLoader (or the lazy_loader package built on
@@ -31,7 +37,7 @@ import types
 
 
 class _Deferred(types.ModuleType):
-    """Stands for a module until its first attribute is asked for; then holds that module's namespace."""
+    """Stands for a module until its first attribute is asked for; then holds its namespace, as a plain module."""
 
     def __getattr__(self, attr: str):  # only called for names not (yet) in this object's own namespace
         if attr.startswith("__") and attr.endswith("__") and attr not in ("__version__", "__file__", "__path__"):
@@ -39,19 +45,33 @@ class _Deferred(types.ModuleType):
         real = importlib.import_module(self.__name__)
         own = self.__dict__
         for key, value in real.__dict__.items():
-            # not the module's own __getattr__ (PEP 562): a module object would call it for every missing name
-            # and bypass this method, so a name it makes on demand would never be kept here
+            # not the module's own __getattr__ (PEP 562): the one below fetches from the real module and keeps
+            # a submodule, where numpy's would hand it out again at every lookup
             if key not in ("__name__", "__spec__", "__loader__", "__getattr__"):
                 own.setdefault(key, value)
-        value = getattr(real, attr)  # names the module makes on demand (its own __getattr__) included
-        if isinstance(value, types.ModuleType):
-            # a submodule handed out on demand (np.random, np.fft): kept, so the next np.random is a lookup
-            own.setdefault(attr, value)
-        return value
+        own["__getattr__"] = _fallback(real, own)
+        # the namespace is whole: from now on a plain module (another thread that got here too just does it again)
+        self.__class__ = types.ModuleType
+        return _fetch(real, own, attr)
 
     def __repr__(self) -> str:
         state = "imported" if self.__name__ in sys.modules else "not imported yet"
         return f"<module {self.__name__!r} imported on first use ({state})>"
+
+
+def _fetch(real: types.ModuleType, own: dict, attr: str):
+    value = getattr(real, attr)  # names the module makes on demand (its own __getattr__) included
+    if isinstance(value, types.ModuleType):
+        own.setdefault(attr, value)  # a submodule handed out on demand (np.random): the next lookup is plain
+    return value
+
+
+def _fallback(real: types.ModuleType, own: dict):
+    """The plain module's ``__getattr__`` (PEP 562): a name the real module has made since, or makes on demand."""
+    def __getattr__(attr: str):
+        return _fetch(real, own, attr)
+
+    return __getattr__
 
 
 def module(name: str) -> types.ModuleType:

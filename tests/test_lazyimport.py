@@ -41,8 +41,10 @@ def test_the_module_is_imported_at_first_attribute_and_its_names_are_its_own(tmp
         import slowmod
         print(before, "not imported yet" in r, value, m.where is slowmod.where, m.FIRST, "slowmod" in vars(m))
         print(module("slowmod") is slowmod)  # once imported, the module itself
+        import types
+        print(type(m) is types.ModuleType, m.FIRST)  # a plain module after its first use: plain lookups
     """, tmp_path)
-    assert out.splitlines() == ["False True 2 True 1 False", "True"]
+    assert out.splitlines() == ["False True 2 True 1 False", "True", "True 1"]
 
 
 def test_two_threads_touching_it_at_once_both_get_the_whole_module(tmp_path):
