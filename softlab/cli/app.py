@@ -229,10 +229,11 @@ def entry() -> None:
     When the command is done, the interpreter's teardown ends with a garbage
     collection that walks every object still alive, tens of thousands after
     pydantic's models and the plugins (``python benchmarks/bench_commands.py``
-    times ``validate`` both ways). ``gc.freeze()`` puts them out of its reach. They are still freed by reference counting
-    as the modules are cleared, and ``atexit`` handlers (``weakref.finalize``
-    among them) still run; only objects caught in reference cycles are left
-    to the operating system, which Python never promised to finalize at exit.
+    times ``validate`` both ways). ``gc.freeze()`` puts them out of its
+    reach. They are still freed by reference counting as the modules are
+    cleared, and ``atexit`` handlers (``weakref.finalize`` among them) still
+    run; only objects caught in reference cycles are left to the operating
+    system, which Python never promised to finalize at exit.
     Nothing softlab writes waits on one: files are closed by the code that
     opens them, and the store commits each trial itself (it is crash-safe).
     Not called by ``main``: an in-process caller (a test) keeps a normal
